@@ -1,0 +1,143 @@
+"""`with_terminal_prediction`: add TP to an RLlib algorithm config in one call.
+
+It returns a copy of the config with the TP head, the target connector, the
+tracker callback and the TP learner wired in, on top of whatever the user
+already set (model config, callbacks, learner connectors, custom module or
+learner classes). All TP options travel in `learner_config_dict` under
+`tp_*` keys, so Ray Tune can sweep them (`tp_coeff=tune.grid_search([...])`).
+"""
+
+from __future__ import annotations
+
+from typing import Any, Dict, List, Tuple, Type
+
+from ray.rllib.algorithms.algorithm_config import AlgorithmConfig
+from ray.rllib.algorithms.appo import APPOConfig
+from ray.rllib.algorithms.impala import IMPALAConfig
+from ray.rllib.algorithms.ppo import PPOConfig
+from ray.rllib.callbacks.callbacks import RLlibCallback
+from ray.rllib.core.rl_module.rl_module import RLModuleSpec
+from ray.rllib.utils import force_list
+
+from rl_tp.tp.callbacks import TerminalPredictionCallback
+from rl_tp.tp.estimators import ESTIMATORS
+from rl_tp.tp.learner import TPAPPOTorchLearner, TPIMPALATorchLearner, TPPPOTorchLearner, with_tp_loss
+from rl_tp.tp.module import TPAPPOTorchRLModule, TPPPOTorchRLModule, with_tp_head
+from rl_tp.tp.targets import AddTerminalPredictionTargets
+
+DEFAULT_TP_COEFF = 0.5
+CPU_FRIENDLY_SAMPLER_TIMEOUT_S = 0.01
+
+# Config class -> (TP learner class, TP module class). Most specific first: APPOConfig
+# subclasses IMPALAConfig. Other algorithms (the project's A3C) register themselves.
+_TP_ALGORITHMS: List[Tuple[Type[AlgorithmConfig], type, type]] = [
+    (APPOConfig, TPAPPOTorchLearner, TPAPPOTorchRLModule),
+    (IMPALAConfig, TPIMPALATorchLearner, TPPPOTorchRLModule),
+    (PPOConfig, TPPPOTorchLearner, TPPPOTorchRLModule),
+]
+
+
+def register_tp_algorithm(config_class: Type[AlgorithmConfig], learner_class: type, module_class: type) -> None:
+    """Teach `with_terminal_prediction` another algorithm (checked before the built-ins)."""
+    _TP_ALGORITHMS.insert(0, (config_class, learner_class, module_class))
+
+
+def validate_tp_coeff(value: Any) -> Any:
+    """Check `tp_coeff` (a number >= 0, or a Tune grid_search of such numbers)."""
+    if isinstance(value, dict) and "grid_search" in value:
+        if not value["grid_search"]:
+            raise ValueError("tp_coeff grid_search must list at least one value")
+        for item in value["grid_search"]:
+            validate_tp_coeff(item)
+        return value
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not value >= 0:
+        raise ValueError(f"tp_coeff must be a number >= 0 (lambda_TP), got {value!r}")
+    return float(value)
+
+
+def tp_options(
+    tp_coeff: Any = DEFAULT_TP_COEFF,
+    *,
+    clip: bool = True,
+    estimator: str = "mean",
+    window: int = 100,
+    ema_decay: float = 0.99,
+) -> Dict[str, Any]:
+    """Validated TP options as the `learner_config_dict` entries the TP parts read."""
+    if estimator not in ESTIMATORS:
+        raise ValueError(f"tp estimator must be one of {list(ESTIMATORS)}, got {estimator!r}")
+    if isinstance(window, bool) or not isinstance(window, int) or window < 1:
+        raise ValueError(f"tp window must be an integer >= 1, got {window!r}")
+    if not isinstance(ema_decay, (int, float)) or not 0.0 <= ema_decay < 1.0:
+        raise ValueError(f"tp ema_decay must be in [0, 1), got {ema_decay!r}")
+    return {
+        "tp_coeff": validate_tp_coeff(tp_coeff),
+        "tp_clip": bool(clip),
+        "tp_estimator": estimator,
+        "tp_window": window,
+        "tp_ema_decay": float(ema_decay),
+    }
+
+
+def with_terminal_prediction(config: AlgorithmConfig, tp_coeff: Any = DEFAULT_TP_COEFF, **options: Any) -> AlgorithmConfig:
+    """Return a copy of `config` that trains with the Terminal Prediction auxiliary task.
+
+    Args:
+        config: An `IMPALAConfig`, `APPOConfig`, `PPOConfig` or `rl_tp` `A3CConfig`.
+        tp_coeff: lambda_TP (>= 0, default 0.5); 0 trains the base algorithm exactly.
+            May be a `ray.tune.grid_search([...])`.
+        **options: `clip` (default True), `estimator` ("mean" of the last `window`
+            episodes, default, or "ema" with `ema_decay`), `window` (100), `ema_decay` (0.99).
+    """
+    wiring = next(((learner, module) for cls, learner, module in _TP_ALGORITHMS if isinstance(config, cls)), None)
+    if wiring is None:
+        supported = ", ".join(cls.__name__ for cls, _, _ in _TP_ALGORITHMS)
+        raise ValueError(f"with_terminal_prediction supports {supported}; got {type(config).__name__}")
+    tp_learner_class, tp_module_class = wiring
+    settings = tp_options(tp_coeff, **options)
+    config = config.copy(copy_frozen=False)
+
+    if config._model_config.get("vf_share_layers") is False:
+        raise ValueError("Terminal Prediction needs the shared trunk, but model_config sets vf_share_layers=False")
+    config.rl_module(model_config={**config._model_config, "vf_share_layers": True})
+
+    user_spec = config._rl_module_spec
+    if isinstance(user_spec, RLModuleSpec) and user_spec.module_class is not None:
+        user_spec.module_class = with_tp_head(user_spec.module_class)
+    else:
+        config.rl_module(rl_module_spec=RLModuleSpec(module_class=tp_module_class))
+
+    learner_class = with_tp_loss(config._learner_class) if config._learner_class else tp_learner_class
+    config.learners(
+        learner_class=learner_class,
+        learner_connector=TPLearnerConnectorFactory(config._learner_connector),
+        learner_config_dict={**config.learner_config_dict, **settings},
+    )
+
+    existing = [cb for cb in force_list(config.callbacks_class) if cb is not RLlibCallback]
+    if TerminalPredictionCallback not in existing:
+        existing.append(TerminalPredictionCallback)
+    config.callbacks(existing)
+
+    if isinstance(config, IMPALAConfig) and config.timeout_s_sampler_manager == 0.0:
+        # IMPALA's default 0.0 busy-spins the driver and starves small machines.
+        config.training(timeout_s_sampler_manager=CPU_FRIENDLY_SAMPLER_TIMEOUT_S)
+    return config
+
+
+class TPLearnerConnectorFactory:
+    """Learner-connector factory: the user's pieces, then `AddTerminalPredictionTargets`.
+
+    A class rather than a closure so configs stay picklable for Ray and Tune.
+    """
+
+    def __init__(self, user_factory=None) -> None:
+        self.user_factory = user_factory
+
+    def __call__(self, input_observation_space, input_action_space, *args):
+        pieces = []
+        if self.user_factory is not None:
+            pieces = force_list(self.user_factory(input_observation_space, input_action_space, *args))
+            if any(isinstance(p, AddTerminalPredictionTargets) for p in pieces):
+                return pieces
+        return pieces + [AddTerminalPredictionTargets()]

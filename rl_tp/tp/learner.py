@@ -1,0 +1,106 @@
+"""The TP loss on RLlib's Torch learners: `L = L_base + tp_coeff * L_TP`.
+
+`TerminalPredictionLearnerMixin` goes in front of IMPALA's, APPO's or PPO's
+Torch learner. It adds the TP term after the base loss is computed, logs the
+TP diagnostics per module, gives the learner connector's TP piece its source
+of N, and keeps the tracker's window in the Learner's checkpoint state so a
+restored run continues with the same N. With `tp_coeff == 0` it returns the
+base loss object untouched: the baseline, bit for bit.
+"""
+
+from __future__ import annotations
+
+import logging
+from typing import Any, Dict, Optional
+
+import ray
+from ray.rllib.algorithms.appo.torch.appo_torch_learner import APPOTorchLearner
+from ray.rllib.algorithms.impala.torch.impala_torch_learner import IMPALATorchLearner
+from ray.rllib.algorithms.ppo.torch.ppo_torch_learner import PPOTorchLearner
+from ray.rllib.core.columns import Columns
+
+from rl_tp.tp.columns import TP_MASK, TP_PREDICTIONS, TP_TARGETS
+from rl_tp.tp.loss import tp_loss_and_stats
+from rl_tp.tp.targets import AddTerminalPredictionTargets
+from rl_tp.tp.tracker import TrackerClient
+
+logger = logging.getLogger(__name__)
+
+TRACKER_STATE_KEY = "tp_tracker"
+CHECKPOINT_TIMEOUT_S = 60.0
+
+
+class TerminalPredictionLearnerMixin:
+    """Adds `tp_coeff * L_TP` to the base learner's per-module loss."""
+
+    def build(self) -> None:
+        super().build()
+        self._tp_client: Optional[TrackerClient] = None
+        self._tp_pending_state: Optional[Dict[str, Any]] = None
+        for piece in self._tp_connector_pieces():
+            piece.clip = bool(self.config.learner_config_dict.get("tp_clip", True))
+
+    def _tp_connector_pieces(self):
+        pipeline = self._learner_connector
+        return [p for p in (pipeline.connectors if pipeline is not None else []) if isinstance(p, AddTerminalPredictionTargets)]
+
+    def attach_tp_tracker(self, handle) -> None:
+        """Point this Learner (and its TP connector piece) at the run's tracker actor."""
+        self._tp_client = TrackerClient(handle)
+        for piece in self._tp_connector_pieces():
+            piece.mean_length_source = self._tp_client.latest_mean
+        if self._tp_pending_state is not None:
+            self._restore_tracker(self._tp_pending_state)
+            self._tp_pending_state = None
+
+    def compute_loss_for_module(self, *, module_id, config, batch, fwd_out):
+        base_loss = super().compute_loss_for_module(module_id=module_id, config=config, batch=batch, fwd_out=fwd_out)
+        tp_coeff = float(config.learner_config_dict.get("tp_coeff", 0.0))
+        if tp_coeff == 0.0:
+            return base_loss
+        mask = batch[TP_MASK]
+        if Columns.LOSS_MASK in batch:
+            mask = mask * batch[Columns.LOSS_MASK].to(mask.dtype)
+        tp_loss, stats = tp_loss_and_stats(fwd_out[TP_PREDICTIONS], batch[TP_TARGETS], mask)
+        if self._tp_client is not None and self._tp_client.cached_mean is not None:
+            stats["tp_episode_len_mean"] = self._tp_client.cached_mean
+        self.metrics.log_dict(stats, key=module_id, window=1)
+        return base_loss + tp_coeff * tp_loss
+
+    def get_state(self, components=None, *, not_components=None, **kwargs):
+        state = super().get_state(components, not_components=not_components, **kwargs)
+        if self._tp_client is not None:
+            state[TRACKER_STATE_KEY] = ray.get(self._tp_client.handle.get_state.remote(), timeout=CHECKPOINT_TIMEOUT_S)
+        return state
+
+    def set_state(self, state) -> None:
+        super().set_state(state)
+        if TRACKER_STATE_KEY in state:
+            if self._tp_client is None:
+                self._tp_pending_state = state[TRACKER_STATE_KEY]
+            else:
+                self._restore_tracker(state[TRACKER_STATE_KEY])
+
+    def _restore_tracker(self, tracker_state: Dict[str, Any]) -> None:
+        handle = self._tp_client.handle
+        ray.get(handle.set_state.remote(tracker_state), timeout=CHECKPOINT_TIMEOUT_S)
+        self._tp_client.set_latest(ray.get(handle.mean.remote(), timeout=CHECKPOINT_TIMEOUT_S))
+
+
+class TPIMPALATorchLearner(TerminalPredictionLearnerMixin, IMPALATorchLearner):
+    """IMPALA-TP."""
+
+
+class TPAPPOTorchLearner(TerminalPredictionLearnerMixin, APPOTorchLearner):
+    """APPO-TP."""
+
+
+class TPPPOTorchLearner(TerminalPredictionLearnerMixin, PPOTorchLearner):
+    """PPO-TP."""
+
+
+def with_tp_loss(learner_class: type) -> type:
+    """Return `learner_class` extended with the TP loss (itself if it already has it)."""
+    if issubclass(learner_class, TerminalPredictionLearnerMixin):
+        return learner_class
+    return type(f"TP{learner_class.__name__}", (TerminalPredictionLearnerMixin, learner_class), {})
