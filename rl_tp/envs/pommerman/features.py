@@ -1,0 +1,93 @@
+"""The paper's 22 observation planes, channels first, from one agent's point of view.
+
+Planes (all in [0, 1]); the README documents the same table:
+  0 passage, 1 rigid, 2 wood, 3 bomb (every live bomb, including one under an agent),
+  4 flames, 5 ExtraBomb, 6 IncrRange, 7 Kick (power-ups on the board),
+  8 own position, 9 enemy position (while alive),
+  10 bomb blast strength / 10, 11 bomb life / 9, 12 bomb moving direction / 4 (action code),
+  13 flame remaining life (life + 1) / 3 (newest flame wins, as the reference's flame_life),
+  14-16 own ammo / 10, own blast strength / 10, own kick (constant planes),
+  17-19 the same for the enemy,
+  20 bombs laid by the agent itself, 21 bombs laid by the enemy.
+The step counter is deliberately absent: it would give the terminal-prediction head its target.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .constants import (
+    A_ALIVE, A_AMMO, A_BLAST, A_COL, A_KICK, A_ROW, AMMO_CAP, B_BLAST, B_COL, B_DIR, B_LIFE,
+    B_OWNER, B_ROW, BLAST_CAP, C_NBOMBS, C_NFLAMES, EXTRA_BOMB, F_COL, F_LIFE, F_ROW, FLAMES,
+    INCR_RANGE, KICK, NEW_BOMB_LIFE, NEW_FLAME_LIFE, PASSAGE, RIGID, WOOD,
+)
+from .core import step_inplace
+from .state import PommermanState
+
+NUM_PLANES = 22
+PLANE_NAMES = (
+    "passage", "rigid", "wood", "bomb", "flames", "extra_bomb", "incr_range", "kick",
+    "own_position", "enemy_position", "bomb_blast_strength", "bomb_life",
+    "bomb_moving_direction", "flame_life", "own_ammo", "own_blast_strength", "own_can_kick",
+    "enemy_ammo", "enemy_blast_strength", "enemy_can_kick", "own_bombs", "enemy_bombs",
+)
+_MAX_VISIBLE_BOMB_LIFE = NEW_BOMB_LIFE - 1
+_FLAME_STATES = NEW_FLAME_LIFE + 1
+
+
+@njit(cache=True)
+def write_planes(board, agents, bombs, flames, counts, me, out):
+    """Fill ``out`` (22, n, n) float32 with agent ``me``'s planes."""
+    n = board.shape[0]
+    out[:] = 0.0
+    for r in range(n):
+        for c in range(n):
+            code = board[r, c]
+            if code == PASSAGE:
+                out[0, r, c] = 1.0
+            elif code == RIGID:
+                out[1, r, c] = 1.0
+            elif code == WOOD:
+                out[2, r, c] = 1.0
+            elif code == FLAMES:
+                out[4, r, c] = 1.0
+            elif code == EXTRA_BOMB:
+                out[5, r, c] = 1.0
+            elif code == INCR_RANGE:
+                out[6, r, c] = 1.0
+            elif code == KICK:
+                out[7, r, c] = 1.0
+    for b in range(counts[C_NBOMBS]):
+        r = bombs[b, B_ROW]
+        c = bombs[b, B_COL]
+        out[3, r, c] = 1.0
+        out[10, r, c] = bombs[b, B_BLAST] / BLAST_CAP
+        out[11, r, c] = bombs[b, B_LIFE] / _MAX_VISIBLE_BOMB_LIFE
+        out[12, r, c] = bombs[b, B_DIR] / 4.0
+        out[20 if bombs[b, B_OWNER] == me else 21, r, c] = 1.0
+    for i in range(counts[C_NFLAMES]):
+        out[13, flames[i, F_ROW], flames[i, F_COL]] = (flames[i, F_LIFE] + 1) / _FLAME_STATES
+    for k in range(2):
+        a = me if k == 0 else 1 - me
+        if agents[a, A_ALIVE]:
+            out[8 + k, agents[a, A_ROW], agents[a, A_COL]] = 1.0
+        out[14 + 3 * k] = agents[a, A_AMMO] / AMMO_CAP
+        out[15 + 3 * k] = agents[a, A_BLAST] / BLAST_CAP
+        out[16 + 3 * k] = 1.0 if agents[a, A_KICK] else 0.0
+
+
+@njit(cache=True)
+def step_and_observe(board, items, agents, bombs, flames, counts, actions, me, out):
+    """One in-place step followed by agent ``me``'s planes: the env's single hot call."""
+    result = step_inplace(board, items, agents, bombs, flames, counts, actions)
+    write_planes(board, agents, bombs, flames, counts, me, out)
+    return result
+
+
+def observe(state: PommermanState, agent_id: int) -> np.ndarray:
+    """Agent ``agent_id``'s (22, n, n) float32 planes of ``state``."""
+    n = state.board_size
+    out = np.empty((NUM_PLANES, n, n), np.float32)
+    write_planes(state.board, state.agents, state.bombs, state.flames, state.counts, agent_id, out)
+    return out

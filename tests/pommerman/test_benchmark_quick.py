@@ -1,0 +1,21 @@
+"""The speed benchmark's --quick mode prints well-formed JSON (no timing thresholds)."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "pommerman_speed.py"
+
+
+def test_quick_benchmark_prints_complete_json_lines():
+    out = subprocess.run([sys.executable, str(SCRIPT), "--quick"], capture_output=True, text=True, timeout=120, check=True).stdout
+    records = [json.loads(line) for line in out.splitlines() if line.startswith("{")]
+    assert {(r["benchmark"], r["config"].get("opponent")) for r in records} == {
+        ("env_step", "static"), ("env_step", "random"), ("env_step", "rule_based"), ("env_reset", None)}
+    for r in records:
+        assert set(r) == {"benchmark", "config", "figures", "machine", "versions"}
+        assert r["figures"] and all(v > 0 for v in r["figures"].values())
+        assert r["machine"]["cpu"] and r["machine"]["cores"] > 0
+        assert set(r["versions"]) == {"python", "numpy", "numba"}
+    assert "steps_per_s" in out and "reset_ms" in out  # the human table follows
