@@ -53,7 +53,7 @@ class TerminalPredictionCallback(RLlibCallback):
         )
         learner_group = getattr(algorithm, "learner_group", None)
         if learner_group is not None:
-            learner_group.foreach_learner(lambda learner: learner.attach_tp_tracker(handle))
+            learner_group.foreach_learner(lambda learner: learner.attach_tp_tracker(handle, owns_tracker=True))
 
     def on_env_runners_recreated(self, *, algorithm, env_runner_group, env_runner_indices, is_evaluation, **kwargs) -> None:
         if is_evaluation:

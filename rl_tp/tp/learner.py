@@ -36,6 +36,7 @@ class TerminalPredictionLearnerMixin:
     def build(self) -> None:
         super().build()
         self._tp_client: Optional[TrackerClient] = None
+        self._tp_owns_tracker = False
         self._tp_pending_state: Optional[Dict[str, Any]] = None
         for piece in self._tp_connector_pieces():
             piece.clip = bool(self.config.learner_config_dict.get("tp_clip", True))
@@ -44,14 +45,25 @@ class TerminalPredictionLearnerMixin:
         pipeline = self._learner_connector
         return [p for p in (pipeline.connectors if pipeline is not None else []) if isinstance(p, AddTerminalPredictionTargets)]
 
-    def attach_tp_tracker(self, handle) -> None:
-        """Point this Learner (and its TP connector piece) at the run's tracker actor."""
+    def attach_tp_tracker(self, handle, owns_tracker: bool = False) -> None:
+        """Point this Learner (and its TP connector piece) at the run's tracker actor.
+
+        A Learner that `owns_tracker` (those of the algorithm's LearnerGroup) ends
+        the tracker in `shutdown()`, so a stopped algorithm leaves no actor behind.
+        """
         self._tp_client = TrackerClient(handle)
+        self._tp_owns_tracker = owns_tracker
         for piece in self._tp_connector_pieces():
             piece.mean_length_source = self._tp_client.latest_mean
         if self._tp_pending_state is not None:
             self._restore_tracker(self._tp_pending_state)
             self._tp_pending_state = None
+
+    def shutdown(self) -> None:
+        if self._tp_owns_tracker and self._tp_client is not None:
+            ray.kill(self._tp_client.handle, no_restart=True)
+            self._tp_client = None
+        super().shutdown()
 
     def compute_loss_for_module(self, *, module_id, config, batch, fwd_out):
         base_loss = super().compute_loss_for_module(module_id=module_id, config=config, batch=batch, fwd_out=fwd_out)

@@ -1,0 +1,124 @@
+"""The TP loss: `tp_coeff = 0` is the base loss bit for bit; TP's gradient reaches the trunk only."""
+
+import copy
+
+import numpy as np
+import pytest
+import torch
+from ray.rllib.algorithms.appo import APPOConfig
+from ray.rllib.algorithms.impala import IMPALAConfig
+from ray.rllib.algorithms.ppo import PPOConfig
+from ray.rllib.core.columns import Columns
+from ray.rllib.env.single_agent_env_runner import SingleAgentEnvRunner
+
+from rl_tp import with_terminal_prediction
+from rl_tp.tp.columns import TP_MASK, TP_PREDICTIONS, TP_TARGETS
+from rl_tp.tp.loss import tp_loss_and_stats
+from tests.tp.helpers import StepCounterEnv
+
+MODULE_ID = "default_policy"
+ENV_CONFIG = {"length": 9}
+
+
+def _base_config(config_class):
+    return (
+        config_class()
+        .environment(StepCounterEnv, env_config=ENV_CONFIG)
+        .env_runners(num_env_runners=0, rollout_fragment_length=8)
+        .training(train_batch_size=32)
+        .rl_module(model_config={"vf_share_layers": True, "fcnet_hiddens": [16, 16]})
+        .debugging(seed=7)
+    )
+
+
+def _episodes(config):
+    env_runner = SingleAgentEnvRunner(config=config)
+    episodes = []
+    for _ in range(4):
+        episodes.extend(env_runner.sample(num_timesteps=8))
+    env_runner.stop()
+    return episodes
+
+
+def _batch_and_loss(learner, episodes, mean_length=9.0):
+    for piece in getattr(learner, "_tp_connector_pieces", lambda: [])():
+        piece.mean_length_source = lambda: mean_length
+    batch = learner._learner_connector(
+        rl_module=learner.module, batch={}, episodes=copy.deepcopy(episodes), shared_data={}, metrics=learner.metrics
+    )[MODULE_ID]
+    module = learner.module[MODULE_ID]
+    fwd_out = module.forward_train(batch)
+    config = learner.config.get_config_for_module(MODULE_ID)
+    loss = learner.compute_loss_for_module(module_id=MODULE_ID, config=config, batch=batch, fwd_out=fwd_out)
+    return batch, fwd_out, loss
+
+
+def _learner(config):
+    torch.manual_seed(7)
+    return config.build_learner(env=StepCounterEnv(ENV_CONFIG))
+
+
+@pytest.mark.parametrize("config_class", [PPOConfig, IMPALAConfig, APPOConfig], ids=["ppo", "impala", "appo"])
+def test_zero_coeff_is_the_base_loss_bit_for_bit(config_class):
+    base_config = _base_config(config_class)
+    episodes = _episodes(base_config)
+    base_learner = _learner(base_config)
+    tp_learner = _learner(with_terminal_prediction(base_config, tp_coeff=0.0))
+
+    # The TP head is drawn from a forked RNG: every base parameter is identical.
+    tp_state = tp_learner.module[MODULE_ID].state_dict()
+    for name, value in base_learner.module[MODULE_ID].state_dict().items():
+        assert torch.equal(value, tp_state[name]), name
+    assert any(name.startswith("tp_head") for name in tp_state)
+
+    _, _, base_loss = _batch_and_loss(base_learner, episodes)
+    _, _, tp_loss = _batch_and_loss(tp_learner, episodes)
+    assert torch.equal(base_loss, tp_loss)
+    assert base_loss.item() != 0.0
+
+
+def test_positive_coeff_adds_coeff_times_tp_loss():
+    base_config = _base_config(PPOConfig)
+    episodes = _episodes(base_config)
+    zero_learner = _learner(with_terminal_prediction(base_config, tp_coeff=0.0))
+    tp_learner = _learner(with_terminal_prediction(base_config, tp_coeff=0.75))
+    _, _, zero_loss = _batch_and_loss(zero_learner, episodes)
+    batch, fwd_out, total = _batch_and_loss(tp_learner, episodes)
+    mask = batch[TP_MASK] * batch[Columns.LOSS_MASK].float()
+    tp_loss, stats = tp_loss_and_stats(fwd_out[TP_PREDICTIONS], batch[TP_TARGETS], mask)
+    assert tp_loss.item() > 0
+    torch.testing.assert_close(total, zero_loss + 0.75 * tp_loss)
+    assert 0.0 <= stats["tp_prediction_mean"].item() <= 1.0
+
+
+def test_tp_gradient_reaches_trunk_and_not_policy_or_value_heads():
+    config = with_terminal_prediction(_base_config(PPOConfig), tp_coeff=0.5)
+    learner = _learner(config)
+    batch, fwd_out, _ = _batch_and_loss(learner, _episodes(config))
+    module = learner.module[MODULE_ID]
+    module.zero_grad(set_to_none=True)
+    mask = batch[TP_MASK] * batch[Columns.LOSS_MASK].float()
+    tp_loss, _ = tp_loss_and_stats(fwd_out[TP_PREDICTIONS], batch[TP_TARGETS], mask)
+    tp_loss.backward()
+
+    def grad_norm(prefix):
+        grads = [p.grad for name, p in module.named_parameters() if name.startswith(prefix)]
+        assert grads, prefix
+        return sum(0.0 if g is None else g.abs().sum().item() for g in grads)
+
+    assert grad_norm("encoder") > 0
+    assert grad_norm("tp_head") > 0
+    assert grad_norm("pi") == 0
+    assert grad_norm("vf") == 0
+
+
+def test_tp_loss_is_masked_mean_squared_error():
+    predictions = torch.tensor([0.5, 0.2, 0.9, 0.1])
+    targets = torch.tensor([0.0, 0.2, 0.4, 1.0])
+    mask = torch.tensor([1.0, 1.0, 1.0, 0.0])
+    loss, stats = tp_loss_and_stats(predictions, targets, mask)
+    assert loss.item() == pytest.approx((0.25 + 0.0 + 0.25) / 3)
+    assert stats["tp_valid_fraction"].item() == pytest.approx(0.75)
+    assert stats["tp_prediction_target_corr"].item() == pytest.approx(np.corrcoef([0.5, 0.2, 0.9], [0.0, 0.2, 0.4])[0, 1], abs=1e-5)
+    empty, empty_stats = tp_loss_and_stats(predictions, targets, torch.zeros(4))
+    assert empty.item() == 0.0 and "tp_prediction_target_corr" not in empty_stats
