@@ -9,6 +9,7 @@ learner classes). All TP options travel in `learner_config_dict` under
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any, Dict, List, Tuple, Type
 
 from ray.rllib.algorithms.algorithm_config import AlgorithmConfig
@@ -97,13 +98,15 @@ def with_terminal_prediction(config: AlgorithmConfig, tp_coeff: Any = DEFAULT_TP
     settings = tp_options(tp_coeff, **options)
     config = config.copy(copy_frozen=False)
 
-    if config._model_config.get("vf_share_layers") is False:
+    model_config = config._model_config
+    model_config = dataclasses.asdict(model_config) if dataclasses.is_dataclass(model_config) else dict(model_config)
+    if model_config.get("vf_share_layers") is False:
         raise ValueError("Terminal Prediction needs the shared trunk, but model_config sets vf_share_layers=False")
-    config.rl_module(model_config={**config._model_config, "vf_share_layers": True})
+    config.rl_module(model_config={**model_config, "vf_share_layers": True})
 
-    user_spec = config._rl_module_spec
-    if isinstance(user_spec, RLModuleSpec) and user_spec.module_class is not None:
-        user_spec.module_class = with_tp_head(user_spec.module_class)
+    spec = config._rl_module_spec
+    if isinstance(spec, RLModuleSpec):  # Keep the user's spec (catalog, model config) and extend its module.
+        spec.module_class = with_tp_head(spec.module_class) if spec.module_class else tp_module_class
     else:
         config.rl_module(rl_module_spec=RLModuleSpec(module_class=tp_module_class))
 

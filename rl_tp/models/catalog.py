@@ -1,0 +1,136 @@
+"""Building blocks shared by the paper's network presets.
+
+Every preset is a `PPOCatalog` subclass, so RLlib's default actor-critic
+modules (PPO, IMPALA, APPO and the project's A3C) build the paper's trunk as
+their shared encoder and put their usual pi and value heads -- and the TP
+head -- on its output. Recurrent presets wrap the conv trunk as the
+*tokenizer* of RLlib's own `RecurrentEncoderConfig`, so the LSTM is RLlib's
+`TorchLSTMEncoder` and the stateful conventions (`get_initial_state`,
+`STATE_IN`/`STATE_OUT`, `[B, T, ...]` inputs) that the default connectors and
+`max_seq_len` rely on hold unchanged.
+"""
+
+from __future__ import annotations
+
+import abc
+import math
+from dataclasses import dataclass
+from typing import Optional, Tuple
+
+import gymnasium as gym
+import torch
+from ray.rllib.algorithms.ppo.ppo_catalog import PPOCatalog
+from ray.rllib.core.columns import Columns
+from ray.rllib.core.models.base import ENCODER_OUT, Encoder
+from ray.rllib.core.models.configs import ModelConfig, RecurrentEncoderConfig
+from ray.rllib.core.models.torch.base import TorchModel
+
+PAPER_LSTM_CELL_SIZE = 128
+
+
+@dataclass
+class ConvTrunkConfig(ModelConfig):
+    """Conv layers (stride 1, "same" padding, ReLU), optional max pooling after each, flatten, optional FC.
+
+    `input_dims` is channels-first `(C, H, W)` for 2-D convolutions, or `(L,)`
+    for a feature vector that 1-D convolutions read as a length-`L` sequence
+    with one channel.
+    """
+
+    conv_channels: Tuple[int, ...] = ()
+    kernel_sizes: Tuple[int, ...] = ()
+    pool_size: Optional[int] = None
+    dense_dim: Optional[int] = None
+
+    def __post_init__(self) -> None:
+        if not self.conv_channels or len(self.conv_channels) != len(self.kernel_sizes):
+            raise ValueError(
+                f"conv_channels {self.conv_channels} and kernel_sizes {self.kernel_sizes} must be non-empty "
+                "and of the same length"
+            )
+        if self.input_dims is None or len(self.input_dims) not in (1, 3):
+            raise ValueError(f"ConvTrunkConfig takes (C, H, W) or (L,) inputs, got input_dims={self.input_dims}")
+
+    @property
+    def conv_input_shape(self) -> Tuple[int, ...]:
+        """Shape the first conv layer sees: a 1-D input gains a single channel."""
+        return (1, *self.input_dims) if len(self.input_dims) == 1 else tuple(self.input_dims)
+
+    @property
+    def flat_dim(self) -> int:
+        """Size of the flattened conv output ("same" padding keeps sizes; each pool divides them, rounding down)."""
+        shrink = (self.pool_size or 1) ** len(self.conv_channels)
+        return self.conv_channels[-1] * math.prod(size // shrink for size in self.conv_input_shape[1:])
+
+    @property
+    def output_dims(self) -> Tuple[int]:
+        return (self.dense_dim or self.flat_dim,)
+
+    def build(self, framework: str = "torch") -> "TorchConvTrunk":
+        if framework != "torch":
+            raise ValueError(f"ConvTrunkConfig builds torch models only, got framework={framework!r}")
+        return TorchConvTrunk(self)
+
+
+class TorchConvTrunk(TorchModel, Encoder):
+    """The conv stack described by a `ConvTrunkConfig`, as an RLlib encoder (`OBS` -> `ENCODER_OUT`)."""
+
+    def __init__(self, config: ConvTrunkConfig) -> None:
+        TorchModel.__init__(self, config)
+        Encoder.__init__(self, config)
+        one_dimensional = len(config.input_dims) == 1
+        conv_class = torch.nn.Conv1d if one_dimensional else torch.nn.Conv2d
+        pool_class = torch.nn.MaxPool1d if one_dimensional else torch.nn.MaxPool2d
+        layers = []
+        in_channels = config.conv_input_shape[0]
+        for out_channels, kernel_size in zip(config.conv_channels, config.kernel_sizes):
+            layers += [conv_class(in_channels, out_channels, kernel_size, stride=1, padding="same"), torch.nn.ReLU()]
+            if config.pool_size:
+                layers.append(pool_class(config.pool_size))
+            in_channels = out_channels
+        layers.append(torch.nn.Flatten())
+        if config.dense_dim:
+            layers += [torch.nn.Linear(config.flat_dim, config.dense_dim), torch.nn.ReLU()]
+        self.net = torch.nn.Sequential(*layers)
+        self._conv_input_shape = config.conv_input_shape
+
+    def _forward(self, inputs: dict, **kwargs) -> dict:
+        obs = inputs[Columns.OBS].float()
+        obs = obs.reshape(obs.shape[0], *self._conv_input_shape)
+        return {ENCODER_OUT: self.net(obs)}
+
+
+def paper_lstm_config(observation_space: gym.Space, tokenizer: ModelConfig) -> RecurrentEncoderConfig:
+    """RLlib's LSTM(128) encoder reading the outputs of `tokenizer` (one step of history per frame)."""
+    return RecurrentEncoderConfig(
+        input_dims=observation_space.shape,
+        recurrent_layer_type="lstm",
+        hidden_dim=PAPER_LSTM_CELL_SIZE,
+        num_layers=1,
+        batch_major=True,
+        tokenizer_config=tokenizer,
+    )
+
+
+class PaperNetworkCatalog(PPOCatalog, abc.ABC):
+    """A `PPOCatalog` whose shared encoder is one of the paper's networks.
+
+    Subclasses say which network via `paper_encoder_config`; RLlib's heads
+    (categorical or diagonal-Gaussian pi, linear value) are built on its output.
+    """
+
+    @classmethod
+    @abc.abstractmethod
+    def paper_encoder_config(cls, observation_space: gym.Space) -> ModelConfig:
+        """The paper's encoder for observations from `observation_space`."""
+
+    @classmethod
+    def _get_encoder_config(
+        cls,
+        observation_space: gym.Space,
+        model_config_dict: dict,
+        action_space: gym.Space = None,
+    ) -> ModelConfig:
+        if not isinstance(observation_space, gym.spaces.Box):
+            raise ValueError(f"{cls.__name__} needs a Box observation space, got {observation_space}")
+        return cls.paper_encoder_config(observation_space)
