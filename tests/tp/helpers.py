@@ -4,7 +4,7 @@
 test can check every TP target against the true step index. Its episode length
 can depend on the EnvRunner, to test pooling over workers. The module is
 registered for pickling by value so Ray workers can build it without the tests
-being an installed package.
+being an installed package: pass the class itself to `config.environment(...)`.
 """
 
 from __future__ import annotations
@@ -14,9 +14,6 @@ import sys
 import gymnasium as gym
 import numpy as np
 import ray.cloudpickle
-from ray.tune.registry import register_env
-
-STEP_COUNTER_ENV = "tp_test_step_counter"
 
 
 class StepCounterEnv(gym.Env):
@@ -51,4 +48,3 @@ class StepCounterEnv(gym.Env):
 
 
 ray.cloudpickle.register_pickle_by_value(sys.modules[__name__])
-register_env(STEP_COUNTER_ENV, lambda env_config: StepCounterEnv(env_config))

@@ -9,7 +9,7 @@ from ray.rllib.algorithms.ppo import PPOConfig
 
 from rl_tp import with_terminal_prediction
 from rl_tp.tp.tracker import EpisodeLengthTracker, TrackerClient
-from tests.tp.helpers import STEP_COUNTER_ENV
+from tests.tp.helpers import StepCounterEnv
 
 pytestmark = pytest.mark.usefixtures("ray_session")
 
@@ -27,7 +27,7 @@ def _eventually(predicate, timeout_s=20.0):
 def _ppo(env_config, num_env_runners=0):
     config = (
         PPOConfig()
-        .environment(STEP_COUNTER_ENV, env_config=env_config)
+        .environment(StepCounterEnv, env_config=env_config)
         .env_runners(num_env_runners=num_env_runners, rollout_fragment_length=25)
         .training(train_batch_size=50 * max(1, num_env_runners), minibatch_size=25, num_epochs=1)
     )
