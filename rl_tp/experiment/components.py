@@ -1,0 +1,54 @@
+"""Lazy lookups of the project's pluggable parts: algorithms, envs, network presets.
+
+The A3C algorithm and the network presets live in packages that may be
+absent (or still being written); importing them only when a study names them
+keeps `network: default` and the RLlib algorithms usable without them.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Callable, Dict, Tuple
+
+import gymnasium as gym
+
+ALGORITHMS: Dict[str, Tuple[str, str]] = {
+    "A3C": ("rl_tp.algorithms", "A3CConfig"),
+    "IMPALA": ("ray.rllib.algorithms.impala", "IMPALAConfig"),
+    "APPO": ("ray.rllib.algorithms.appo", "APPOConfig"),
+    "PPO": ("ray.rllib.algorithms.ppo", "PPOConfig"),
+}
+
+DEFAULT_NETWORK = "default"
+"""RLlib's default model for the algorithm: no preset is applied."""
+
+
+def algorithm_config_class(name: str) -> type:
+    """The `AlgorithmConfig` subclass for `name`; raises ImportError if it cannot load."""
+    module_name, class_name = ALGORITHMS[name]
+    return getattr(importlib.import_module(module_name), class_name)
+
+
+def network_presets() -> Tuple[str, ...]:
+    """All valid `network` names: `default` plus `rl_tp.models.NETWORK_PRESETS` if present."""
+    try:
+        models = importlib.import_module("rl_tp.models")
+    except ImportError:
+        return (DEFAULT_NETWORK,)
+    return (DEFAULT_NETWORK,) + tuple(name for name in models.NETWORK_PRESETS if name != DEFAULT_NETWORK)
+
+
+def network_preset_function() -> Callable:
+    """`rl_tp.models.apply_network_preset` (only needed for non-default presets)."""
+    return importlib.import_module("rl_tp.models").apply_network_preset
+
+
+def register_project_envs() -> None:
+    """Make the project's environments known to gymnasium (importing `rl_tp` registers them)."""
+    importlib.import_module("rl_tp")
+
+
+def env_exists(env_id: str) -> bool:
+    """Whether gymnasium knows `env_id` (after registering the project's envs)."""
+    register_project_envs()
+    return env_id in gym.registry

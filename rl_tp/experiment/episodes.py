@@ -1,0 +1,150 @@
+"""Episode records: every completed training episode of every trial, in `episodes.csv`.
+
+The paper's figures are built from individual episodes, not from the
+iteration means Tune logs. `EpisodeRecorder` (an RLlib callback) buffers each
+completed episode's return and length on its EnvRunner and, once per training
+iteration on the algorithm's side, drains every EnvRunner into the result
+under `EPISODES_KEY`. `EpisodesCsvCallback` (a Tune callback, on the driver)
+removes that key from the result before Tune's loggers see it and appends the
+rows to `<trial dir>/episodes.csv`, which Tune syncs to the storage path with
+the trial's other files (and which a resumed trial fetches back first).
+
+No episode is written twice: rows carry the training iteration they arrived
+in, and when a restored trial reports an iteration again (it resumed from an
+earlier checkpoint) the rows of the replayed iterations are dropped first.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+import time
+from pathlib import Path
+from typing import Any, Dict, List, Optional, Tuple
+
+import pyarrow.fs
+import ray
+from ray.rllib.callbacks.callbacks import RLlibCallback
+from ray.tune import Callback
+
+EPISODES_KEY = "rl_tp_episodes"
+THROUGHPUT_KEY = "env_steps_per_s"
+NODE_KEY = "ray_node_id"
+EPISODES_FILE = "episodes.csv"
+COLUMNS = ("trial", "training_iteration", "env_steps", "wall_time_s", "episode_return", "episode_length")
+BUFFER_ATTR = "_rl_tp_episode_buffer"
+MAX_BUFFERED = 100_000
+DRAIN_TIMEOUT_S = 60.0
+
+
+def _drain(env_runner) -> List[Tuple[float, int]]:
+    episodes = getattr(env_runner, BUFFER_ATTR, [])
+    setattr(env_runner, BUFFER_ATTR, [])
+    return episodes
+
+
+class EpisodeRecorder(RLlibCallback):
+    """Collects (return, length) of completed training episodes and reports them per iteration.
+
+    Each result also gets the iteration's env steps/s (`THROUGHPUT_KEY`, for the
+    progress table) and the Ray node that ran the trial (`NODE_KEY`).
+    """
+
+    def on_episode_end(self, *, episode, prev_episode_chunks=None, env_runner=None, **kwargs) -> None:
+        if env_runner is None or env_runner.config.in_evaluation:
+            return
+        chunks = list(prev_episode_chunks or []) + [episode]
+        episode_return = float(sum(chunk.get_return() for chunk in chunks))
+        length = int(getattr(episode, "env_t", None) or episode.t)
+        buffer = getattr(env_runner, BUFFER_ATTR, None)
+        if buffer is None:
+            buffer = []
+            setattr(env_runner, BUFFER_ATTR, buffer)
+        buffer.append((episode_return, length))
+        if len(buffer) > MAX_BUFFERED:  # Bounded if the driver stops draining (e.g. it is gone).
+            del buffer[:-MAX_BUFFERED]
+
+    def on_train_result(self, *, algorithm, result: dict, **kwargs) -> None:
+        group = algorithm.env_runner_group
+        drained = group.foreach_env_runner(_drain, local_env_runner=True, timeout_seconds=DRAIN_TIMEOUT_S)
+        result[EPISODES_KEY] = [episode for batch in drained for episode in batch]
+        result[NODE_KEY] = ray.get_runtime_context().get_node_id()  # Which cluster node ran the trial.
+        steps = result.get("env_runners", {}).get("num_env_steps_sampled_lifetime")
+        now = time.time()
+        previous = getattr(algorithm, "_rl_tp_throughput_mark", None)
+        # NaN on the first iteration after a (re)start: the key must exist from the first
+        # result on, because Tune's progress.csv takes its columns from the first row.
+        result[THROUGHPUT_KEY] = float("nan")
+        if steps is not None and previous is not None and now > previous[0]:
+            result[THROUGHPUT_KEY] = (steps - previous[1]) / (now - previous[0])
+        if steps is not None:
+            algorithm._rl_tp_throughput_mark = (now, steps)
+
+
+def read_episodes(path: Path) -> List[Dict[str, str]]:
+    if not path.exists():
+        return []
+    with path.open(newline="") as handle:
+        return list(csv.DictReader(handle))
+
+
+class EpisodesCsvCallback(Callback):
+    """Writes the episodes each result carries to the trial's `episodes.csv`."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self._last_iteration: Dict[str, int] = {}
+
+    def on_trial_result(self, iteration: int, trials: list, trial, result: Dict[str, Any], **info) -> None:
+        episodes = result.pop(EPISODES_KEY, None)
+        if episodes is None:
+            return
+        path = Path(trial.local_path) / EPISODES_FILE
+        current = int(result.get("training_iteration", 0))
+        last = self._last_iteration.get(trial.trial_id)
+        if last is None:  # First result of this trial in this driver session.
+            self._restore_from_storage(trial, path)
+            last = max((int(r["training_iteration"]) for r in read_episodes(path)), default=0)
+        if current <= last:
+            self._drop_from(path, current)
+        self._last_iteration[trial.trial_id] = current
+        self._append(path, trial, current, result, episodes)
+
+    @staticmethod
+    def _restore_from_storage(trial, path: Path) -> None:
+        """A resumed trial writes into a fresh driver staging folder: fetch its earlier rows first.
+
+        Tune's own loggers do the same for `progress.csv` (`Logger._restore_from_remote`).
+        """
+        if not trial.checkpoint or path.exists():
+            return
+        remote = Path(trial.storage.trial_fs_path, EPISODES_FILE).as_posix()
+        path.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            pyarrow.fs.copy_files(remote, path.as_posix(), source_filesystem=trial.storage.storage_filesystem)
+        except FileNotFoundError:
+            pass  # The trial reported no episode before its checkpoint.
+
+    @staticmethod
+    def _drop_from(path: Path, iteration: int) -> None:
+        """Rewrite the file without rows of `iteration` or later (they are being replayed)."""
+        kept = [r for r in read_episodes(path) if int(r["training_iteration"]) < iteration]
+        temporary = path.with_suffix(".csv.tmp")
+        with temporary.open("w", newline="") as handle:
+            writer = csv.DictWriter(handle, fieldnames=COLUMNS)
+            writer.writeheader()
+            writer.writerows(kept)
+        os.replace(temporary, path)
+
+    @staticmethod
+    def _append(path: Path, trial, iteration: int, result: Dict[str, Any], episodes: List) -> None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        new_file = not path.exists()
+        steps: Optional[float] = result.get("env_runners", {}).get("num_env_steps_sampled_lifetime")
+        wall = result.get("time_total_s")
+        with path.open("a", newline="") as handle:
+            writer = csv.writer(handle)
+            if new_file:
+                writer.writerow(COLUMNS)
+            for episode_return, length in episodes:
+                writer.writerow((str(trial), iteration, steps, wall, episode_return, length))

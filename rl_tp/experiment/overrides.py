@@ -1,0 +1,58 @@
+"""`--set KEY=VALUE`: change one study key from the command line.
+
+Values are read as YAML (`--set seeds=[0]`, `--set 'tp.coeff={grid_search: [0, 1]}'`,
+`--set stop.env_steps=1e6`), so a value means the same on the command line as
+in the file. Keys are checked against the schema before anything is applied,
+so a typo is refused rather than silently ignored.
+"""
+
+from __future__ import annotations
+
+import copy
+import difflib
+from typing import Any, Dict, Iterable, List, Tuple
+
+from rl_tp.experiment.errors import StudyError
+from rl_tp.experiment.schema import FREE_FORM_SECTIONS, SECTIONS
+from rl_tp.experiment.source import parse_scalar
+
+
+def _check_key(file: str, key: str) -> None:
+    parts = key.split(".")
+    if any(not part for part in parts):
+        raise StudyError(file, f"--set {key}", "empty key segment", "dotted keys such as tp.coeff, stop.env_steps")
+    if any(key.startswith(free + ".") for free in FREE_FORM_SECTIONS):
+        return
+    valid = set(SECTIONS) | {f"{top}.{sub}" for top, subs in SECTIONS.items() for sub in subs}
+    if key in valid:
+        return
+    top = parts[0]
+    if top in SECTIONS:
+        choices = [f"{top}.{sub}" for sub in SECTIONS[top]] or [top]
+        choices += [f"{free}.<key>" for free in FREE_FORM_SECTIONS if free.split(".")[0] == top]
+    else:
+        choices = list(SECTIONS)
+    close = difflib.get_close_matches(key, sorted(valid), n=1)
+    hint = f" (did you mean '{close[0]}'?)" if close else ""
+    raise StudyError(file, f"--set {key}", f"unknown key{hint}", ", ".join(choices))
+
+
+def apply_overrides(data: Dict[str, Any], assignments: Iterable[str], file: str) -> Tuple[Dict[str, Any], List[str]]:
+    """Return a copy of `data` with every `KEY=VALUE` applied, and the keys set."""
+    data = copy.deepcopy(data)
+    keys: List[str] = []
+    for assignment in assignments:
+        key, sep, text = assignment.partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise StudyError(file, f"--set {assignment}", "expected KEY=VALUE", "e.g. --set tp.coeff=0.75")
+        _check_key(file, key)
+        parts = key.split(".")
+        node = data
+        for part in parts[:-1]:
+            if not isinstance(node.get(part), dict):
+                node[part] = {}
+            node = node[part]
+        node[parts[-1]] = parse_scalar(text)
+        keys.append(key)
+    return data, keys

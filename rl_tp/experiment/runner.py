@@ -1,0 +1,234 @@
+"""Run (or dry-run, or resume) a study with Ray Tune.
+
+Everything that can be checked without Ray is checked first, so bad input
+costs seconds and never leaves a half-started cluster behind. Study folders
+are never reused: a new run refuses an existing folder and points at
+`--resume` or `--name`.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import os
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Dict, List, Optional, Tuple
+
+from rl_tp.experiment.errors import StudyError
+from rl_tp.experiment.overrides import apply_overrides
+from rl_tp.experiment.schema import Study, check_fits_cluster, parse_study, swept_keys
+from rl_tp.experiment.source import load_study_file
+
+DEFAULT_STORAGE = "results"
+
+
+@dataclass
+class RunOptions:
+    """The command line, minus the study file."""
+
+    overrides: List[str] = field(default_factory=list)
+    dry_run: bool = False
+    resume: bool = False
+    address: Optional[str] = None
+    storage_path: Optional[str] = None
+    name: Optional[str] = None
+    dashboard_host: str = "127.0.0.1"
+
+
+def load_study(path: str, overrides: List[str], name: Optional[str] = None) -> Study:
+    """Read, override and validate a study file (raises StudyError)."""
+    data, lines = load_study_file(Path(path))
+    data, overridden = apply_overrides(data, overrides, path)
+    if name is not None:
+        data["name"] = name
+        overridden.append("name")
+    return parse_study(data, lines, path, overridden)
+
+
+RLLIB_VALIDATION_TAIL = " To suppress all validation errors"
+
+
+@contextlib.contextmanager
+def _quiet_rllib():
+    """RLlib logs warnings while configs are built; a one-line error must stay one line."""
+    rllib_logger = logging.getLogger("ray.rllib")
+    level = rllib_logger.level
+    rllib_logger.setLevel(logging.ERROR)
+    try:
+        yield
+    finally:
+        rllib_logger.setLevel(level)
+
+
+def check_trials(study: Study) -> Tuple[List[Tuple[Dict, Dict]], float]:
+    """Expand the study and let RLlib validate every trial's config, as Tune will before placing it.
+
+    Returns the trials and the most CPUs any one of them reserves.
+    """
+    from rl_tp.experiment.build import study_trainable
+    from rl_tp.experiment.trials import expand_trials
+
+    trainable = study_trainable(study.algorithm)
+    variants = expand_trials(study)
+    most_cpus = 0.0
+    with _quiet_rllib():
+        for index, (_, settings) in enumerate(variants, start=1):
+            try:
+                request = trainable.default_resource_request(settings)
+                most_cpus = max(most_cpus, sum(bundle.get("CPU", 0.0) for bundle in request.bundles))
+            except (ValueError, TypeError, KeyError, AttributeError) as error:
+                message = " ".join(str(error).split()).split(RLLIB_VALIDATION_TAIL)[0]
+                raise StudyError(study.file, "rllib", f"trial {index} is rejected by RLlib: {message}", "settings RLlib's AlgorithmConfig accepts") from None
+    return variants, most_cpus
+
+
+def dry_run(study: Study) -> int:
+    """Print one line per trial and `N trials`."""
+    from rl_tp.experiment.trials import describe_trial
+
+    variants, _ = check_trials(study)
+    for index, (swept, settings) in enumerate(variants, start=1):
+        print(describe_trial(index, swept, settings))
+    print(f"{len(variants)} trials")
+    return 0
+
+
+def _storage(options: RunOptions) -> str:
+    storage = options.storage_path or DEFAULT_STORAGE
+    return storage if "://" in storage else str(Path(storage).resolve())
+
+
+def _study_exists(study_path: str) -> bool:
+    from ray.tune import Tuner
+
+    return Tuner.can_restore(study_path) if "://" in study_path else Path(study_path).exists()
+
+
+def _resume_command(study: Study, options: RunOptions) -> str:
+    command = f"python -m rl_tp.tune {study.file} --resume"
+    if options.storage_path:
+        command += f" --storage-path {options.storage_path}"
+    if options.name:
+        command += f" --name {options.name}"
+    return command
+
+
+def check_study_folder(study: Study, options: RunOptions) -> str:
+    """Return the study folder; refuse to overwrite one, or to resume a folder without a study."""
+    from ray.tune import Tuner
+
+    study_path = f"{_storage(options).rstrip('/')}/{study.name}"
+    if options.resume:
+        if not Tuner.can_restore(study_path):
+            raise StudyError(study.file, "--resume", f"{study_path} holds no study to resume", "a folder an earlier run of this study wrote (check --storage-path and --name)")
+    elif _study_exists(study_path):
+        raise StudyError(study.file, "name", f"the study folder {study_path} already exists and is never overwritten", "--resume to continue it, or --name NEW_NAME for a new study")
+    return study_path
+
+
+def _run_config(study: Study, storage: str, swept: List[str]):
+    from ray.tune import CheckpointConfig, FailureConfig, RunConfig
+
+    from rl_tp.experiment.episodes import EpisodesCsvCallback
+    from rl_tp.experiment.logging_callbacks import logger_callbacks
+    from rl_tp.experiment.metrics import TPMetricsCallback
+    from rl_tp.experiment.progress import progress_reporter
+    from rl_tp.experiment.progress_csv import ResumableCSVLoggerCallback
+
+    return RunConfig(
+        name=study.name,
+        storage_path=storage,
+        stop=study.stop.as_tune_stop(),
+        checkpoint_config=CheckpointConfig(
+            num_to_keep=study.checkpoint.keep,
+            checkpoint_frequency=study.checkpoint.frequency,
+            checkpoint_at_end=True,
+        ),
+        failure_config=FailureConfig(max_failures=study.max_failures),
+        callbacks=[EpisodesCsvCallback(), TPMetricsCallback(), ResumableCSVLoggerCallback(), *logger_callbacks(study.logging)],
+        progress_reporter=progress_reporter(swept),
+        verbose=1,
+    )
+
+
+def _connect(study: Study, options: RunOptions, trial_cpus: float) -> str:
+    """Start or join Ray after checking one trial fits; return the dashboard URL."""
+    import ray
+
+    from rl_tp.experiment.dashboard import join_cluster, start_local_ray
+
+    address = options.address or os.environ.get("RAY_ADDRESS")
+    if not address:
+        check_fits_cluster(study, trial_cpus, float(os.cpu_count() or 1), "this machine")
+        return start_local_ray(options.dashboard_host)
+    url = join_cluster(address)
+    cpus = float(ray.cluster_resources().get("CPU", 0))
+    try:
+        check_fits_cluster(study, trial_cpus, cpus, f"the cluster at {address}")
+    except StudyError:
+        ray.shutdown()
+        raise
+    print(f"joined the Ray cluster at {address}: {sum(1 for n in ray.nodes() if n.get('Alive'))} nodes, {cpus:g} CPUs", flush=True)
+    return url
+
+
+def run_study(study: Study, options: RunOptions) -> int:
+    """Run (or resume) every trial of `study`; print the summary. Returns the exit status."""
+    os.environ.setdefault("RAY_AIR_NEW_OUTPUT", "0")  # Tune's classic table shows our columns.
+    study_path = check_study_folder(study, options)
+    _, trial_cpus = check_trials(study)
+    import ray
+    from ray.tune import TuneConfig, Tuner
+
+    from rl_tp.experiment.build import study_trainable
+    from rl_tp.experiment.dashboard import dashboard_instructions
+    from rl_tp.experiment.summary import summarize, write_summary
+    from rl_tp.experiment.trials import trial_dirname, trial_name
+
+    url = _connect(study, options, trial_cpus)
+    try:
+        for line in dashboard_instructions(url):
+            print(line, flush=True)
+        trainable = study_trainable(study.algorithm)
+        swept = ["/".join(path) for path in swept_keys(study.param_space())]
+        if options.resume:
+            tuner = Tuner.restore(study_path, trainable, resume_unfinished=True, resume_errored=True)
+        else:
+            tuner = Tuner(
+                trainable,
+                param_space=study.param_space(),
+                tune_config=TuneConfig(
+                    max_concurrent_trials=study.resources.concurrent_trials,
+                    reuse_actors=False,
+                    trial_name_creator=trial_name,
+                    trial_dirname_creator=trial_dirname,
+                ),
+                run_config=_run_config(study, _storage(options), swept),
+            )
+        results = tuner.fit()
+        frame = results.get_dataframe()
+        if len(frame):
+            table = summarize(frame, [f"config/{key}" for key in swept])
+            print("\nSummary (final mean return over seeds):")
+            print(write_summary(table, Path(study_path) if "://" not in study_path else None))
+        print(f"results: {study_path}")
+        if results.errors:
+            print(f"{len(results.errors)} trial(s) failed; retry them with `{_resume_command(study, options)}`", file=sys.stderr)
+            return 1
+        unfinished = [r for r in results if not (r.metrics or {}).get("done")]
+        if unfinished:
+            print(f"study interrupted: continue it with `{_resume_command(study, options)}`", file=sys.stderr)
+            return 1
+        return 0
+    finally:
+        ray.shutdown()
+
+
+def main_with_options(config_file: str, options: RunOptions) -> int:
+    """Validate, then dry-run or run. StudyError propagates to the CLI."""
+    study = load_study(config_file, options.overrides, options.name)
+    if options.dry_run:
+        return dry_run(study)
+    return run_study(study, options)

@@ -1,0 +1,60 @@
+"""The quickstart study (A3C vs A3C-TP on CartPole), shrunk to 1000 env steps per trial, through the real CLI."""
+
+import csv
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+ENV_STEPS = 1000  # A step budget (not an iteration count) keeps the test independent of machine load.
+
+
+def read_csv(path: Path):
+    with path.open(newline="") as handle:
+        return list(csv.DictReader(handle))
+
+
+@pytest.fixture(scope="module")
+def quickstart(tmp_path_factory):
+    storage = tmp_path_factory.mktemp("a3c") / "results"
+    command = [
+        sys.executable, "-m", "rl_tp.tune", "tune_configs/quickstart.yaml", "--storage-path", str(storage),
+        "--set", f"stop.env_steps={ENV_STEPS}", "--set", "rllib.reporting.min_time_s_per_iteration=1",
+    ]
+    run = subprocess.run(command, cwd=REPO, capture_output=True, text=True, timeout=400)
+    return run, storage / "quickstart"
+
+
+def test_quickstart_runs_every_a3c_trial(quickstart):
+    run, study_dir = quickstart
+    assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
+    trial_dirs = sorted(p for p in study_dir.iterdir() if p.is_dir())
+    assert [d.name.split("_")[0] for d in trial_dirs] == ["A3C"] * 4
+    for trial_dir in trial_dirs:
+        progress = read_csv(trial_dir / "progress.csv")
+        assert float(progress[-1]["env_runners/num_env_steps_sampled_lifetime"]) >= ENV_STEPS
+        assert progress[-1]["done"] == "True"
+        episodes = read_csv(trial_dir / "episodes.csv")
+        assert episodes, trial_dir
+        assert all(float(e["episode_return"]) == float(e["episode_length"]) for e in episodes)
+        steps = [float(e["env_steps"]) for e in episodes]
+        assert steps == sorted(steps) and steps[-1] <= float(progress[-1]["env_runners/num_env_steps_sampled_lifetime"])
+
+
+def test_quickstart_logs_tp_metrics_only_with_tp(quickstart):
+    _, study_dir = quickstart
+    for trial_dir in sorted(p for p in study_dir.iterdir() if p.is_dir()):
+        header = read_csv(trial_dir / "progress.csv")[-1]
+        has_tp = "learners/default_policy/tp_loss" in header
+        assert has_tp == ("coeff=0.5" in trial_dir.name), trial_dir.name
+        if has_tp:
+            assert 0.0 <= float(header["learners/default_policy/tp_target_mean"]) <= 1.0
+
+
+def test_quickstart_summary_has_both_arms(quickstart):
+    run, study_dir = quickstart
+    rows = read_csv(study_dir / "summary.csv")
+    assert [(float(r["tp_coeff"]), int(r["seeds"])) for r in rows] == [(0.0, 2), (0.5, 2)]
+    assert float(rows[1]["vs_baseline"]) == pytest.approx(float(rows[1]["final_return_mean"]) - float(rows[0]["final_return_mean"]))

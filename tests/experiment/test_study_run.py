@@ -1,0 +1,222 @@
+"""A real tiny study through `python -m rl_tp.tune`: dashboard, episodes.csv, TP metrics, interrupt, resume.
+
+One study (PPO on CartPole, 2 TP coefficients x 2 seeds, a few iterations) is
+started as a subprocess. While it runs, the dashboard's HTTP API is asked for
+the run's actors; once one trial has finished the run is interrupted with
+SIGINT (Ctrl-C), then `--resume` completes it. The tests below inspect what
+that left on disk.
+"""
+
+import csv
+import functools
+import json
+import re
+import signal
+import subprocess
+import sys
+import textwrap
+import threading
+import time
+import urllib.request
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+RAY_CLI = Path(sys.executable).parent / "ray"
+ITERATIONS = 5
+TRIALS = 4
+
+STUDY = textwrap.dedent(
+    f"""\
+    name: tiny
+    algorithm: PPO
+    env:
+      id: CartPole-v1
+    tp:
+      coeff: {{grid_search: [0.5, 0.0]}}  # TP trials first: their gauges are checked while they run
+    seeds: [0, 1]
+    stop:
+      iterations: {ITERATIONS}
+    resources:
+      env_runners: 0
+      cpus_per_trial: 1
+    checkpoint:
+      frequency: 1
+      keep: 2
+    rllib:
+      training:
+        train_batch_size_per_learner: 256
+        minibatch_size: 128
+        num_epochs: 1
+      reporting:
+        min_time_s_per_iteration: 0
+    """
+)
+
+
+def read_csv(path: Path):
+    with path.open(newline="") as handle:
+        return list(csv.DictReader(handle))
+
+
+@functools.lru_cache(maxsize=1)
+def auth_token() -> str:
+    """The token the way the runner's printed instructions tell users to get it."""
+    return subprocess.run([str(RAY_CLI), "get-auth-token"], capture_output=True, text=True).stdout.strip()
+
+
+def get(url: str) -> bytes:
+    token = auth_token()
+    headers = {"Authorization": f"Bearer {token}"} if token else {}
+    with urllib.request.urlopen(urllib.request.Request(url, headers=headers), timeout=10) as response:
+        return response.read()
+
+
+def dashboard_actor_names(url: str) -> list:
+    payload = json.loads(get(f"{url}/api/v0/actors?limit=1000"))
+    return [actor.get("name") or "" for actor in payload["data"]["result"]["result"]]
+
+
+def tp_gauge_lines(url: str) -> list:
+    """`rl_tp_*` lines of the node's Prometheus endpoint, found through the dashboard's node API."""
+    nodes = json.loads(get(f"{url}/nodes?view=summary"))
+    ports = re.findall(r'"metricsExportPort": (\d+)', json.dumps(nodes))
+    text = get(f"http://127.0.0.1:{ports[0]}/metrics").decode()
+    return [line for line in text.splitlines() if line.startswith("ray_rl_tp_")]
+
+
+def finished_trials(study_dir: Path) -> list:
+    return sorted(p.parent for p in study_dir.glob("*/result.json") if '"done": true' in p.read_text())
+
+
+@pytest.fixture(scope="module")
+def study(tmp_path_factory):
+    root = tmp_path_factory.mktemp("study")
+    config = root / "tiny.yaml"
+    config.write_text(STUDY)
+    storage = root / "results"
+    study_dir = storage / "tiny"
+    command = [sys.executable, "-u", "-m", "rl_tp.tune", str(config), "--storage-path", str(storage)]
+    process = subprocess.Popen(command, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    output: list = []
+    reader = threading.Thread(target=lambda: output.extend(process.stdout), daemon=True)
+    reader.start()
+    facts = {"study_dir": study_dir, "config": config, "storage": storage, "actor_names": []}
+    try:
+        deadline = time.time() + 420
+        while time.time() < deadline and "url" not in facts:
+            facts.update({"url": line.split()[-1] for line in list(output) if line.startswith("Ray dashboard: ")})
+            time.sleep(0.5)
+        while time.time() < deadline and not any(n.startswith("tp_tracker_") for n in facts["actor_names"]):
+            facts["actor_names"] = dashboard_actor_names(facts["url"])
+            time.sleep(1)
+        facts["gauges"] = []
+        while time.time() < deadline and not any("ray_rl_tp_tp_loss{" in line for line in facts["gauges"]):
+            facts["gauges"] = tp_gauge_lines(facts["url"])
+            time.sleep(1)
+        while time.time() < deadline and not finished_trials(study_dir):
+            time.sleep(0.3)
+        facts["finished_before_interrupt"] = {p.name: (p / "progress.csv").read_text() for p in finished_trials(study_dir)}
+        process.send_signal(signal.SIGINT)
+        facts["interrupted_status"] = process.wait(timeout=180)
+    finally:
+        if process.poll() is None:
+            process.kill()
+    reader.join(timeout=10)
+    facts["interrupted_output"] = "".join(output)
+    resumed = subprocess.run(command + ["--resume"], cwd=REPO, capture_output=True, text=True, timeout=400)
+    facts["resumed"] = resumed
+    facts["trial_dirs"] = sorted(p for p in study_dir.iterdir() if p.is_dir())
+    return facts
+
+
+def test_dashboard_is_on_loopback_and_lists_the_tp_tracker(study):
+    assert study["url"].startswith("http://127.0.0.1:")
+    assert "ray get-auth-token" in study["interrupted_output"] and "ssh -N -L" in study["interrupted_output"]
+    trackers = [n for n in study["actor_names"] if n.startswith("tp_tracker_")]
+    assert trackers, study["actor_names"]
+    assert all(n.startswith("tp_tracker_PPO_CartPole-v1_") for n in trackers), trackers
+
+
+def test_tp_metrics_are_ray_gauges_on_the_metrics_endpoint(study):
+    losses = [line for line in study["gauges"] if line.startswith("ray_rl_tp_tp_loss{")]
+    assert losses, study["gauges"]
+    assert all('module="default_policy"' in line and 'trial="PPO_CartPole-v1_' in line for line in losses)
+    assert all(float(line.rsplit(" ", 1)[1]) >= 0.0 for line in losses)
+    exported = {line.split("{", 1)[0] for line in study["gauges"] if not line.startswith("#")}
+    assert {"ray_rl_tp_tp_loss", "ray_rl_tp_tp_prediction_mean", "ray_rl_tp_tp_target_mean"} <= exported
+
+
+def test_interrupt_stops_with_a_resume_hint(study):
+    assert study["interrupted_status"] == 1, study["interrupted_output"][-3000:]
+    assert f"python -m rl_tp.tune {study['config']} --resume" in study["interrupted_output"]
+    assert 1 <= len(study["finished_before_interrupt"]) < TRIALS, "the interrupt must leave unfinished trials"
+
+
+def test_resume_completes_every_trial(study):
+    resumed = study["resumed"]
+    assert resumed.returncode == 0, resumed.stdout[-3000:] + resumed.stderr[-3000:]
+    assert len(study["trial_dirs"]) == TRIALS
+    for trial_dir in study["trial_dirs"]:
+        rows = read_csv(trial_dir / "progress.csv")
+        assert int(rows[-1]["training_iteration"]) == ITERATIONS
+        assert rows[-1]["done"] == "True"
+
+
+def test_resume_reruns_nothing_that_had_finished(study):
+    for name, progress in study["finished_before_interrupt"].items():
+        assert (study["study_dir"] / name / "progress.csv").read_text() == progress
+
+
+def test_episodes_csv_records_every_episode_once(study):
+    for trial_dir in study["trial_dirs"]:
+        episodes = read_csv(trial_dir / "episodes.csv")
+        assert list(episodes[0]) == ["trial", "training_iteration", "env_steps", "wall_time_s", "episode_return", "episode_length"]
+        assert {row["trial"] for row in episodes} == {episodes[0]["trial"]} and trial_dir.name.startswith(episodes[0]["trial"])
+        iterations = [int(row["training_iteration"]) for row in episodes]
+        assert iterations == sorted(iterations), "a replayed iteration's episodes were written twice"
+        assert set(iterations) <= set(range(1, ITERATIONS + 1))
+        for row in episodes:
+            # CartPole pays 1 per step: an episode's return is its length.
+            assert float(row["episode_return"]) == float(row["episode_length"])
+            assert 1 <= int(row["episode_length"]) <= 500
+            assert float(row["env_steps"]) == 256 * int(row["training_iteration"])
+            assert float(row["wall_time_s"]) > 0
+        # Every episode RLlib counted in an iteration is in the file, and no other.
+        progress = {int(r["training_iteration"]): r for r in read_csv(trial_dir / "progress.csv")}
+        for iteration, row in progress.items():
+            if row["env_runners/num_episodes"]:
+                assert iterations.count(iteration) == int(float(row["env_runners/num_episodes"]))
+
+
+def test_tp_metrics_reach_tunes_results(study):
+    with_tp = [d for d in study["trial_dirs"] if "coeff=0.5" in d.name]
+    assert len(with_tp) == 2
+    for trial_dir in with_tp:
+        rows = read_csv(trial_dir / "progress.csv")
+        last = rows[-1]
+        for metric in ("tp_loss", "tp_prediction_mean", "tp_target_mean", "tp_episode_len_mean", "tp_prediction_target_corr"):
+            assert last[f"learners/default_policy/{metric}"] != "", metric
+        assert 0.0 <= float(last["learners/default_policy/tp_prediction_mean"]) <= 1.0
+        assert float(last["learners/default_policy/tp_episode_len_mean"]) > 1.0
+        assert rows[-1]["env_steps_per_s"] and float(rows[-1]["env_steps_per_s"]) > 0
+        assert list(trial_dir.glob("events.out.tfevents.*")), "TensorBoard event file missing"
+
+
+def test_summary_compares_tp_with_the_baseline(study):
+    summary = read_csv(study["study_dir"] / "summary.csv")
+    assert [(float(r["tp_coeff"]), int(r["seeds"])) for r in summary] == [(0.0, 2), (0.5, 2)]
+    assert float(summary[0]["vs_baseline"]) == 0.0
+    assert "Summary (final mean return over seeds):" in study["resumed"].stdout
+
+
+def test_a_new_run_refuses_the_existing_study_folder(study):
+    before = sorted(p.name for p in study["study_dir"].iterdir())
+    result = subprocess.run(
+        [sys.executable, "-m", "rl_tp.tune", str(study["config"]), "--storage-path", str(study["storage"])],
+        cwd=REPO, capture_output=True, text=True, timeout=120,
+    )
+    assert result.returncode == 2
+    assert "already exists and is never overwritten; allowed: --resume" in result.stderr
+    assert sorted(p.name for p in study["study_dir"].iterdir()) == before

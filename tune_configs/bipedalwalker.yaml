@@ -1,0 +1,27 @@
+# BipedalWalker-v3 with A3C vs A3C-TP: 2 x 3 = 6 trials. The continuous action space
+# gives a Gaussian policy; the paper's network is a 1-D conv + LSTM(128) trunk.
+# Compute at the paper's scale: 9 CPUs per trial (8 workers + learner) for 5 hours,
+# i.e. 54 CPUs for 5 hours. Shrink with e.g. --set seeds=[0]
+# --set resources.env_runners=1 --set resources.cpus_per_trial=2 --set stop.wall_time_s=600.
+name: bipedalwalker
+algorithm: A3C
+env:
+  id: BipedalWalker-v3
+network: paper_bipedal
+tp:
+  coeff: {grid_search: [0.0, 0.5]}
+seeds: [0, 1, 2]
+stop:
+  wall_time_s: 18000         # 5 hours per trial
+resources:
+  env_runners: 8
+  cpus_per_trial: 9
+checkpoint:
+  frequency: 50
+  keep: 3
+failures:
+  max_failures: 5
+rllib:
+  training:
+    lr: 1.0e-4
+    optimizer: adam

@@ -1,0 +1,28 @@
+# Mini Pommerman against static opponents, A3C vs A3C-TP: 2 x 3 = 6 trials.
+# Compute at the paper's scale: 25 CPUs per trial (24 workers + learner) for 6 hours,
+# i.e. 150 CPUs for 6 hours. Shrink with e.g. --set seeds=[0]
+# --set resources.env_runners=1 --set resources.cpus_per_trial=2 --set stop.wall_time_s=600.
+name: pommerman_static
+algorithm: A3C
+env:
+  id: rl_tp/MiniPommerman-v0
+  config:
+    opponent: static
+network: paper_pommerman
+tp:
+  coeff: {grid_search: [0.0, 0.5]}
+seeds: [0, 1, 2]
+stop:
+  wall_time_s: 21600         # 6 hours per trial
+resources:
+  env_runners: 24
+  cpus_per_trial: 25
+checkpoint:
+  frequency: 50
+  keep: 3
+failures:
+  max_failures: 5
+rllib:
+  training:
+    lr: 1.0e-4
+    optimizer: adam
