@@ -1,0 +1,91 @@
+"""Across five or more environments: interquartile mean and performance profiles, with `rliable`.
+
+Following Agarwal et al. (2021), a study over many environments is judged by
+the interquartile mean (IQM) of normalised final scores with stratified-
+bootstrap confidence intervals, and by performance profiles (the fraction of
+runs above each normalised score tau), not by per-game wins. Scores are
+min-max normalised per environment over the study's own trials (0 = the worst
+final return any trial reached there, 1 = the best), since the study carries
+no reference (random / human) scores. Each arm needs the same number of runs
+in every environment, so arms are cut to their smallest seed count.
+"""
+
+from __future__ import annotations
+
+import warnings
+from typing import Dict, List, Tuple
+
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
+from rliable import library as rly
+from rliable import metrics
+from rliable import plot_utils
+
+from rl_tp.analysis.figures import BASELINE_COLOR, DPI, coefficient_color, coefficient_label
+
+MIN_ENVIRONMENTS = 5
+AGGREGATE_RESAMPLES = 2000
+TAU_POINTS = 51
+
+
+def normalised_scores(scores: pd.DataFrame) -> Tuple[Dict[str, np.ndarray], List[str]]:
+    """Arm label -> (runs x environments) matrix of min-max normalised final returns, and the environments.
+
+    `scores` is `summary.trial_scores(...)`. Only environments every arm has data for are kept.
+    """
+    frame = scores.dropna(subset=["final_return"]).copy()
+    low = frame.groupby("environment")["final_return"].transform("min")
+    span = (frame.groupby("environment")["final_return"].transform("max") - low).replace(0, 1.0)
+    frame["normalised"] = (frame["final_return"] - low) / span
+    tp_coeffs = sorted(c for c in frame["tp_coeff"].unique() if c != 0)
+    frame["arm"] = [coefficient_label(a, c, tp_coeffs) for a, c in zip(frame["algorithm"], frame["tp_coeff"])]
+    environments = sorted(set.intersection(*(set(g["environment"]) for _, g in frame.groupby("arm")))) if len(frame) else []
+    matrices = {}
+    for arm, group in frame[frame["environment"].isin(environments)].groupby("arm"):
+        per_env = [group.loc[group["environment"] == env, "normalised"].to_numpy() for env in environments]
+        runs = min(len(v) for v in per_env)
+        matrices[arm] = np.stack([v[:runs] for v in per_env], axis=1)
+    return matrices, environments
+
+
+def _arm_colors(scores: pd.DataFrame, arms: List[str]) -> Dict[str, str]:
+    tp_coeffs = sorted(c for c in scores["tp_coeff"].unique() if c != 0)
+    colors = {}
+    for algorithm, coeff in scores[["algorithm", "tp_coeff"]].drop_duplicates().itertuples(index=False):
+        colors[coefficient_label(algorithm, coeff, tp_coeffs)] = BASELINE_COLOR if coeff == 0 else coefficient_color(coeff, tp_coeffs)
+    return {arm: colors[arm] for arm in arms}
+
+
+def aggregate_figure(scores: pd.DataFrame, resamples: int = AGGREGATE_RESAMPLES, seed: int = 0) -> Figure:
+    """IQM with 95% stratified-bootstrap intervals (left) and performance profiles (right).
+
+    rliable draws the profiles' bootstrap from NumPy's global generator, which is seeded with `seed` here.
+    """
+    matrices, environments = normalised_scores(scores)
+    if len(environments) < MIN_ENVIRONMENTS:
+        raise ValueError(f"aggregate metrics need at least {MIN_ENVIRONMENTS} environments, got {len(environments)}")
+    arms = sorted(matrices)
+    colors = _arm_colors(scores, arms)
+    iqm = lambda x: np.array([metrics.aggregate_iqm(x)])  # noqa: E731  (rliable wants a vector-valued function)
+    taus = np.linspace(0.0, 1.0, TAU_POINTS)
+    with warnings.catch_warnings():  # rliable 1.2 still passes arch the deprecated `random_state`.
+        warnings.filterwarnings("ignore", category=FutureWarning, module="arch")
+        points, intervals = rly.get_interval_estimates(matrices, iqm, reps=resamples, random_state=np.random.RandomState(seed))
+        np.random.seed(seed)
+        profiles, profile_cis = rly.create_performance_profile(matrices, taus, reps=resamples)
+
+    figure = Figure(figsize=(10, 3.6), dpi=DPI, layout="constrained")
+    left, right = figure.subplots(1, 2)
+    for row, arm in enumerate(arms):
+        low, high = intervals[arm][:, 0]
+        left.barh(row, high - low, left=low, height=0.5, color=colors[arm], alpha=0.6)
+        left.vlines(points[arm][0], row - 0.25, row + 0.25, color="black")
+    left.set(yticks=range(len(arms)), yticklabels=arms, xlabel="IQM of normalised final return (95% stratified bootstrap CI)",
+             title=f"{len(environments)} environments, {min(m.shape[0] for m in matrices.values())} runs per arm in each")
+    plot_utils.plot_performance_profiles(profiles, taus, performance_profile_cis=profile_cis, colors=colors, ax=right,
+                                         xlabel="normalised final return τ", ylabel="fraction of runs with score > τ",
+                                         labelsize="medium", ticklabelsize="medium")
+    right.legend(right.get_lines()[: len(profiles)], list(profiles), fontsize=8)
+    figure.suptitle("Aggregate over environments (rliable)", fontsize=10)
+    return figure

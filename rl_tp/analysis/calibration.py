@@ -1,0 +1,51 @@
+"""Calibration of the TP head: predicted closeness to the end against the true fraction elapsed.
+
+At step i (0 at reset) of an episode of T steps the true fraction of the
+episode elapsed is i / T, the TP target `min(1, i/N)` with N = T. A
+well-trained head lies on the diagonal; the paper's head, trained towards the
+*mean* length N, flattens out for episodes much shorter or longer than N.
+Steps are pooled over the rolled-out episodes into equal-width bins.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from rl_tp.analysis.rollout import EpisodeRollout
+
+BINS = 10
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """Per bin of true fraction elapsed: bin centre, mean and std of the prediction, number of steps."""
+
+    fraction: np.ndarray
+    predicted: np.ndarray
+    std: np.ndarray
+    counts: np.ndarray
+    episodes: int
+
+
+def calibrate(rollouts: Sequence[EpisodeRollout], bins: int = BINS) -> Calibration:
+    """Bin every step's TP prediction by the true fraction of its episode elapsed."""
+    fractions, predictions = [], []
+    for rollout in rollouts:
+        if rollout.tp_predictions.size:
+            fractions.append(np.arange(rollout.tp_predictions.size) / rollout.tp_predictions.size)
+            predictions.append(rollout.tp_predictions)
+    edges = np.linspace(0.0, 1.0, bins + 1)
+    centres = (edges[:-1] + edges[1:]) / 2
+    mean, std, counts = np.full(bins, np.nan), np.full(bins, np.nan), np.zeros(bins, dtype=int)
+    if fractions:
+        fraction, prediction = np.concatenate(fractions), np.concatenate(predictions)
+        index = np.clip(np.digitize(fraction, edges) - 1, 0, bins - 1)
+        for b in range(bins):
+            values = prediction[index == b]
+            counts[b] = values.size
+            if values.size:
+                mean[b], std[b] = values.mean(), values.std()
+    return Calibration(centres, mean, std, counts, len(fractions))

@@ -1,0 +1,84 @@
+"""Everything `python -m rl_tp.analyze` writes, from one loaded study.
+
+The notebook calls the same functions one figure at a time; this module only
+strings them together and decides which figures a study calls for (the
+sensitivity figure needs a lambda_TP sweep, the aggregate one five or more
+environments, the calibration panel a TP checkpoint).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Dict, List, Optional
+
+import pandas as pd
+
+from rl_tp.analysis import figures, stats
+from rl_tp.analysis.aggregate import MIN_ENVIRONMENTS, aggregate_figure, normalised_scores
+from rl_tp.analysis.calibration import Calibration, calibrate
+from rl_tp.analysis.errors import AnalysisError
+from rl_tp.analysis.rollout import play, restore
+from rl_tp.analysis.study import Study
+from rl_tp.analysis.summary import summarize, trial_scores, write_summary
+
+DEFAULT_WINDOW = 50
+"""The paper's window for Atari and BipedalWalker (100 for the lambda study, 5,000 for Pommerman)."""
+CALIBRATION_EPISODES = 5
+
+LEARNING_CURVES_PNG = "learning_curves.png"
+SENSITIVITY_PNG = "lambda_sensitivity.png"
+DIAGNOSTICS_PNG = "tp_diagnostics.png"
+AGGREGATE_PNG = "aggregate.png"
+
+
+@dataclass
+class Report:
+    """What was written (into `out`), and the summary table."""
+
+    out: Path
+    files: List[Path]
+    table: pd.DataFrame
+    notes: List[str] = field(default_factory=list)
+
+
+def calibration_checkpoints(study: Study) -> Dict[str, Path]:
+    """Per setting, the newest checkpoint of its TP trial with the largest coefficient (lowest seed on ties)."""
+    tp = study.trials[(study.trials["tp_coeff"] != 0) & study.trials["checkpoint"].notna()]
+    tp = tp.sort_values(["tp_coeff", "seed"], ascending=[False, True])
+    return {setting: group["checkpoint"].iloc[0] for setting, group in tp.groupby("setting")}
+
+
+def study_calibration(study: Study, episodes: int = CALIBRATION_EPISODES, seed: int = 0) -> Dict[str, Calibration]:
+    """Roll out one TP checkpoint per setting for `episodes` greedy episodes and calibrate its TP head."""
+    return {setting: calibrate(play(restore(path), episodes, explore=False, seed=seed))
+            for setting, path in calibration_checkpoints(study).items()}
+
+
+def write_report(
+    study: Study,
+    out: Path,
+    window: int = DEFAULT_WINDOW,
+    threshold: Optional[float] = None,
+    calibration_episodes: int = CALIBRATION_EPISODES,
+    resamples: int = stats.BOOTSTRAP_RESAMPLES,
+    seed: int = 0,
+) -> Report:
+    """Write the figures the study calls for, `summary.md` and `summary.csv` into `out`."""
+    if study.episodes.empty:
+        raise AnalysisError(study.path, "no trial has reported an episode yet (nothing to analyse)")
+    out.mkdir(parents=True, exist_ok=True)
+    scores = trial_scores(study, window, threshold)
+    table = summarize(scores, resamples, seed)
+    files = [figures.save(figures.learning_curves_figure(study, window), out / LEARNING_CURVES_PNG)]
+    notes = []
+    if figures.swept_settings(study):
+        files.append(figures.save(figures.sensitivity_figure(study, window, scores), out / SENSITIVITY_PNG))
+    calibration = study_calibration(study, calibration_episodes, seed) if calibration_episodes > 0 else {}
+    if calibration_episodes > 0 and not calibration:
+        notes.append("no TP trial has a checkpoint yet: the calibration panel is empty")
+    files.append(figures.save(figures.tp_diagnostics_figure(study, calibration), out / DIAGNOSTICS_PNG))
+    if len(normalised_scores(scores)[1]) >= MIN_ENVIRONMENTS:
+        files.append(figures.save(aggregate_figure(scores, seed=seed), out / AGGREGATE_PNG))
+    files += write_summary(table, out, window, resamples, study.problems)
+    return Report(out, files, table, notes)

@@ -1,0 +1,177 @@
+"""Play a checkpoint's policy on its environment, recording the TP head's prediction at every step.
+
+The checkpoint's *learner* module is restored (`learner_group/learner/rl_module/
+<module>`), not the EnvRunner's: EnvRunners hold inference-only copies, which
+RLlib builds without the TP head (`get_non_inference_attributes`). Restoring
+the module alone needs no Ray cluster. The environment and its config come
+from the algorithm config stored in the checkpoint. Actions come from
+`forward_inference` (greedy: the action distribution made deterministic) or
+`forward_exploration` (sampled); the TP prediction from `forward_train` on the
+same observation and recurrent state. Stateful (LSTM) modules carry
+`Columns.STATE_IN` from step to step.
+
+Loading a checkpoint unpickles it: a checkpoint from an untrusted source can
+execute arbitrary code.
+"""
+
+from __future__ import annotations
+
+import logging
+import pickle
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Dict, List, Optional, Union
+
+import gymnasium as gym
+import numpy as np
+import torch
+from ray.rllib.core.columns import Columns
+from ray.rllib.core.rl_module.rl_module import RLModule
+
+from rl_tp.analysis.errors import AnalysisError
+from rl_tp.tp.columns import TP_PREDICTIONS
+
+CHECKPOINT_MARKER = "rllib_checkpoint.json"
+MODULES_DIR = Path("learner_group", "learner", "rl_module")
+DEFAULT_MODULE = "default_policy"
+
+
+@dataclass
+class Agent:
+    """A restored policy and the environment it was trained on."""
+
+    module: RLModule
+    env_id: Any
+    env_config: Dict[str, Any]
+    algorithm: str
+    has_tp_head: bool
+
+
+@dataclass
+class EpisodeRollout:
+    """One played episode: return, length, the TP prediction at each step, the last info, frames if recorded."""
+
+    episode_return: float
+    length: int
+    tp_predictions: np.ndarray
+    final_info: Dict[str, Any]
+    frames: List[np.ndarray] = field(default_factory=list)
+
+
+def _algorithm_config(checkpoint: Path) -> Dict[str, Any]:
+    try:
+        with (checkpoint / "class_and_ctor_args.pkl").open("rb") as handle:
+            stored = pickle.load(handle)
+        algo_class = stored["class"]
+        config = stored["ctor_args_and_kwargs"][0][0]
+    except Exception as error:  # Any unpickling failure means the same to the user.
+        raise AnalysisError(checkpoint, f"its algorithm config cannot be read ({type(error).__name__}: {error})") from None
+    config = config if isinstance(config, dict) else config.to_dict()
+    return {**config, "algorithm_name": getattr(algo_class, "__name__", "?")}
+
+
+def restore(checkpoint: Union[str, Path], module_id: str = DEFAULT_MODULE) -> Agent:
+    """Restore the learner module and environment of an RLlib (new API stack) algorithm checkpoint."""
+    path = Path(checkpoint)
+    if not path.is_dir():
+        raise AnalysisError(path, "does not exist" if not path.exists() else "is not a folder (expected an RLlib checkpoint folder)")
+    if not (path / CHECKPOINT_MARKER).exists():
+        raise AnalysisError(path, f"is not an RLlib algorithm checkpoint (no {CHECKPOINT_MARKER}); pass a trial's checkpoint_NNNNNN folder")
+    module_dir = path / MODULES_DIR / module_id
+    if not module_dir.is_dir():
+        raise AnalysisError(path, f"holds no learner module '{module_id}' under {MODULES_DIR}")
+    config = _algorithm_config(path)
+    import rl_tp  # noqa: F401  (registers the project's environments)
+
+    rllib_logger = logging.getLogger("ray.rllib")
+    level = rllib_logger.level
+    rllib_logger.setLevel(logging.ERROR)  # RLlib's own deprecation notice about its module constructor.
+    try:
+        module = RLModule.from_checkpoint(module_dir)
+    finally:
+        rllib_logger.setLevel(level)
+    module.eval()
+    return Agent(module, config.get("env"), dict(config.get("env_config") or {}), config["algorithm_name"], hasattr(module, "tp_head"))
+
+
+def make_env(agent: Agent, render: bool) -> gym.Env:
+    """The agent's environment; with `render`, in `rgb_array` mode where the env offers it."""
+    if not isinstance(agent.env_id, str):
+        raise AnalysisError(str(agent.env_id), "only environments registered with gymnasium by id can be rolled out")
+    env = gym.make(agent.env_id, **agent.env_config)
+    if render and "rgb_array" in env.unwrapped.metadata.get("render_modes", []):
+        env.close()
+        env = gym.make(agent.env_id, render_mode="rgb_array", **agent.env_config)
+    return env
+
+
+def _frame(env: gym.Env, observation: np.ndarray) -> Optional[np.ndarray]:
+    """An RGB frame: the env's rendering, else an image-shaped observation (Atari's 1x80x80 frame)."""
+    if env.render_mode == "rgb_array":
+        return np.asarray(env.render())
+    obs = np.asarray(observation, dtype=float)
+    if obs.ndim == 3 and obs.shape[0] in (1, 3):
+        obs = np.moveaxis(obs, 0, -1)
+    if obs.ndim == 3 and obs.shape[-1] == 1:
+        obs = obs[..., 0]
+    if obs.ndim not in (2, 3):
+        return None
+    scaled = (obs - obs.min()) / (obs.max() - obs.min() or 1.0)
+    gray = (scaled * 255).astype(np.uint8)
+    return np.stack([gray] * 3, axis=-1) if gray.ndim == 2 else gray
+
+
+def _batch(observation: np.ndarray, state: Any) -> Dict[str, Any]:
+    obs = torch.as_tensor(np.asarray(observation, dtype=np.float32)).unsqueeze(0)
+    if state is None:
+        return {Columns.OBS: obs}
+    return {Columns.OBS: obs.unsqueeze(1), Columns.STATE_IN: state}
+
+
+def _initial_state(module: RLModule) -> Any:
+    if not module.is_stateful():
+        return None
+    return {k: torch.as_tensor(v).unsqueeze(0) for k, v in module.get_initial_state().items()}
+
+
+def _action(agent: Agent, output: Dict[str, Any], explore: bool, space: gym.Space) -> Any:
+    module = agent.module
+    dist_class = module.get_exploration_action_dist_cls() if explore else module.get_inference_action_dist_cls()
+    dist = dist_class.from_logits(output[Columns.ACTION_DIST_INPUTS])
+    if not explore:
+        dist = dist.to_deterministic()
+    action = dist.sample().reshape(-1, *space.shape)[0].numpy()
+    if isinstance(space, gym.spaces.Box):
+        return np.clip(action, space.low, space.high).astype(space.dtype)
+    return action.item() if action.ndim == 0 else action
+
+
+def play_episode(agent: Agent, env: gym.Env, explore: bool, seed: Optional[int], record: bool) -> EpisodeRollout:
+    """Play one episode to its end (termination or truncation)."""
+    observation, info = env.reset(seed=seed)
+    state = _initial_state(agent.module)
+    predictions, frames, total, steps, done = [], [], 0.0, 0, False
+    while not done:
+        if record and (frame := _frame(env, observation)) is not None:
+            frames.append(frame)
+        batch = _batch(observation, state)
+        with torch.no_grad():
+            output = agent.module.forward_exploration(batch) if explore else agent.module.forward_inference(batch)
+            if agent.has_tp_head:
+                predictions.append(float(agent.module.forward_train(batch)[TP_PREDICTIONS].reshape(-1)[0]))
+        state = output.get(Columns.STATE_OUT) if state is not None else None
+        observation, reward, terminated, truncated, info = env.step(_action(agent, output, explore, env.action_space))
+        total += float(reward)
+        steps += 1
+        done = terminated or truncated
+    return EpisodeRollout(total, steps, np.asarray(predictions), dict(info), frames)
+
+
+def play(agent: Agent, episodes: int, explore: bool = False, seed: int = 0, record_first: bool = False) -> List[EpisodeRollout]:
+    """Play `episodes` episodes (seeded `seed`, `seed+1`, ...); record frames of the first if asked."""
+    env = make_env(agent, render=record_first)
+    try:
+        torch.manual_seed(seed)
+        return [play_episode(agent, env, explore, seed + i, record_first and i == 0) for i in range(episodes)]
+    finally:
+        env.close()

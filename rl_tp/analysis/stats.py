@@ -1,0 +1,113 @@
+"""The statistics behind the figures and the summary, each a small pure function.
+
+Choices (also in the README): the moving average is trailing, over the last
+`window` episodes (fewer at the start, as a running mean); confidence
+intervals are percentile bootstraps over seeds (scipy's `bootstrap`,
+10,000 resamples, independent resampling of each arm for differences);
+TP-vs-baseline tests are Welch's t-test (unequal variances). With fewer than
+`MIN_SEEDS` seeds in an arm none of these mean anything, and the summary says so.
+"""
+
+from __future__ import annotations
+
+from typing import Optional, Sequence, Tuple
+
+import numpy as np
+import pandas as pd
+from scipy import stats as scipy_stats
+
+BOOTSTRAP_RESAMPLES = 10_000
+CONFIDENCE = 0.95
+MIN_SEEDS = 3
+"""Fewer seeds per arm than this: intervals and p-values are reported but called inconclusive."""
+FINAL_FRACTION = 0.1
+"""Final performance: the mean return over the last 10% of a trial's episodes."""
+
+
+def moving_average(values: Sequence[float], window: int) -> np.ndarray:
+    """Trailing mean over the last `window` values (the first ones average what exists so far)."""
+    if window < 1:
+        raise ValueError(f"window must be >= 1, got {window}")
+    return pd.Series(np.asarray(values, dtype=float)).rolling(window, min_periods=1).mean().to_numpy()
+
+
+def final_performance(returns: Sequence[float], fraction: float = FINAL_FRACTION) -> float:
+    """Mean of the last `fraction` of the episode returns (at least one episode); NaN if none."""
+    values = np.asarray(returns, dtype=float)
+    if values.size == 0:
+        return float("nan")
+    count = max(1, int(np.ceil(fraction * values.size)))
+    return float(values[-count:].mean())
+
+
+def area_under_curve(x: Sequence[float], y: Sequence[float]) -> float:
+    """Trapezoidal area under y(x), divided by the x span: the curve's mean height.
+
+    Normalising by the span makes trials of different lengths comparable (a
+    constant curve at c has AUC c); NaN for fewer than two distinct x.
+    """
+    x_values, y_values = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    span = x_values.max() - x_values.min() if x_values.size else 0.0
+    if x_values.size < 2 or span <= 0:
+        return float("nan")
+    return float(np.trapezoid(y_values, x_values) / span)
+
+
+def steps_to_threshold(steps: Sequence[float], curve: Sequence[float], threshold: float) -> float:
+    """The first step at which the curve reaches `threshold`; NaN if it never does."""
+    reached = np.flatnonzero(np.asarray(curve, dtype=float) >= threshold)
+    return float(np.asarray(steps, dtype=float)[reached[0]]) if reached.size else float("nan")
+
+
+def _finite(values: Sequence[float]) -> np.ndarray:
+    array = np.asarray(values, dtype=float)
+    return array[np.isfinite(array)]
+
+
+def bootstrap_interval(
+    values: Sequence[float],
+    resamples: int = BOOTSTRAP_RESAMPLES,
+    confidence: float = CONFIDENCE,
+    rng: Optional[np.random.Generator] = None,
+) -> Tuple[float, float]:
+    """Percentile-bootstrap interval of the mean over seeds; NaNs for fewer than 2 values."""
+    data = _finite(values)
+    if data.size < 2:
+        return float("nan"), float("nan")
+    if np.all(data == data[0]):
+        return float(data[0]), float(data[0])
+    result = scipy_stats.bootstrap(
+        (data,), np.mean, n_resamples=resamples, confidence_level=confidence, method="percentile", random_state=rng
+    )
+    return float(result.confidence_interval.low), float(result.confidence_interval.high)
+
+
+def _mean_difference(a: np.ndarray, b: np.ndarray, axis: int = -1) -> np.ndarray:
+    return np.mean(a, axis=axis) - np.mean(b, axis=axis)
+
+
+def difference_interval(
+    treatment: Sequence[float],
+    control: Sequence[float],
+    resamples: int = BOOTSTRAP_RESAMPLES,
+    confidence: float = CONFIDENCE,
+    rng: Optional[np.random.Generator] = None,
+) -> Tuple[float, float]:
+    """Percentile-bootstrap interval of mean(treatment) - mean(control), arms resampled independently."""
+    a, b = _finite(treatment), _finite(control)
+    if a.size < 2 or b.size < 2:
+        return float("nan"), float("nan")
+    if np.all(a == a[0]) and np.all(b == b[0]):
+        return float(a[0] - b[0]), float(a[0] - b[0])
+    result = scipy_stats.bootstrap(
+        (a, b), _mean_difference, n_resamples=resamples, confidence_level=confidence, method="percentile", random_state=rng
+    )
+    return float(result.confidence_interval.low), float(result.confidence_interval.high)
+
+
+def welch_p_value(treatment: Sequence[float], control: Sequence[float]) -> float:
+    """Two-sided Welch t-test p-value; NaN when an arm has fewer than 2 values or no variance at all."""
+    a, b = _finite(treatment), _finite(control)
+    if a.size < 2 or b.size < 2 or (np.var(a) == 0 and np.var(b) == 0):
+        return float("nan")
+    return float(scipy_stats.ttest_ind(a, b, equal_var=False).pvalue)

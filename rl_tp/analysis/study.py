@@ -1,0 +1,259 @@
+"""`load_study`: a Tune study folder -> tidy pandas tables, straight from disk.
+
+A study folder is a Ray Tune experiment directory (`<storage>/<name>/`) with
+one folder per trial holding `params.json` (the trial's settings),
+`episodes.csv` (every training episode, written by the runner) and
+`progress.csv` / `result.json` (Tune's per-iteration results). Everything is
+read from those files, so no Ray cluster is needed and a study that is still
+running can be read: missing, empty or half-written files give fewer rows and
+a note in `Study.problems`, never an exception.
+
+Each trial is identified by its TP coefficient, its seed and its *setting*:
+the algorithm, the environment and every other key that differs between the
+study's trials (the runner's `params.json` holds the study's own keys,
+`tp.coeff` and `seed`; plain RLlib configs, with
+`learner_config_dict.tp_coeff`, are understood too).
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Dict, List, Optional, Tuple, Union
+
+import pandas as pd
+
+from rl_tp.analysis.errors import AnalysisError
+
+PARAMS_FILE = "params.json"
+EPISODES_FILE = "episodes.csv"
+PROGRESS_FILE = "progress.csv"
+RESULT_FILE = "result.json"
+
+IDENTITY_COLUMNS = ["trial", "algorithm", "environment", "setting", "tp_coeff", "seed"]
+EPISODE_COLUMNS = IDENTITY_COLUMNS + [
+    "episode", "training_iteration", "env_steps", "wall_time_s", "episode_return", "episode_length",
+]
+ITERATION_COLUMNS = IDENTITY_COLUMNS + ["training_iteration", "env_steps", "time_total_s", "episode_return_mean"]
+RESULT_KEYS = {
+    "training_iteration": "training_iteration",
+    "env_steps": "env_runners/num_env_steps_sampled_lifetime",
+    "time_total_s": "time_total_s",
+    "episode_return_mean": "env_runners/episode_return_mean",
+}
+TP_METRIC_PATTERN = re.compile(r"^learners/(?P<module>[^/]+)/(?P<metric>tp_\w+)$")
+DEFAULT_MODULE = "default_policy"
+
+COEFF_KEYS = ("tp.coeff", "learner_config_dict.tp_coeff")
+SEED_KEYS = ("seed",)
+NOT_SETTING_KEYS = COEFF_KEYS + SEED_KEYS + ("__trial_info__",)
+ENV_PREFIXES = ("env.", "env_config.")
+
+
+@dataclass
+class Study:
+    """A study as tables. `problems` lists what could not be read (a running study has some)."""
+
+    path: Path
+    trials: pd.DataFrame
+    episodes: pd.DataFrame
+    iterations: pd.DataFrame
+    problems: List[str] = field(default_factory=list)
+
+    @property
+    def environments(self) -> List[str]:
+        return sorted(self.trials["environment"].unique())
+
+    @property
+    def settings(self) -> List[str]:
+        return sorted(self.trials["setting"].unique())
+
+
+def _flatten(value: Any, prefix: str = "") -> Dict[str, Any]:
+    if isinstance(value, dict):
+        flat: Dict[str, Any] = {}
+        for key, item in value.items():
+            flat.update(_flatten(item, f"{prefix}{key}."))
+        return flat
+    return {prefix[:-1]: value}
+
+
+def _first(flat: Dict[str, Any], keys: Tuple[str, ...], default: Any) -> Any:
+    return next((flat[k] for k in keys if flat.get(k) is not None), default)
+
+
+def _read_params(trial_dir: Path, problems: List[str]) -> Optional[Dict[str, Any]]:
+    try:
+        params = json.loads((trial_dir / PARAMS_FILE).read_text())
+    except (OSError, ValueError) as error:
+        problems.append(f"{trial_dir.name}: {PARAMS_FILE} unreadable ({type(error).__name__}); trial skipped")
+        return None
+    if not isinstance(params, dict):
+        problems.append(f"{trial_dir.name}: {PARAMS_FILE} is not a mapping; trial skipped")
+        return None
+    return _flatten(params)
+
+
+def _identities(flat_params: Dict[str, Dict[str, Any]]) -> pd.DataFrame:
+    """One row per trial: algorithm, environment and setting labels, tp_coeff, seed."""
+    keys = sorted({k for flat in flat_params.values() for k in flat})
+    varying = [
+        k for k in keys
+        if k not in NOT_SETTING_KEYS and len({json.dumps(f.get(k), sort_keys=True, default=str) for f in flat_params.values()}) > 1
+    ]
+    rows = []
+    for trial, flat in flat_params.items():
+        env = flat.get("env.id", flat.get("env"))
+        algorithm = flat.get("algorithm") or trial.split("_", 1)[0]
+        env_parts = [f"{k.split('.', 1)[1]}={flat.get(k)}" for k in varying if k.startswith(ENV_PREFIXES) and k != "env.id"]
+        other_parts = [f"{k}={flat.get(k)}" for k in varying if not k.startswith(ENV_PREFIXES) and k not in ("env", "algorithm")]
+        environment = " ".join([str(env)] + env_parts)
+        rows.append({
+            "trial": trial,
+            "algorithm": str(algorithm),
+            "environment": environment,
+            "setting": " ".join([str(algorithm), environment] + other_parts),
+            "tp_coeff": float(_first(flat, COEFF_KEYS, 0.0)),
+            "seed": int(_first(flat, SEED_KEYS, -1)),
+        })
+    return pd.DataFrame(rows, columns=IDENTITY_COLUMNS)
+
+
+def _complete_lines(path: Path) -> str:
+    """The file up to its last newline: a writer appends whole lines, so text after it is being written."""
+    text = path.read_text()
+    return text[: text.rfind("\n") + 1]
+
+
+def _read_csv(path: Path, problems: List[str]) -> pd.DataFrame:
+    """A CSV that may be missing, empty or end in a half-written line."""
+    if not path.exists():
+        problems.append(f"{path.parent.name}: no {path.name} yet")
+        return pd.DataFrame()
+    try:
+        return pd.read_csv(io.StringIO(_complete_lines(path)), on_bad_lines="skip")
+    except pd.errors.EmptyDataError:
+        problems.append(f"{path.parent.name}: {path.name} is empty")
+        return pd.DataFrame()
+    except (OSError, pd.errors.ParserError) as error:
+        problems.append(f"{path.parent.name}: {path.name} unreadable ({error})")
+        return pd.DataFrame()
+
+
+def _read_result_json(path: Path) -> pd.DataFrame:
+    """Tune's `result.json` (one JSON object a line), flattened like `progress.csv`."""
+    rows = []
+    for line in path.read_text().splitlines():
+        try:
+            rows.append(json.loads(line))
+        except ValueError:
+            continue  # A line being written right now.
+    return pd.json_normalize(rows, sep="/") if rows else pd.DataFrame()
+
+
+def _numeric(frame: pd.DataFrame, columns: List[str]) -> pd.DataFrame:
+    for column in columns:
+        frame[column] = pd.to_numeric(frame[column], errors="coerce") if column in frame else float("nan")
+    return frame
+
+
+def _trial_episodes(trial_dir: Path, problems: List[str]) -> pd.DataFrame:
+    raw = _read_csv(trial_dir / EPISODES_FILE, problems)
+    columns = ["training_iteration", "env_steps", "wall_time_s", "episode_return", "episode_length"]
+    frame = _numeric(raw.copy(), columns)[columns] if len(raw) else pd.DataFrame(columns=columns)
+    frame = frame.dropna(subset=["training_iteration", "episode_return", "episode_length"])
+    # Rows are appended in completion order within an iteration: keep it (stable sort).
+    frame = frame.sort_values("training_iteration", kind="stable").reset_index(drop=True)
+    frame.insert(0, "episode", range(1, len(frame) + 1))
+    return frame
+
+
+def _tp_columns(frame: pd.DataFrame) -> Dict[str, str]:
+    """Short TP metric name -> its result column, for the default module (else the first one)."""
+    found: Dict[str, Dict[str, str]] = {}
+    for column in frame.columns:
+        match = TP_METRIC_PATTERN.match(str(column))
+        if match:
+            found.setdefault(match["module"], {})[match["metric"]] = column
+    if not found:
+        return {}
+    return found.get(DEFAULT_MODULE) or found[sorted(found)[0]]
+
+
+def _trial_iterations(trial_dir: Path, problems: List[str]) -> pd.DataFrame:
+    raw = _read_csv(trial_dir / PROGRESS_FILE, []) if (trial_dir / PROGRESS_FILE).exists() else pd.DataFrame()
+    if raw.empty and (trial_dir / RESULT_FILE).exists():
+        raw = _read_result_json(trial_dir / RESULT_FILE)
+    if raw.empty:
+        problems.append(f"{trial_dir.name}: no iteration results yet")
+        return pd.DataFrame(columns=list(RESULT_KEYS))
+    tp = _tp_columns(raw)
+    frame = pd.DataFrame({short: raw[key] if key in raw else float("nan") for short, key in RESULT_KEYS.items()})
+    for short, key in sorted(tp.items()):
+        frame[short] = raw[key]
+    frame = _numeric(frame, list(frame.columns)).dropna(subset=["training_iteration"])
+    return frame.sort_values("training_iteration", kind="stable").reset_index(drop=True)
+
+
+def latest_checkpoint(trial_dir: Path) -> Optional[Path]:
+    """The trial's newest complete RLlib checkpoint (`checkpoint_NNNNNN/`), if any."""
+    numbered = []
+    for path in trial_dir.glob("checkpoint_*"):
+        suffix = path.name.split("_", 1)[1]
+        if suffix.isdigit() and (path / "rllib_checkpoint.json").exists():
+            numbered.append((int(suffix), path))
+    return max(numbered)[1] if numbered else None
+
+
+def _trial_dirs(root: Path) -> List[Path]:
+    if not root.exists():
+        raise AnalysisError(root, "does not exist")
+    if not root.is_dir():
+        raise AnalysisError(root, "is not a folder (expected a study folder, <storage>/<name>/)")
+    if (root / PARAMS_FILE).exists():
+        raise AnalysisError(root, f"is one trial's folder; pass the study folder that holds it ({root.parent})")
+    dirs = sorted(p for p in root.iterdir() if p.is_dir() and (p / PARAMS_FILE).exists())
+    if not dirs:
+        raise AnalysisError(root, f"holds no study: no trial folder with {PARAMS_FILE} (expected a Tune study folder, <storage>/<name>/)")
+    return dirs
+
+
+def _with_identity(frame: pd.DataFrame, identity: pd.Series, columns: List[str]) -> pd.DataFrame:
+    frame = frame.copy()
+    for column in IDENTITY_COLUMNS:
+        frame[column] = identity[column]
+    return frame[columns + [c for c in frame.columns if c not in columns]]
+
+
+def _concat(frames: List[pd.DataFrame], columns: List[str]) -> pd.DataFrame:
+    non_empty = [f for f in frames if len(f)]
+    return pd.concat(non_empty, ignore_index=True) if non_empty else pd.DataFrame(columns=columns)
+
+
+def load_study(path: Union[str, Path]) -> Study:
+    """Read a finished or running study folder into `Study` tables.
+
+    Raises `AnalysisError` only when `path` is not a study folder at all.
+    Episodes are in the order they were completed, numbered from 1 per trial.
+    """
+    root = Path(path)
+    dirs = _trial_dirs(root)
+    problems: List[str] = []
+    params = {d.name: flat for d in dirs if (flat := _read_params(d, problems)) is not None}
+    if not params:
+        raise AnalysisError(root, f"no trial's {PARAMS_FILE} could be read")
+    trials = _identities(params)
+    trials["checkpoint"] = [latest_checkpoint(root / t) for t in trials["trial"]]
+    episodes, iterations = [], []
+    for _, identity in trials.iterrows():
+        trial_dir = root / identity["trial"]
+        episodes.append(_with_identity(_trial_episodes(trial_dir, problems), identity, EPISODE_COLUMNS))
+        iterations.append(_with_identity(_trial_iterations(trial_dir, problems), identity, ITERATION_COLUMNS))
+    order = ["setting", "tp_coeff", "seed", "trial"]
+    trials = trials.sort_values(order).reset_index(drop=True)
+    episode_frame = _concat(episodes, EPISODE_COLUMNS).sort_values(order + ["episode"], kind="stable")
+    iteration_frame = _concat(iterations, ITERATION_COLUMNS).sort_values(order + ["training_iteration"], kind="stable")
+    return Study(root, trials, episode_frame.reset_index(drop=True), iteration_frame.reset_index(drop=True), problems)

@@ -1,0 +1,181 @@
+"""The summary table: per setting and TP coefficient, three scores over seeds, and TP vs baseline.
+
+Scores per trial: final performance (mean return over the last 10% of its
+episodes), area under the learning curve (the moving average against env
+steps, divided by the step span: the mean height of the curve) and env steps
+until the moving average first reaches a threshold (by default, per setting,
+the baseline's mean final performance: "how soon does it get where the
+baseline ends up"). Each is reported as mean +- std over seeds with a 95%
+bootstrap interval; each TP coefficient is compared with the setting's
+baseline (coefficient 0) by the difference of means, its bootstrap interval
+and a Welch t-test p-value. The `verdict` column says in words what may be
+concluded, and says plainly when the seeds are too few for anything.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Dict, List, Optional
+
+import numpy as np
+import pandas as pd
+
+from rl_tp.analysis import stats
+from rl_tp.analysis.curves import smoothed
+from rl_tp.analysis.study import Study
+
+METRICS = {
+    "final_return": "final return",
+    "auc": "AUC",
+    "steps_to_threshold": "steps to threshold",
+}
+ALPHA = 0.05
+SUMMARY_CSV = "summary.csv"
+SUMMARY_MD = "summary.md"
+KEYS = ["setting", "environment", "algorithm", "tp_coeff"]
+
+
+def trial_scores(study: Study, window: int, threshold: Optional[float] = None) -> pd.DataFrame:
+    """One row per trial that has episodes: its final return, AUC and steps to the threshold."""
+    rows = []
+    for _, trial in study.trials.iterrows():
+        episodes = study.episodes[study.episodes["trial"] == trial["trial"]]
+        if episodes.empty:
+            continue
+        frame = smoothed(episodes, window)
+        by_step = frame.dropna(subset=["env_steps"]).groupby("env_steps").last().reset_index()
+        rows.append({
+            **{k: trial[k] for k in ["trial", *KEYS, "seed"]},
+            "episodes": len(frame),
+            "final_return": stats.final_performance(frame["episode_return"]),
+            "auc": stats.area_under_curve(by_step["env_steps"], by_step["smoothed"]),
+            "_frame": frame,
+        })
+    scores = pd.DataFrame(rows)
+    if scores.empty:
+        return scores
+    scores["threshold"] = threshold if threshold is not None else scores["setting"].map(_default_thresholds(scores))
+    scores["steps_to_threshold"] = [
+        stats.steps_to_threshold(row["_frame"]["env_steps"], row["_frame"]["smoothed"], row["threshold"])
+        for _, row in scores.iterrows()
+    ]
+    return scores.drop(columns="_frame")
+
+
+def _default_thresholds(scores: pd.DataFrame) -> Dict[str, float]:
+    """Per setting: the baseline's mean final return (all trials' when it has no baseline)."""
+    thresholds = {}
+    for setting, group in scores.groupby("setting"):
+        baseline = group[group["tp_coeff"] == 0]
+        thresholds[setting] = float((baseline if len(baseline) else group)["final_return"].mean())
+    return thresholds
+
+
+def _verdict(coeff: float, seeds: int, baseline_seeds: int, diff: float, low: float, high: float, p: float) -> str:
+    if coeff == 0:
+        return "baseline"
+    if baseline_seeds == 0:
+        return "no baseline (tp coeff 0) in this setting to compare with"
+    if min(seeds, baseline_seeds) < stats.MIN_SEEDS:
+        return (f"too few seeds to conclude anything ({seeds} TP vs {baseline_seeds} baseline; "
+                f"need at least {stats.MIN_SEEDS} per arm)")
+    if np.isfinite(p) and p < ALPHA and (low > 0 or high < 0):
+        return f"TP {'better' if diff > 0 else 'worse'} on final return (p={p:.3g})"
+    return f"no detectable difference in final return (p={p:.3g})"
+
+
+def summarize(scores: pd.DataFrame, resamples: int = stats.BOOTSTRAP_RESAMPLES, seed: int = 0) -> pd.DataFrame:
+    """Aggregate `trial_scores` into one row per (setting, tp_coeff), with the comparison to the baseline.
+
+    `seed` fixes the bootstrap's random stream, so the same study gives the same table.
+    """
+    rng = np.random.default_rng(seed)
+    rows = []
+    for keys, group in scores.groupby(KEYS, sort=True):
+        setting = keys[0]
+        baseline = scores[(scores["setting"] == setting) & (scores["tp_coeff"] == 0)]
+        row = dict(zip(KEYS, keys), seeds=len(group), threshold=float(group["threshold"].iloc[0]))
+        row["reached_threshold"] = f"{int(group['steps_to_threshold'].notna().sum())}/{len(group)}"
+        for metric in METRICS:
+            values = group[metric].to_numpy(dtype=float)
+            finite = values[np.isfinite(values)]
+            row[f"{metric}_mean"] = float(finite.mean()) if finite.size else float("nan")
+            row[f"{metric}_std"] = float(finite.std(ddof=1)) if finite.size > 1 else float("nan")
+            row[f"{metric}_ci_low"], row[f"{metric}_ci_high"] = stats.bootstrap_interval(values, resamples, rng=rng)
+            control = baseline[metric].to_numpy(dtype=float)
+            is_tp = keys[3] != 0 and len(baseline) > 0
+            row[f"{metric}_diff"] = row[f"{metric}_mean"] - np.nanmean(control) if is_tp and np.isfinite(control).any() else float("nan")
+            low, high = stats.difference_interval(values, control, resamples, rng=rng) if is_tp else (float("nan"),) * 2
+            row[f"{metric}_diff_ci_low"], row[f"{metric}_diff_ci_high"] = low, high
+            row[f"{metric}_p_value"] = stats.welch_p_value(values, control) if is_tp else float("nan")
+        row["verdict"] = _verdict(
+            keys[3], len(group), len(baseline), row["final_return_diff"],
+            row["final_return_diff_ci_low"], row["final_return_diff_ci_high"], row["final_return_p_value"],
+        )
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def _number(value: float) -> str:
+    if not np.isfinite(value):
+        return "–"
+    return f"{value:,.0f}" if abs(value) >= 1000 else f"{value:.3g}"
+
+
+def _estimate(row: pd.Series, metric: str) -> str:
+    text = f"{_number(row[f'{metric}_mean'])} ± {_number(row[f'{metric}_std'])}"
+    return text + f" [{_number(row[f'{metric}_ci_low'])}, {_number(row[f'{metric}_ci_high'])}]"
+
+
+def _difference(row: pd.Series, metric: str) -> str:
+    if not np.isfinite(row[f"{metric}_diff"]):
+        return "–"
+    text = f"{_number(row[f'{metric}_diff'])} [{_number(row[f'{metric}_diff_ci_low'])}, {_number(row[f'{metric}_diff_ci_high'])}]"
+    return text + f", p={_number(row[f'{metric}_p_value'])}"
+
+
+def _markdown_table(header: List[str], rows: List[List[str]]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    lines += ["| " + " | ".join(cell.replace("|", "\\|") for cell in row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+def summary_markdown(table: pd.DataFrame, window: int, resamples: int, problems: List[str]) -> str:
+    """`summary.md`: the table with estimates as `mean ± std [95% CI]`, the verdicts and the caveats."""
+    header = ["setting", "λ_TP", "seeds"] + [f"{label}" for label in METRICS.values()]
+    header += [f"Δ {label} vs baseline" for label in METRICS.values()] + ["verdict"]
+    rows = []
+    for _, row in table.iterrows():
+        steps = _estimate(row, "steps_to_threshold") + f" (reached {row['reached_threshold']}, threshold {_number(row['threshold'])})"
+        rows.append(
+            [row["setting"], f"{row['tp_coeff']:g}", str(row["seeds"]), _estimate(row, "final_return"), _estimate(row, "auc"), steps]
+            + [_difference(row, metric) for metric in METRICS] + [row["verdict"]]
+        )
+    few = table[table["verdict"].str.startswith("too few seeds")]
+    lines = ["# Study summary", ""]
+    if len(few):
+        lines += [f"**Too few seeds to conclude anything** for {len(few)} of {len(table[table['tp_coeff'] != 0])} TP rows: "
+                  f"with fewer than {stats.MIN_SEEDS} seeds per arm the intervals and p-values below are not evidence either way.", ""]
+    lines += [
+        f"Estimates are mean ± std over seeds [95% percentile-bootstrap interval of the mean, {resamples:,} resamples]. "
+        "Final return: mean return of each trial's last 10% of episodes. "
+        f"AUC: the {window}-episode moving average of return against env steps, divided by the step span. "
+        "Steps to threshold: env steps until that moving average first reaches the threshold "
+        "(mean over the seeds that reached it). "
+        "Δ: TP mean minus baseline (λ_TP = 0) mean [bootstrap interval, arms resampled independently], "
+        "p: two-sided Welch t-test.",
+        "",
+        _markdown_table(header, rows),
+    ]
+    if problems:
+        lines += ["", "## Not read (a running study has some)", ""] + [f"- {p}" for p in problems]
+    return "\n".join(lines) + "\n"
+
+
+def write_summary(table: pd.DataFrame, out: Path, window: int, resamples: int, problems: List[str]) -> List[Path]:
+    """Write `summary.csv` (every number) and `summary.md` (readable); return their paths."""
+    out.mkdir(parents=True, exist_ok=True)
+    csv_path, md_path = out / SUMMARY_CSV, out / SUMMARY_MD
+    table.to_csv(csv_path, index=False)
+    md_path.write_text(summary_markdown(table, window, resamples, problems))
+    return [csv_path, md_path]

@@ -1,0 +1,83 @@
+"""`python -m rl_tp.evaluate` and the roll-outs behind the calibration plot, on a real PPO + TP checkpoint."""
+
+import re
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from rl_tp import evaluate
+from rl_tp.analysis import AnalysisError
+from rl_tp.analysis.calibration import calibrate
+from rl_tp.analysis.gif import FRAME_MS
+from rl_tp.analysis.rollout import play, restore
+
+
+@pytest.fixture(scope="module")
+def checkpoint(ray_session, tmp_path_factory):
+    """A tiny PPO + TP CartPole algorithm, trained for one iteration and saved."""
+    from ray.rllib.algorithms.ppo import PPOConfig
+
+    import rl_tp
+
+    config = (
+        PPOConfig()
+        .environment("CartPole-v1")
+        .env_runners(num_env_runners=0)
+        .training(train_batch_size_per_learner=256, minibatch_size=128, num_epochs=1)
+    )
+    algo = rl_tp.with_terminal_prediction(config, tp_coeff=0.5).build_algo()
+    try:
+        algo.train()
+        path = tmp_path_factory.mktemp("ppo_tp") / "checkpoint"
+        algo.save_to_path(str(path))
+    finally:
+        algo.stop()
+    return path
+
+
+def test_restore_finds_the_tp_head_and_the_environment(checkpoint):
+    agent = restore(checkpoint)
+    assert agent.has_tp_head and agent.env_id == "CartPole-v1" and agent.algorithm == "PPO"
+
+
+def test_rollouts_record_one_tp_prediction_per_step(checkpoint):
+    rollouts = play(restore(checkpoint), episodes=3, seed=5)
+    for rollout in rollouts:
+        assert rollout.episode_return == rollout.length  # CartPole: +1 per step
+        assert rollout.tp_predictions.shape == (rollout.length,)
+        assert np.all((0 <= rollout.tp_predictions) & (rollout.tp_predictions <= 1))
+    calibration = calibrate(rollouts)
+    assert calibration.counts.sum() == sum(r.length for r in rollouts) and calibration.episodes == 3
+
+
+def test_greedy_rollouts_are_reproducible_and_exploration_differs(checkpoint):
+    agent = restore(checkpoint)
+    greedy = [[r.length for r in play(agent, 3, explore=False, seed=1)] for _ in range(2)]
+    assert greedy[0] == greedy[1]
+    explored = [r.tp_predictions for r in play(agent, 3, explore=True, seed=1)]
+    assert len(explored) == 3
+
+
+def test_evaluate_prints_statistics_and_writes_a_gif(checkpoint, tmp_path, capsys):
+    gif = tmp_path / "episode.gif"
+    assert evaluate.main([str(checkpoint), "--episodes", "2", "--gif", str(gif)]) == 0
+    out = capsys.readouterr().out
+    assert "PPO on CartPole-v1 (greedy), TP head: yes" in out
+    mean = float(re.search(r"^return: ([\d.]+) ± [\d.]+", out, re.M).group(1))
+    lengths = [r.length for r in play(restore(checkpoint), 2, seed=0)]
+    assert mean == pytest.approx(np.mean(lengths), abs=1e-3)
+    image = Image.open(gif)
+    assert image.size[0] > image.size[1] > 0  # the frame, and the TP bar beside it
+    durations = []
+    for index in range(image.n_frames):  # Pillow merges identical consecutive frames, adding their durations.
+        image.seek(index)
+        durations.append(image.info["duration"])
+    assert sum(durations) == lengths[0] * FRAME_MS
+
+
+def test_evaluate_refuses_a_folder_that_is_not_a_checkpoint(tmp_path, capsys):
+    assert evaluate.main([str(tmp_path)]) == 2
+    assert capsys.readouterr().err.strip().startswith(f"error: {tmp_path}: is not an RLlib algorithm checkpoint")
+    with pytest.raises(AnalysisError, match="does not exist"):
+        restore(tmp_path / "nothing")

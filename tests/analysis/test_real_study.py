@@ -1,0 +1,52 @@
+"""On a study from a real tiny run of `python -m rl_tp.tune`: load_study, the notebook, a study checkpoint."""
+
+import base64
+import csv
+from pathlib import Path
+
+import nbformat
+from nbclient import NotebookClient
+
+from rl_tp import evaluate
+from rl_tp.analysis import load_study
+
+REPO = Path(__file__).resolve().parents[2]
+NOTEBOOK = REPO / "notebooks" / "analysis.ipynb"
+
+
+def test_load_study_reads_every_trial_of_the_real_run(tiny_study):
+    study = load_study(tiny_study)
+    assert study.problems == []
+    assert sorted(zip(study.trials["tp_coeff"], study.trials["seed"])) == [(0.0, 0), (0.0, 1), (0.5, 0), (0.5, 1)]
+    assert set(study.trials["setting"]) == {"A3C CartPole-v1"} and study.trials["checkpoint"].notna().all()
+    assert set(study.iterations["training_iteration"]) == {1, 2, 3}
+    assert {"tp_loss", "tp_prediction_target_corr", "tp_prediction_mean"} <= set(study.iterations.columns)
+    for trial, episodes in study.episodes.groupby("trial"):
+        with (tiny_study / trial / "episodes.csv").open(newline="") as handle:
+            on_disk = list(csv.DictReader(handle))
+        assert episodes["episode_return"].tolist() == [float(r["episode_return"]) for r in on_disk]
+        assert episodes["episode"].tolist() == list(range(1, len(on_disk) + 1))
+        assert episodes["env_steps"].is_monotonic_increasing and episodes["training_iteration"].is_monotonic_increasing
+        assert (episodes["episode_return"] == episodes["episode_length"]).all()  # CartPole
+
+
+def test_the_notebook_executes_top_to_bottom(tiny_study, tmp_path, monkeypatch):
+    out = tmp_path / "analysis"
+    monkeypatch.setenv("RL_TP_STUDY", str(tiny_study))
+    monkeypatch.setenv("RL_TP_ANALYSIS_OUT", str(out))
+    monkeypatch.setenv("RL_TP_WINDOW", "10")
+    monkeypatch.setenv("RL_TP_CALIBRATION_EPISODES", "2")
+    notebook = nbformat.read(NOTEBOOK, as_version=4)
+    assert all(not cell.get("outputs") for cell in notebook.cells if cell.cell_type == "code")  # committed clean
+    NotebookClient(notebook, timeout=240, kernel_name="python3", resources={"metadata": {"path": str(NOTEBOOK.parent)}}).execute()
+    images = [o for cell in notebook.cells if cell.cell_type == "code" for o in cell.outputs if "image/png" in o.get("data", {})]
+    assert len(images) == 2  # learning curves and TP diagnostics (no sweep, one environment)
+    assert base64.b64decode(images[0]["data"]["image/png"]) == (out / "learning_curves.png").read_bytes()
+    markdown = [o["data"]["text/markdown"] for cell in notebook.cells if cell.cell_type == "code" for o in cell.outputs if "text/markdown" in o.get("data", {})]
+    assert "too few seeds to conclude anything" in markdown[0].lower()
+
+
+def test_evaluate_restores_a_study_checkpoint(tiny_study, capsys):
+    checkpoint = load_study(tiny_study).trials.query("tp_coeff > 0")["checkpoint"].iloc[0]
+    assert evaluate.main([str(checkpoint), "--episodes", "1"]) == 0
+    assert "A3C on CartPole-v1 (greedy), TP head: yes" in capsys.readouterr().out
