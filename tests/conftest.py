@@ -7,6 +7,6 @@ import ray
 @pytest.fixture(scope="module")
 def ray_session():
     """A real 2-CPU Ray session, as on the CI machine."""
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False)
     yield
     ray.shutdown()

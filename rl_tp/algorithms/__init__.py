@@ -1,0 +1,5 @@
+"""Algorithms the project adds to RLlib: A3C (and, through `with_terminal_prediction`, A3C-TP)."""
+
+from rl_tp.algorithms.a3c import A3C, A3CConfig
+
+__all__ = ["A3C", "A3CConfig"]

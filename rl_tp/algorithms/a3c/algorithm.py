@@ -1,0 +1,181 @@
+"""`A3C`: asynchronous advantage actor-critic (Mnih et al. 2016) on RLlib's new API stack.
+
+Data flow: every EnvRunner (worker) holds its own copy of the network, samples
+`t_max` steps, computes the A3C loss and its gradients locally and sends the
+gradients, keyed by parameter name, to the central learner on the driver. The
+driver keeps exactly one request in flight per healthy worker. Whenever any
+worker's gradients arrive, the central learner applies them alone (one
+optimizer step, no batching across workers, no waiting for the others) and
+sends the new weights to that worker only, together with its next request.
+Workers therefore act on slightly stale weights, as in the paper.
+
+This differs from IMPALA, which ships trajectories (not gradients) to the
+learner, batches several workers' rollouts into one update and corrects the
+off-policy lag with V-trace.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any, Dict, List, Optional
+
+import ray
+import torch
+from ray.exceptions import RayError
+from ray.rllib.algorithms.algorithm import Algorithm
+from ray.rllib.core.learner.learner import Learner
+from ray.rllib.env.env_runner_group import EnvRunnerGroup
+from ray.rllib.utils.metrics import (
+    ALL_MODULES,
+    ENV_RUNNER_RESULTS,
+    LEARNER_RESULTS,
+    NUM_ENV_STEPS_TRAINED,
+    NUM_ENV_STEPS_TRAINED_LIFETIME,
+)
+from ray.rllib.utils.numpy import convert_to_numpy
+
+from rl_tp.algorithms.a3c.config import A3CConfig
+
+UPDATES_KEY = "a3c"
+"""Results key of A3C's own metrics (`a3c/updates`, `a3c/env_steps_per_s`, ...)."""
+
+
+class A3C(Algorithm):
+    """A3C and, with `rl_tp.with_terminal_prediction(A3CConfig(), ...)`, A3C-TP."""
+
+    @classmethod
+    def get_default_config(cls) -> A3CConfig:
+        return A3CConfig()
+
+    def setup(self, config) -> None:
+        if config.num_torch_threads:
+            # One small optimizer step per rollout: extra intra-op threads only add overhead.
+            torch.set_num_threads(config.num_torch_threads)
+        super().setup(config)
+        # The central learner is the LearnerGroup's local Learner (num_learners=0).
+        self._central_learner: Learner = self.learner_group.foreach_learner(lambda learner: learner).result_or_errors[0].get()
+        self._requests: Dict[ray.ObjectRef, int] = {}  # in-flight request -> worker index
+        self._weights_ref: Optional[ray.ObjectRef] = None
+        self._weights_ref_version = -1
+        self._rate_iteration = -1
+        self._rate_start = 0.0
+        self._rate_updates = 0
+        self._rate_env_steps = 0
+
+    def training_step(self) -> None:
+        """Apply every gradient that is ready, one worker at a time, then return to RLlib's loop.
+
+        Blocks (without spinning) for at most `wait_timeout_s` until some
+        worker's gradients are ready; RLlib calls this repeatedly until
+        `min_time_s_per_iteration` / `min_sample_timesteps_per_iteration` is met.
+        """
+        self._start_rate_window_if_new_iteration()
+        self._dispatch_to_idle_workers()
+        if not self._requests:
+            time.sleep(self.config.wait_timeout_s)  # All workers are down; RLlib restores them between steps.
+            return
+        ready, _ = ray.wait(list(self._requests), num_returns=1, timeout=self.config.wait_timeout_s)
+        if ready:
+            # Also take whatever else is ready now, so no gradient waits for the next call.
+            ready, _ = ray.wait(list(self._requests), num_returns=len(self._requests), timeout=0)
+        env_runner_metrics: List[Dict[str, Any]] = []
+        learner_metrics: List[Dict[str, Any]] = []
+        for ref in ready:
+            result = self._collect(ref)
+            if result is not None:
+                self._apply(result)
+                env_runner_metrics.append(result["env_runner_metrics"])
+                learner_metrics.append(result["learner_metrics"])
+        if env_runner_metrics:
+            self.metrics.aggregate(env_runner_metrics, key=ENV_RUNNER_RESULTS)
+            self.metrics.aggregate(learner_metrics, key=LEARNER_RESULTS)
+        self._log_rates()
+
+    def _collect(self, ref: ray.ObjectRef) -> Optional[Dict[str, Any]]:
+        """The worker's result, or None (worker marked unhealthy) if it failed and failures are tolerated."""
+        worker_index = self._requests.pop(ref)
+        try:
+            return ray.get(ref)
+        except RayError:
+            if not (self.config.restart_failed_env_runners or self.config.ignore_env_runner_failures):
+                raise
+            self._worker_manager().set_actor_state(worker_index, healthy=False)
+            return None
+
+    def _apply(self, result: Dict[str, Any]) -> None:
+        """One optimizer step with one worker's gradients; that worker gets the new weights and its next request."""
+        version_after = self._central_learner.apply_named_gradients(result["gradients"])
+        env_steps = result["env_steps"]
+        self._dispatch(result["worker_index"])
+        self.metrics.log_value(
+            (UPDATES_KEY, "updates"),
+            (
+                result["worker_index"],
+                result["weights_version"],
+                version_after,
+                env_steps,
+                tuple(episode_id for episode_id, _, _, _ in result["episode_chunks"]),
+            ),
+            reduce="item_series",
+            window=self.config.update_log_window,
+        )
+        self.metrics.log_value((UPDATES_KEY, "policy_lag"), version_after - 1 - result["weights_version"], reduce="mean", window=100)
+        self.metrics.log_value((UPDATES_KEY, "worker_sample_s"), result["sample_s"], reduce="mean", window=100)
+        self.metrics.log_value((UPDATES_KEY, "worker_gradient_s"), result["gradient_s"], reduce="mean", window=100)
+        self.metrics.log_value((UPDATES_KEY, "num_updates_lifetime"), 1, reduce="lifetime_sum")
+        self.metrics.log_value((LEARNER_RESULTS, ALL_MODULES, NUM_ENV_STEPS_TRAINED), env_steps, reduce="sum")
+        self.metrics.log_value((LEARNER_RESULTS, ALL_MODULES, NUM_ENV_STEPS_TRAINED_LIFETIME), env_steps, reduce="lifetime_sum")
+        self._rate_updates += 1
+        self._rate_env_steps += env_steps
+
+    def _dispatch_to_idle_workers(self) -> None:
+        """Give every healthy worker without a request (new, restarted, restored) one, with current weights."""
+        busy = set(self._requests.values())
+        for worker_index in self.env_runner_group.healthy_env_runner_ids():
+            if worker_index not in busy:
+                self._dispatch(worker_index)
+
+    def _dispatch(self, worker_index: int) -> None:
+        version = self._central_learner.weights_version
+        if self._weights_ref_version != version:
+            self._weights_ref = ray.put(convert_to_numpy(self._central_learner.module.get_state()))
+            self._weights_ref_version = version
+        actor = self._worker_manager().actors()[worker_index]
+        ref = actor.sample_and_compute_gradients.remote(weights=self._weights_ref, weights_version=version)
+        self._requests[ref] = worker_index
+
+    def _worker_manager(self):
+        # The EnvRunnerGroup's FaultTolerantActorManager: its actor handles let the
+        # driver wait on whichever worker finishes first (the group's async fetch
+        # waits for all requests or the timeout), and its health flags drive
+        # RLlib's restart-and-restore of crashed workers.
+        return self.env_runner_group._worker_manager
+
+    def restore_env_runners(self, env_runner_group: EnvRunnerGroup) -> List[int]:
+        """Bring back crashed workers; they get the current weights with their next request."""
+        if env_runner_group is not self.env_runner_group:
+            return super().restore_env_runners(env_runner_group)
+        restored = env_runner_group.probe_unhealthy_env_runners()
+        if restored:
+            self._counters["total_num_restored_workers"] += len(restored)
+            # Results still pending from the crashed actors can never arrive.
+            self._requests = {ref: w for ref, w in self._requests.items() if w not in restored}
+        return restored
+
+    def set_state(self, state) -> None:
+        super().set_state(state)
+        # Gradients in flight were computed from the pre-restore weights: drop them.
+        self._requests = {}
+        self._weights_ref_version = -1
+
+    def _start_rate_window_if_new_iteration(self) -> None:
+        if self._rate_iteration != self.iteration:
+            self._rate_iteration = self.iteration
+            self._rate_start = time.perf_counter()
+            self._rate_updates = 0
+            self._rate_env_steps = 0
+
+    def _log_rates(self) -> None:
+        elapsed = max(time.perf_counter() - self._rate_start, 1e-9)
+        self.metrics.log_value((UPDATES_KEY, "env_steps_per_s"), self._rate_env_steps / elapsed, reduce="item")
+        self.metrics.log_value((UPDATES_KEY, "updates_per_s"), self._rate_updates / elapsed, reduce="item")

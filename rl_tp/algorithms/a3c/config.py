@@ -1,0 +1,153 @@
+"""`A3CConfig`: the settings of the paper's asynchronous advantage actor-critic.
+
+Defaults follow the A3C-TP paper: `t_max = 20` steps per rollout, Adam with
+learning rate 1e-4, gamma 0.99, `L = policy + 0.5 * value - 0.01 * entropy`.
+One env per EnvRunner (each worker is one of the paper's actor-learner
+threads); the central learner lives on the driver (`num_learners = 0`).
+"""
+
+from __future__ import annotations
+
+from typing import Optional
+
+from ray.rllib.algorithms.algorithm_config import AlgorithmConfig, NotProvided
+from ray.rllib.connectors.learner import AddOneTsToEpisodesAndTruncate
+from ray.rllib.core.rl_module.rl_module import RLModuleSpec
+
+from rl_tp.algorithms.a3c.env_runner import A3CEnvRunner
+from rl_tp.algorithms.a3c.returns import AddNStepReturns
+
+OPTIMIZERS = ("adam", "rmsprop_shared")
+
+
+class A3CConfig(AlgorithmConfig):
+    """Configuration of `A3C`.
+
+    Example:
+        >>> config = A3CConfig().environment("CartPole-v1").env_runners(num_env_runners=2)
+        >>> algo = config.build_algo()
+    """
+
+    def __init__(self, algo_class=None) -> None:
+        from rl_tp.algorithms.a3c.algorithm import A3C
+
+        super().__init__(algo_class=algo_class or A3C)
+        self.rollout_fragment_length = 20  # t_max
+        self.batch_mode = "truncate_episodes"
+        self.num_envs_per_env_runner = 1
+        self.num_env_runners = 2
+        self.num_learners = 0
+        self.env_runner_cls = A3CEnvRunner
+        self.lr = 1e-4
+        self.gamma = 0.99
+        self.grad_clip = 40.0
+        self.grad_clip_by = "global_norm"
+        self.min_time_s_per_iteration = 10
+        # A short health probe: while a crashed worker restarts, the others keep being served.
+        self.env_runner_health_probe_timeout_s = 0.05
+        # A3C-specific.
+        self.vf_loss_coeff = 0.5
+        self.entropy_coeff = 0.01
+        self.optimizer = "adam"
+        self.rmsprop_alpha = 0.99
+        self.rmsprop_epsilon = 0.1
+        self.wait_timeout_s = 0.1
+        self.update_log_window = 1000
+        self.num_torch_threads = 1
+
+    @property
+    def t_max(self) -> int:
+        """Steps per worker rollout (= `rollout_fragment_length`)."""
+        return self.rollout_fragment_length
+
+    def training(
+        self,
+        *,
+        t_max: Optional[int] = NotProvided,
+        vf_loss_coeff: Optional[float] = NotProvided,
+        entropy_coeff: Optional[float] = NotProvided,
+        optimizer: Optional[str] = NotProvided,
+        rmsprop_alpha: Optional[float] = NotProvided,
+        rmsprop_epsilon: Optional[float] = NotProvided,
+        wait_timeout_s: Optional[float] = NotProvided,
+        update_log_window: Optional[int] = NotProvided,
+        num_torch_threads: Optional[int] = NotProvided,
+        **kwargs,
+    ) -> "A3CConfig":
+        """A3C settings (plus `AlgorithmConfig.training`'s: `lr`, `gamma`, `grad_clip`, ...).
+
+        Args:
+            t_max: Env steps per rollout and gradient (sets `rollout_fragment_length`).
+            vf_loss_coeff: Weight of the value loss (0.5).
+            entropy_coeff: Weight of the entropy bonus (0.01).
+            optimizer: "adam" (default) or "rmsprop_shared" (RMSProp whose statistics,
+                held by the central learner, are shared by all workers).
+            rmsprop_alpha, rmsprop_epsilon: RMSProp decay (0.99) and epsilon (0.1).
+            wait_timeout_s: Longest the driver blocks waiting for any worker's gradients
+                before handing control back to RLlib's iteration loop (0.1 s).
+            update_log_window: How many per-update records (`a3c/updates`) results keep.
+            num_torch_threads: Torch intra-op threads of each worker and of the driver
+                process holding the central learner (1: each worker is one single-threaded
+                actor-learner; A3C's per-rollout tensors are too small to gain from more,
+                and extra threads oversubscribe the CPUs). None leaves torch's default.
+        """
+        super().training(**kwargs)
+        if t_max is not NotProvided:
+            self.rollout_fragment_length = t_max
+        for name, value in [
+            ("vf_loss_coeff", vf_loss_coeff),
+            ("entropy_coeff", entropy_coeff),
+            ("optimizer", optimizer),
+            ("rmsprop_alpha", rmsprop_alpha),
+            ("rmsprop_epsilon", rmsprop_epsilon),
+            ("wait_timeout_s", wait_timeout_s),
+            ("update_log_window", update_log_window),
+            ("num_torch_threads", num_torch_threads),
+        ]:
+            if value is not NotProvided:
+                setattr(self, name, value)
+        return self
+
+    def validate(self) -> None:
+        super().validate()
+        if self.optimizer not in OPTIMIZERS:
+            self._value_error(f"A3C optimizer must be one of {OPTIMIZERS}, got {self.optimizer!r}")
+        if self.in_evaluation:
+            return  # Evaluation EnvRunners only sample; the worker checks below do not apply.
+        if self.num_env_runners < 1:
+            self._value_error("A3C needs at least one remote EnvRunner (num_env_runners >= 1): workers compute the gradients")
+        if self.num_learners != 0:
+            self._value_error("A3C's central learner runs on the driver: set num_learners=0")
+        if self.num_envs_per_env_runner != 1:
+            self._value_error("A3C runs one env per EnvRunner (num_envs_per_env_runner=1), like the paper's actor-learners")
+        if self.batch_mode != "truncate_episodes":
+            self._value_error("A3C rollouts are t_max-step fragments: batch_mode must be 'truncate_episodes'")
+        if not isinstance(self.rollout_fragment_length, int) or self.rollout_fragment_length < 1:
+            self._value_error(f"t_max (rollout_fragment_length) must be an integer >= 1, got {self.rollout_fragment_length!r}")
+        if not issubclass(self.env_runner_cls or object, A3CEnvRunner):
+            self._value_error("A3C needs an A3CEnvRunner (sub)class as env_runner_cls: workers compute gradients")
+        if self.wait_timeout_s <= 0:
+            self._value_error("wait_timeout_s must be > 0 (0 would busy-spin the driver)")
+
+    def get_default_learner_class(self):
+        from rl_tp.algorithms.a3c.learner import A3CTorchLearner
+
+        return A3CTorchLearner
+
+    def get_default_rl_module_spec(self) -> RLModuleSpec:
+        from ray.rllib.algorithms.ppo.torch.default_ppo_torch_rl_module import DefaultPPOTorchRLModule
+
+        return RLModuleSpec(module_class=DefaultPPOTorchRLModule)
+
+    @property
+    def _model_config_auto_includes(self):
+        # A shared trunk for policy and value (the paper's network), which TP also needs.
+        return super()._model_config_auto_includes | {"vf_share_layers": True}
+
+    def build_learner_connector(self, input_observation_space, input_action_space, device=None):
+        pipeline = super().build_learner_connector(input_observation_space, input_action_space, device)
+        if self.add_default_connectors_to_learner_pipeline:
+            # One artificial step per chunk gives V(s_T) for bootstrapping (masked out of the loss).
+            pipeline.prepend(AddOneTsToEpisodesAndTruncate())
+            pipeline.append(AddNStepReturns(gamma=self.gamma))
+        return pipeline

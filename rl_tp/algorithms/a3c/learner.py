@@ -1,0 +1,128 @@
+"""The A3C loss and the two halves of an A3C update: gradients on a worker, the step on the learner.
+
+`A3CTorchLearner` is used twice per run. Each EnvRunner builds one to turn
+its own `t_max`-step rollout into gradients (`compute_gradients_from_episodes`,
+keyed by parameter name), and the driver holds the central one that applies
+them, one worker's gradients at a time (`apply_named_gradients`). Both halves
+run the same class, so the loss, the learner connector (n-step returns, TP
+targets) and the optimizer settings cannot drift apart. `TPA3CTorchLearner`
+adds the Terminal Prediction loss through the shared `rl_tp.tp` mixin.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Dict, List, Tuple
+
+import numpy as np
+import torch
+from ray.rllib.core.columns import Columns
+from ray.rllib.core.learner.learner import Learner
+from ray.rllib.core.learner.torch.torch_learner import TorchLearner
+from ray.rllib.evaluation.postprocessing import Postprocessing
+from ray.rllib.utils.typing import EpisodeType, ModuleID
+
+from rl_tp.tp.learner import TerminalPredictionLearnerMixin
+
+NamedGradients = Dict[str, np.ndarray]
+
+
+def a3c_loss_terms(
+    logp: torch.Tensor,
+    entropy: torch.Tensor,
+    values: torch.Tensor,
+    value_targets: torch.Tensor,
+    mask: torch.Tensor,
+) -> Dict[str, torch.Tensor]:
+    """The three A3C loss terms, averaged over the valid steps of the rollout.
+
+    policy  = -mean(log pi(a_t|s_t) * A_t), with A_t = R_t - V(s_t) held constant
+    value   = mean((R_t - V(s_t))^2)
+    entropy = mean(H(pi(.|s_t)))
+    Advantages are not normalised (the paper's A3C).
+    """
+    mask = mask.to(values.dtype)
+    num_valid = torch.clamp(mask.sum(), min=1.0)
+    advantages = (value_targets - values).detach()
+    return {
+        "policy_loss": -(logp * advantages * mask).sum() / num_valid,
+        "vf_loss": (torch.square(value_targets - values) * mask).sum() / num_valid,
+        "entropy": (entropy * mask).sum() / num_valid,
+        "advantage_mean": (advantages * mask).sum() / num_valid,
+    }
+
+
+class A3CTorchLearner(TorchLearner):
+    """`L = policy + vf_loss_coeff * value - entropy_coeff * entropy` on one worker's rollout."""
+
+    def configure_optimizers_for_module(self, module_id: ModuleID, config=None) -> None:
+        params = self.get_parameters(self._module[module_id])
+        if config.optimizer == "rmsprop_shared":
+            # Lives on the central learner only, so its statistics are shared by all workers.
+            optimizer = torch.optim.RMSprop(params, alpha=config.rmsprop_alpha, eps=config.rmsprop_epsilon)
+        else:
+            optimizer = torch.optim.Adam(params)
+        self.register_optimizer(module_id=module_id, optimizer=optimizer, params=params, lr_or_lr_schedule=config.lr)
+
+    def compute_loss_for_module(self, *, module_id: ModuleID, config, batch: Dict[str, Any], fwd_out: Dict[str, Any]):
+        module = self.module[module_id].unwrapped()
+        action_dist = module.get_train_action_dist_cls().from_logits(fwd_out[Columns.ACTION_DIST_INPUTS])
+        values = module.compute_values(batch, embeddings=fwd_out.get(Columns.EMBEDDINGS))
+        mask = batch[Columns.LOSS_MASK] if Columns.LOSS_MASK in batch else torch.ones_like(values, dtype=torch.bool)
+        terms = a3c_loss_terms(
+            logp=action_dist.logp(batch[Columns.ACTIONS]),
+            entropy=action_dist.entropy(),
+            values=values,
+            value_targets=batch[Postprocessing.VALUE_TARGETS],
+            mask=mask,
+        )
+        self.metrics.log_dict({k: v.detach() for k, v in terms.items()}, key=module_id, window=1)
+        return terms["policy_loss"] + config.vf_loss_coeff * terms["vf_loss"] - config.entropy_coeff * terms["entropy"]
+
+    def compute_gradients_from_episodes(self, episodes: List[EpisodeType]) -> NamedGradients:
+        """Worker side: the (clipped) gradients of the A3C loss on `episodes`, by parameter name.
+
+        The loss terms go to this learner's metrics. The episodes are consumed:
+        the learner connector elongates them in place.
+        """
+        batch = self._learner_connector(rl_module=self.module, batch={}, episodes=episodes, shared_data={}, metrics=self.metrics)
+        fwd_out = self.module.forward_train(batch)
+        loss_per_module = self.compute_losses(fwd_out=fwd_out, batch=batch)
+        for module_id, loss in loss_per_module.items():
+            self.metrics.log_value((module_id, Learner.TOTAL_LOSS_KEY), loss.detach(), window=1)
+        gradients = self.postprocess_gradients(self.compute_gradients(loss_per_module))
+        return {
+            name: gradients[param].detach().cpu().numpy()
+            for name, param in self.named_parameters()
+            if gradients.get(param) is not None
+        }
+
+    def apply_named_gradients(self, named_gradients: NamedGradients) -> int:
+        """Central side: one optimizer step with one worker's gradients; returns the new weights version."""
+        for optimizer in self._optimizer_parameters:
+            optimizer.zero_grad(set_to_none=True)
+        self.apply_gradients(
+            {
+                param: torch.tensor(named_gradients[name], device=self._device)
+                for name, param in self.named_parameters()
+                if name in named_gradients
+            }
+        )
+        self._weights_seq_no += 1
+        return self._weights_seq_no
+
+    def named_parameters(self) -> List[Tuple[str, torch.nn.Parameter]]:
+        """`(module_id/param_name, param)` for every parameter of every module."""
+        return [
+            (f"{module_id}/{name}", param)
+            for module_id in self.module.keys()
+            for name, param in self.module[module_id].named_parameters()
+        ]
+
+    @property
+    def weights_version(self) -> int:
+        """How many updates these weights have received (checkpointed with the learner)."""
+        return self._weights_seq_no
+
+
+class TPA3CTorchLearner(TerminalPredictionLearnerMixin, A3CTorchLearner):
+    """A3C-TP: the A3C loss plus `tp_coeff * L_TP` from `rl_tp.tp`."""

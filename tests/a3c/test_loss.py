@@ -1,0 +1,143 @@
+"""The A3C loss, returns and one optimizer step, checked against numbers computed by hand."""
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+from ray.rllib.core import DEFAULT_MODULE_ID
+from ray.rllib.core.columns import Columns
+from ray.rllib.env.single_agent_episode import SingleAgentEpisode
+
+from rl_tp.algorithms import A3CConfig
+from rl_tp.algorithms.a3c.learner import A3CTorchLearner, a3c_loss_terms
+from rl_tp.algorithms.a3c.returns import n_step_returns, returns_for_elongated_chunks
+
+GAMMA = 0.9
+OBS_SPACE = gym.spaces.Box(-1.0, 1.0, (3,), np.float32)
+ACT_SPACE = gym.spaces.Discrete(2)
+
+
+def test_n_step_returns_bootstrap_and_terminal():
+    # R_1 = 2 + 0.9 * 3 = 4.7 and R_0 = 1 + 0.9 * 4.7 = 5.23 with V(s_T) = 3.
+    np.testing.assert_allclose(n_step_returns(np.array([1.0, 2.0]), 3.0, GAMMA), [5.23, 4.7], rtol=1e-6)
+    # After a terminal step the bootstrap is zero: R_1 = 2, R_0 = 1 + 0.9 * 2.
+    np.testing.assert_allclose(n_step_returns(np.array([1.0, 2.0]), 0.0, GAMMA), [2.8, 2.0], rtol=1e-6)
+
+
+def test_returns_for_elongated_chunks_uses_the_right_bootstrap_per_chunk():
+    # Chunk A (truncated): rewards 1, 2 then its bootstrap slot with V = 10.
+    # Chunk B (terminated after reward 5): slot value 7 must be ignored.
+    rewards = np.array([1.0, 2.0, 0.0, 5.0, 0.0])
+    values = np.array([0.0, 0.0, 10.0, 0.0, 7.0])
+    terminateds = np.array([False, False, False, True, False])
+    returns = returns_for_elongated_chunks(rewards, values, terminateds, [3, 2], GAMMA)
+    np.testing.assert_allclose(returns, [1 + 0.9 * (2 + 0.9 * 10), 2 + 0.9 * 10, 10.0, 5.0, 7.0], rtol=1e-6)
+
+
+def test_loss_terms_by_hand():
+    logp = torch.tensor([math.log(0.5), math.log(0.2), 123.0])
+    entropy = torch.tensor([0.6, 0.4, 99.0])
+    values = torch.tensor([1.0, 2.0, 50.0])
+    targets = torch.tensor([3.0, 1.5, 0.0])
+    mask = torch.tensor([True, True, False])  # the third step is a bootstrap slot
+    terms = a3c_loss_terms(logp, entropy, values, targets, mask)
+    # Advantages: 3 - 1 = 2 and 1.5 - 2 = -0.5.
+    assert terms["policy_loss"].item() == pytest.approx(-(math.log(0.5) * 2 + math.log(0.2) * -0.5) / 2)
+    assert terms["vf_loss"].item() == pytest.approx((2.0**2 + 0.5**2) / 2)
+    assert terms["entropy"].item() == pytest.approx(0.5)
+    assert terms["advantage_mean"].item() == pytest.approx(0.75)
+
+
+def test_advantages_are_constants_for_the_policy_gradient():
+    values = torch.tensor([1.0, 2.0], requires_grad=True)
+    logp = torch.tensor([-0.7, -0.2], requires_grad=True)
+    terms = a3c_loss_terms(logp, torch.zeros(2), values, torch.tensor([3.0, 1.0]), torch.ones(2, dtype=torch.bool))
+    (grad,) = torch.autograd.grad(terms["policy_loss"], values, allow_unused=True, materialize_grads=True)
+    assert torch.count_nonzero(grad) == 0
+
+
+def _learner(**training) -> A3CTorchLearner:
+    config = (
+        A3CConfig()
+        .environment(observation_space=OBS_SPACE, action_space=ACT_SPACE)
+        .rl_module(model_config={"fcnet_hiddens": [8]})
+        .training(**{"gamma": GAMMA, "grad_clip": None, **training})
+    )
+    learner = A3CTorchLearner(config=config, module_spec=config.get_multi_rl_module_spec(spaces={DEFAULT_MODULE_ID: (OBS_SPACE, ACT_SPACE)}))
+    learner.build()
+    return learner
+
+
+def _two_step_rollout() -> SingleAgentEpisode:
+    return SingleAgentEpisode(
+        observations=[np.array([0.1, -0.2, 0.3], np.float32), np.array([0.5, 0.0, -0.4], np.float32), np.array([-0.3, 0.2, 0.9], np.float32)],
+        actions=[1, 0],
+        rewards=[1.0, 0.5],
+        observation_space=OBS_SPACE,
+        action_space=ACT_SPACE,
+        len_lookback_buffer=0,
+    ).to_numpy()
+
+
+def test_one_gradient_step_on_a_two_step_rollout_matches_hand_computation():
+    worker = _learner()
+    central = _learner()
+    central.module.set_state(worker.module.get_state())
+    module = worker.module[DEFAULT_MODULE_ID]
+    before = {name: p.detach().clone() for name, p in central.named_parameters()}
+
+    # By hand: not terminated, so R_1 = r_1 + gamma * V(s_2) and R_0 = r_0 + gamma * R_1.
+    obs = torch.tensor(np.stack(_two_step_rollout().get_observations()))
+    out = module.forward_train({Columns.OBS: obs})
+    values = module.compute_values({Columns.OBS: obs}, embeddings=out[Columns.EMBEDDINGS])
+    logits = out[Columns.ACTION_DIST_INPUTS][:2]
+    v0, v1, v2 = values.detach().tolist()
+    r1 = 0.5 + GAMMA * v2
+    r0 = 1.0 + GAMMA * r1
+    adv = torch.tensor([r0 - v0, r1 - v1])
+    logp = torch.log_softmax(logits, -1)[torch.arange(2), torch.tensor([1, 0])]
+    entropy = -(torch.softmax(logits, -1) * torch.log_softmax(logits, -1)).sum(-1)
+    policy = -(logp * adv).mean()
+    value = ((torch.tensor([r0, r1]) - values[:2]) ** 2).mean()
+    loss = policy + 0.5 * value - 0.01 * entropy.mean()
+    params = dict(worker.named_parameters())
+    expected = dict(zip(params, torch.autograd.grad(loss, list(params.values()))))
+
+    gradients = worker.compute_gradients_from_episodes([_two_step_rollout()])
+
+    logged = worker.metrics.peek(DEFAULT_MODULE_ID)
+    assert logged["policy_loss"] == pytest.approx(policy.item(), rel=1e-5)
+    assert logged["vf_loss"] == pytest.approx(value.item(), rel=1e-5)
+    assert logged["entropy"] == pytest.approx(entropy.mean().item(), rel=1e-5)
+    assert logged["advantage_mean"] == pytest.approx(adv.mean().item(), rel=1e-5)
+    assert set(gradients) == set(expected)
+    for name, grad in gradients.items():
+        np.testing.assert_allclose(grad, expected[name].numpy(), rtol=1e-4, atol=1e-7)
+
+    # Adam's first step moves each weight by lr * g / (|g| + eps) (bias-corrected moments).
+    assert central.apply_named_gradients(gradients) == 1
+    for name, param in central.named_parameters():
+        g = expected[name]
+        np.testing.assert_allclose(param.detach(), before[name] - 1e-4 * g / (g.abs() + 1e-8), rtol=1e-5, atol=1e-7)
+
+
+def test_gradient_clipping_caps_the_global_norm():
+    clipped = _learner(grad_clip=1e-3, grad_clip_by="global_norm")
+    gradients = clipped.compute_gradients_from_episodes([_two_step_rollout()])
+    norm = math.sqrt(sum(float((g**2).sum()) for g in gradients.values()))
+    assert norm == pytest.approx(1e-3, rel=1e-4)
+
+
+def test_rmsprop_shared_builds_rmsprop_with_the_papers_settings():
+    learner = _learner(optimizer="rmsprop_shared")
+    optimizer = learner.get_optimizer(DEFAULT_MODULE_ID)
+    assert isinstance(optimizer, torch.optim.RMSprop)
+    assert optimizer.param_groups[0]["alpha"] == 0.99 and optimizer.param_groups[0]["eps"] == 0.1
+    assert optimizer.param_groups[0]["lr"] == pytest.approx(1e-4)
+
+
+def test_unknown_optimizer_is_rejected():
+    with pytest.raises(ValueError, match="optimizer"):
+        A3CConfig().environment("CartPole-v1").training(optimizer="sgd").validate()

@@ -1,0 +1,74 @@
+"""A3C and A3C-TP train on CartPole; updates are asynchronous, one worker's rollout at a time."""
+
+import numpy as np
+import pytest
+
+import rl_tp
+from rl_tp.algorithms import A3C
+from rl_tp.algorithms.a3c.learner import TPA3CTorchLearner
+
+T_MAX = 20
+
+
+@pytest.fixture(scope="module")
+def a3c_results(ray_session, cartpole_config):
+    """Two iterations of plain A3C (the algorithm is stopped so later tests get the CPUs)."""
+    algo = cartpole_config().build_algo()
+    try:
+        return type(algo), [algo.train() for _ in range(2)]
+    finally:
+        algo.stop()
+
+
+def test_a3c_reports_rllibs_standard_keys_and_throughput(a3c_results):
+    algo_class, results = a3c_results
+    assert algo_class is A3C
+    last = results[-1]
+    assert last["num_env_steps_sampled_lifetime"] > results[0]["num_env_steps_sampled_lifetime"] > 0
+    assert np.isfinite(last["env_runners"]["episode_return_mean"])
+    assert last["a3c"]["env_steps_per_s"] > 0 and last["a3c"]["updates_per_s"] > 0
+    module_stats = last["learners"]["default_policy"]
+    for key in ("policy_loss", "vf_loss", "entropy", "total_loss"):
+        assert np.isfinite(module_stats[key]), key
+    assert not [key for key in module_stats if key.startswith("tp_")]
+
+
+def test_updates_are_asynchronous_and_per_worker(a3c_results):
+    _, results = a3c_results
+    updates = results[0]["a3c"]["updates"]
+    workers = [worker for worker, _, _, _, _ in updates]
+    assert set(workers) == {1, 2}
+    # Interleaved: the stream switches between workers many times, not one block each.
+    switches = sum(a != b for a, b in zip(workers, workers[1:]))
+    assert switches >= len(updates) // 4
+    # One update per rollout: each applies exactly one worker's t_max steps and
+    # advances the weights by one version.
+    versions_after = [after for _, _, after, _, _ in updates]
+    assert versions_after == list(range(versions_after[0], versions_after[0] + len(updates)))
+    assert all(steps == T_MAX for _, _, _, steps, _ in updates)
+    episodes_of = {w: {e for worker, _, _, _, ids in updates if worker == w for e in ids} for w in (1, 2)}
+    assert not episodes_of[1] & episodes_of[2]
+    # Workers act on slightly stale weights: another worker's update often lands in between.
+    lags = [after - 1 - used for _, used, after, _, _ in updates]
+    assert min(lags) >= 0 and max(lags) >= 1
+
+
+def test_tp_metrics_appear_only_with_tp_on(ray_session, cartpole_config):
+    config = rl_tp.with_terminal_prediction(cartpole_config(seconds_per_iteration=1.0), tp_coeff=0.5)
+    assert config.learner_class is TPA3CTorchLearner
+    algo = config.build_algo()
+    try:
+        # N becomes known once the tracker actor is up and episodes have finished.
+        results = [algo.train()]
+        while results[-1]["learners"]["default_policy"]["tp_valid_fraction"] == 0 and len(results) < 6:
+            results.append(algo.train())
+        central = algo.learner_group.foreach_learner(lambda learner: learner).result_or_errors[0].get()
+        assert hasattr(central.module["default_policy"], "tp_head")
+    finally:
+        algo.stop()
+    stats = results[-1]["learners"]["default_policy"]
+    assert np.isfinite(stats["tp_loss"])
+    assert stats["tp_valid_fraction"] > 0
+    assert stats["tp_episode_len_mean"] > 0
+    assert 0 < stats["tp_target_mean"] <= 1
+    assert results[-1]["a3c"]["updates_per_s"] > 0
