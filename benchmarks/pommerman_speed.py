@@ -9,33 +9,17 @@ episodes that end are reset inside the timed loop, so resets are part of the ste
 from __future__ import annotations
 
 import argparse
-import json
-import os
-import platform
 import statistics
 import time
 
-import numba
 import numpy as np
+from benchlib import emit, versions
 
 from rl_tp.envs.pommerman import MiniPommermanEnv
 
 
-def machine() -> dict:
-    cpu = platform.processor() or platform.machine()
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    cpu = line.split(":", 1)[1].strip()
-                    break
-    except OSError:
-        pass
-    return {"cpu": cpu, "cores": os.cpu_count()}
-
-
-def versions() -> dict:
-    return {"python": platform.python_version(), "numpy": np.__version__, "numba": numba.__version__}
+def package_versions() -> dict:
+    return versions(["numpy", "numba"])
 
 
 def steps_per_second(opponent: str, steps: int, seed: int) -> float:
@@ -75,7 +59,7 @@ def main() -> None:
     figure = statistics.median(reset_ms(resets, seed=r) for r in range(repeats))
     rows.append(("env_reset", {"resets": resets, "repeats": repeats}, {"reset_ms": round(figure, 4)}))
     for name, config, figures in rows:
-        print(json.dumps({"benchmark": name, "config": config, "figures": figures, "machine": machine(), "versions": versions()}))
+        emit(name, config, figures, package_versions())
     print()
     print(f"{'benchmark':<12} {'config':<22} figure")
     for name, config, figures in rows:

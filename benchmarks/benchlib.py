@@ -1,0 +1,55 @@
+"""What every benchmark script shares: machine facts, versions, JSON lines, interleaved medians.
+
+Each script prints one JSON line per measurement (`benchmark`, `config`,
+`figures`, `machine`, `versions`) and then a short table. Comparisons are
+ratios of figures measured in the same run, interleaved (A, B, A, B, ...), and
+each figure is the median of its repeats, so slow drift on a shared machine
+hits both sides alike.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import statistics
+from importlib import metadata
+from typing import Callable, Dict, Iterable, List, Sequence
+
+
+def machine() -> Dict[str, object]:
+    """CPU model and core count of this machine."""
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as f:
+            cpu = next((line.split(":", 1)[1].strip() for line in f if line.startswith("model name")), cpu)
+    except OSError:
+        pass
+    return {"cpu": cpu, "cores": os.cpu_count()}
+
+
+def versions(packages: Iterable[str]) -> Dict[str, str]:
+    """Python and the given installed packages' versions."""
+    found = {"python": platform.python_version()}
+    for name in packages:
+        found[name] = metadata.version(name)
+    return found
+
+
+def emit(benchmark: str, config: Dict, figures: Dict, package_versions: Dict[str, str]) -> Dict:
+    """Print one measurement as a JSON line and return it."""
+    record = {"benchmark": benchmark, "config": config, "figures": figures, "machine": machine(), "versions": package_versions}
+    print(json.dumps(record), flush=True)
+    return record
+
+
+def interleaved_medians(variants: Sequence[str], measure: Callable[[str], Dict[str, float]], repeats: int) -> Dict[str, Dict[str, float]]:
+    """Run `measure(variant)` for each variant in turn, `repeats` times; median of each figure."""
+    samples: Dict[str, List[Dict[str, float]]] = {v: [] for v in variants}
+    for _ in range(repeats):
+        for variant in variants:
+            samples[variant].append(measure(variant))
+    return {
+        variant: {key: statistics.median(run[key] for run in runs) for key in runs[0]}
+        for variant, runs in samples.items()
+    }

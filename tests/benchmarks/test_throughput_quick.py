@@ -1,0 +1,38 @@
+"""`benchmarks/throughput.py --quick` prints well-formed JSON with positive figures (no timing thresholds)."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "throughput.py"
+TRAINING_FIGURES = {
+    "env_steps_per_s_tp_off",
+    "env_steps_per_s_tp_on",
+    "tp_overhead_ratio",
+    "fraction_of_ceiling_tp_off",
+    "fraction_of_ceiling_tp_on",
+    "learner_peak_rss_mb_tp_off",
+    "learner_peak_rss_mb_tp_on",
+    "env_runner_peak_rss_mb_tp_off",
+    "env_runner_peak_rss_mb_tp_on",
+    "learner_memory_ratio",
+}
+
+
+def test_quick_throughput_benchmark_prints_complete_json():
+    out = subprocess.run([sys.executable, str(SCRIPT), "--quick"], capture_output=True, text=True, timeout=600, check=True).stdout
+    records = [json.loads(line) for line in out.splitlines() if line.startswith("{")]
+    by_name = {}
+    for record in records:
+        assert set(record) == {"benchmark", "config", "figures", "machine", "versions"}
+        assert record["machine"]["cores"] > 0 and record["machine"]["cpu"]
+        assert {"python", "ray", "torch"} <= set(record["versions"])
+        assert all(value > 0 for value in record["figures"].values()), record
+        by_name.setdefault(record["benchmark"], []).append(record)
+    assert [r["config"]["environment"] for r in by_name["ceiling"]] == ["cartpole"]
+    (training,) = by_name["training_throughput"]
+    assert training["config"]["algorithm"] == "A3C"
+    assert TRAINING_FIGURES <= set(training["figures"])
+    assert any(key.startswith("time_") for key in training["figures"])
+    assert "on/off" in out  # The human-readable table follows the JSON.
