@@ -26,5 +26,12 @@ run: $(STAMP)
 test: $(STAMP)
 	$(PY) -m pytest -q
 
+# The benchmark suite (tens of minutes; see benchmarks/RESULTS.md for the latest figures).
+bench: $(STAMP)
+	$(PY) benchmarks/pommerman_speed.py
+	$(PY) benchmarks/a3c_scaling.py
+	$(PY) benchmarks/throughput.py
+	$(PY) benchmarks/learning.py
+
 clean:
 	rm -rf $(VENV)

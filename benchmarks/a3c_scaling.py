@@ -47,7 +47,7 @@ def main() -> None:
     worker_counts, seconds, iterations = ((1, 2), 3.0, 1) if args.quick else ((1, 2, 4), 10.0, 3)
     package_versions = versions(["ray", "torch"])
     # Enough logical CPUs for every worker: on a 2-core machine, 4 workers share the cores.
-    ray.init(num_cpus=max(worker_counts), include_dashboard=False, log_to_driver=False)
+    ray.init(address="local", num_cpus=max(worker_counts), include_dashboard=False, log_to_driver=False)
     rows = []
     try:
         for workers in worker_counts:

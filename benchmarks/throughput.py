@@ -104,13 +104,17 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="A3C on CartPole, one short repeat")
     parser.add_argument("--algorithms", nargs="+", default=list(ALGORITHMS), choices=list(ALGORITHMS))
     parser.add_argument("--environments", nargs="+", default=list(ENVIRONMENTS), choices=list(ENVIRONMENTS))
+    parser.add_argument("--repeats", type=int, default=3, help="interleaved repeats per variant (median)")
+    parser.add_argument("--iterations", type=int, default=3, help="timed iterations per measurement")
+    parser.add_argument("--iteration-s", type=float, default=10.0, help="min_time_s_per_iteration")
     args = parser.parse_args()
     environments = ["cartpole"] if args.quick else args.environments
     algorithms = ["A3C"] if args.quick else args.algorithms
-    repeats, iterations, iteration_s, ceiling_steps = (1, 1, 1.0, 2_000) if args.quick else (3, 3, 10.0, 20_000)
+    repeats, iterations, iteration_s = (1, 1, 1.0) if args.quick else (args.repeats, args.iterations, args.iteration_s)
+    ceiling_steps = 2_000 if args.quick else 20_000
     package_versions = versions(["ray", "torch", "gymnasium", "ale-py", "numba"])
 
-    ray.init(num_cpus=NUM_ENV_RUNNERS, include_dashboard=False, log_to_driver=False)
+    ray.init(address="local", num_cpus=NUM_ENV_RUNNERS, include_dashboard=False, log_to_driver=False)
     rows: List[tuple] = []
     for environment in environments:
         ceiling = measure_ceiling(environment, ceiling_steps)

@@ -25,8 +25,12 @@ def token_auth_enabled() -> bool:
 
 
 def start_local_ray(dashboard_host: str = LOOPBACK, num_cpus: Optional[int] = None) -> str:
-    """Start a local Ray with its dashboard and return the dashboard URL."""
-    context = ray.init(include_dashboard=True, dashboard_host=dashboard_host, num_cpus=num_cpus)
+    """Start a new local Ray with its dashboard and return the dashboard URL.
+
+    `address="local"`: never attach to some other Ray already running on this
+    machine (joining a cluster is what `--address` is for).
+    """
+    context = ray.init(address="local", include_dashboard=True, dashboard_host=dashboard_host, num_cpus=num_cpus)
     return _url(context.dashboard_url)
 
 

@@ -2,7 +2,7 @@
 
 import pytest
 
-from pommerman_builders import board_text, make_state
+from tests.pommerman.pommerman_builders import board_text, make_state
 from rl_tp.envs.pommerman import Result, observe, state_to_json, step
 
 STOP, UP, DOWN, LEFT, RIGHT, BOMB = range(6)

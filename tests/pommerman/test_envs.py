@@ -8,7 +8,7 @@ from gymnasium.utils.env_checker import check_env
 from rl_tp.envs import POMMERMAN_ENV_ID, register_envs
 from rl_tp.envs.pommerman import MiniPommermanEnv, observe
 from rl_tp.envs.pommerman.features import NUM_PLANES, PLANE_NAMES
-from pommerman_builders import make_state
+from tests.pommerman.pommerman_builders import make_state
 
 
 @pytest.mark.parametrize("opponent", ["static", "random", "rule_based"])

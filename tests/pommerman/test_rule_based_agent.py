@@ -2,7 +2,7 @@
 
 import pytest
 
-from pommerman_builders import make_state
+from tests.pommerman.pommerman_builders import make_state
 from rl_tp.envs.pommerman import RuleBasedAgent, StaticAgent, play_game
 
 STOP, UP, DOWN, LEFT, RIGHT, BOMB = range(6)
