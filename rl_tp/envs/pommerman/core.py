@@ -42,6 +42,15 @@ def _is_powerup(code: int) -> bool:
     return code == EXTRA_BOMB or code == INCR_RANGE or code == KICK
 
 
+@njit(cache=True, inline="always")
+def _registered_edge(reg_lo, reg_hi, nreg: int, lo: int, hi: int) -> int:
+    """Index of the already registered edge (lo, hi) among the first `nreg`, or -1 (§6.4 swaps)."""
+    for j in range(nreg):
+        if reg_lo[j] == lo and reg_hi[j] == hi:
+            return j
+    return -1
+
+
 @njit(cache=True)
 def step_inplace(board, items, agents, bombs, flames, counts, actions):
     """Advance the state arrays by one step (RULES.md §6.1-§6.13); returns a result code.
@@ -142,11 +151,7 @@ def step_inplace(board, items, agents, bombs, flames, counts, actions):
             continue
         lo = min(src, dst)
         hi = max(src, dst)
-        found = -1
-        for j in range(nreg):
-            if reg_lo[j] == lo and reg_hi[j] == hi:
-                found = j
-                break
+        found = _registered_edge(reg_lo, reg_hi, nreg, lo, hi)
         if found >= 0:
             other = reg_idx[found]
             claim_a[a, 0] = agents[a, A_ROW]
@@ -166,11 +171,7 @@ def step_inplace(board, items, agents, bombs, flames, counts, actions):
             continue
         lo = min(src, dst)
         hi = max(src, dst)
-        found = -1
-        for j in range(nreg):
-            if reg_lo[j] == lo and reg_hi[j] == hi:
-                found = j
-                break
+        found = _registered_edge(reg_lo, reg_hi, nreg, lo, hi)
         if found >= 0:
             claim_b[b, 0] = bombs[b, B_ROW]
             claim_b[b, 1] = bombs[b, B_COL]
