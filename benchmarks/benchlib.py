@@ -49,7 +49,8 @@ def interleaved_medians(variants: Sequence[str], measure: Callable[[str], Dict[s
     for _ in range(repeats):
         for variant in variants:
             samples[variant].append(measure(variant))
+    # A figure some repeat did not report (an optional timer) is left out rather than guessed.
     return {
-        variant: {key: statistics.median(run[key] for run in runs) for key in runs[0]}
+        variant: {key: statistics.median(run[key] for run in runs) for key in set.intersection(*(set(run) for run in runs))}
         for variant, runs in samples.items()
     }
