@@ -1,7 +1,13 @@
-"""Shared fixtures: one real local Ray session per test module that needs one."""
+"""Shared fixtures: a real local Ray session per test module, and one real tiny study for the suite."""
+
+import subprocess
+import sys
+from pathlib import Path
 
 import pytest
 import ray
+
+REPO = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
@@ -10,3 +16,24 @@ def ray_session():
     ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False)
     yield
     ray.shutdown()
+
+
+QUICKSTART_ENV_STEPS = 1500
+"""Per trial; a step budget (not an iteration count) keeps the study independent of machine load."""
+
+
+@pytest.fixture(scope="session")
+def quickstart_study(tmp_path_factory):
+    """One real tiny quickstart study (A3C vs A3C-TP on CartPole, 2 coefficients x 2 seeds) through the CLI.
+
+    Shared by the runner's and the analysis' tests: it is the slowest fixture of the suite.
+    Returns the finished process and the study folder.
+    """
+    storage = tmp_path_factory.mktemp("quickstart") / "results"
+    command = [
+        sys.executable, "-m", "rl_tp.tune", "tune_configs/quickstart.yaml", "--storage-path", str(storage), "--name", "tiny",
+        "--set", f"stop.env_steps={QUICKSTART_ENV_STEPS}", "--set", "rllib.reporting.min_time_s_per_iteration=1",
+        "--set", "checkpoint.frequency=1",
+    ]
+    run = subprocess.run(command, cwd=REPO, capture_output=True, text=True, timeout=420)
+    return run, storage / "tiny"

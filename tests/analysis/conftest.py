@@ -2,15 +2,12 @@
 
 import csv
 import json
-import subprocess
-import sys
 from pathlib import Path
 from typing import Callable, Dict, Iterable
 
 import numpy as np
 import pytest
 
-REPO = Path(__file__).resolve().parents[2]
 EPISODES_HEADER = ["trial", "training_iteration", "env_steps", "wall_time_s", "episode_return", "episode_length"]
 TP_METRICS = ["tp_loss", "tp_prediction_mean", "tp_target_mean", "tp_episode_len_mean", "tp_prediction_target_corr"]
 
@@ -78,13 +75,8 @@ def make_study(tmp_path) -> Callable[..., Path]:
 
 
 @pytest.fixture(scope="session")
-def tiny_study(tmp_path_factory) -> Path:
-    """A real tiny quickstart study (A3C on CartPole, 2 TP coefficients x 2 seeds) from `python -m rl_tp.tune`."""
-    storage = tmp_path_factory.mktemp("tiny") / "results"
-    command = [
-        sys.executable, "-m", "rl_tp.tune", "tune_configs/quickstart.yaml", "--storage-path", str(storage), "--name", "tiny",
-        "--set", "stop.iterations=3", "--set", "rllib.reporting.min_time_s_per_iteration=1", "--set", "checkpoint.frequency=1",
-    ]
-    run = subprocess.run(command, cwd=REPO, capture_output=True, text=True, timeout=420)
+def tiny_study(quickstart_study) -> Path:
+    """The suite's real tiny quickstart study (see tests/conftest.py), which must have succeeded."""
+    run, study_dir = quickstart_study
     assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
-    return storage / "tiny"
+    return study_dir

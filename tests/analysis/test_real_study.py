@@ -19,7 +19,8 @@ def test_load_study_reads_every_trial_of_the_real_run(tiny_study):
     assert study.problems == []
     assert sorted(zip(study.trials["tp_coeff"], study.trials["seed"])) == [(0.0, 0), (0.0, 1), (0.5, 0), (0.5, 1)]
     assert set(study.trials["setting"]) == {"A3C CartPole-v1"} and study.trials["checkpoint"].notna().all()
-    assert set(study.iterations["training_iteration"]) == {1, 2, 3}
+    iterations = set(study.iterations["training_iteration"])
+    assert iterations == set(range(1, max(iterations) + 1)) and max(iterations) >= 2
     assert {"tp_loss", "tp_prediction_target_corr", "tp_prediction_mean"} <= set(study.iterations.columns)
     for trial, episodes in study.episodes.groupby("trial"):
         with (tiny_study / trial / "episodes.csv").open(newline="") as handle:

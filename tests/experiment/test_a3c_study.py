@@ -1,14 +1,12 @@
-"""The quickstart study (A3C vs A3C-TP on CartPole), shrunk to 1000 env steps per trial, through the real CLI."""
+"""The quickstart study (A3C vs A3C-TP on CartPole), shrunk to a few thousand env steps per trial, through the real CLI."""
 
 import csv
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
-REPO = Path(__file__).resolve().parents[2]
-ENV_STEPS = 1000  # A step budget (not an iteration count) keeps the test independent of machine load.
+from tests.conftest import QUICKSTART_ENV_STEPS
+
 
 
 def read_csv(path: Path):
@@ -17,14 +15,8 @@ def read_csv(path: Path):
 
 
 @pytest.fixture(scope="module")
-def quickstart(tmp_path_factory):
-    storage = tmp_path_factory.mktemp("a3c") / "results"
-    command = [
-        sys.executable, "-m", "rl_tp.tune", "tune_configs/quickstart.yaml", "--storage-path", str(storage),
-        "--set", f"stop.env_steps={ENV_STEPS}", "--set", "rllib.reporting.min_time_s_per_iteration=1",
-    ]
-    run = subprocess.run(command, cwd=REPO, capture_output=True, text=True, timeout=400)
-    return run, storage / "quickstart"
+def quickstart(quickstart_study):
+    return quickstart_study
 
 
 def test_quickstart_runs_every_a3c_trial(quickstart):
@@ -34,7 +26,7 @@ def test_quickstart_runs_every_a3c_trial(quickstart):
     assert [d.name.split("_")[0] for d in trial_dirs] == ["A3C"] * 4
     for trial_dir in trial_dirs:
         progress = read_csv(trial_dir / "progress.csv")
-        assert float(progress[-1]["env_runners/num_env_steps_sampled_lifetime"]) >= ENV_STEPS
+        assert float(progress[-1]["env_runners/num_env_steps_sampled_lifetime"]) >= QUICKSTART_ENV_STEPS
         assert progress[-1]["done"] == "True"
         episodes = read_csv(trial_dir / "episodes.csv")
         assert episodes, trial_dir
