@@ -27,6 +27,8 @@ import ray
 from ray.rllib.callbacks.callbacks import RLlibCallback
 from ray.tune import Callback
 
+from rl_tp.tp.callbacks import episode_length
+
 EPISODES_KEY = "rl_tp_episodes"
 THROUGHPUT_KEY = "env_steps_per_s"
 NODE_KEY = "ray_node_id"
@@ -55,7 +57,7 @@ class EpisodeRecorder(RLlibCallback):
             return
         chunks = list(prev_episode_chunks or []) + [episode]
         episode_return = float(sum(chunk.get_return() for chunk in chunks))
-        length = int(getattr(episode, "env_t", None) or episode.t)
+        length = episode_length(episode)
         buffer = getattr(env_runner, BUFFER_ATTR, None)
         if buffer is None:
             buffer = []

@@ -47,7 +47,8 @@ def env_runner_tracker(env_runner) -> Optional[TrackerClient]:
     return getattr(env_runner, TRACKER_ATTR, None)
 
 
-def _episode_length(episode) -> int:
+def episode_length(episode) -> int:
+    """Env steps of a completed episode since reset, across all its chunks."""
     # SingleAgentEpisode.t counts env steps since reset, across chunks.
     return int(getattr(episode, "env_t", None) or episode.t)
 
@@ -101,7 +102,7 @@ class TerminalPredictionCallback(RLlibCallback):
     def on_episode_end(self, *, episode, env_runner=None, **kwargs) -> None:
         if env_runner is None or env_runner.config.in_evaluation:
             return
-        self._buffer.append(_episode_length(episode))
+        self._buffer.append(episode_length(episode))
         del self._buffer[:-MAX_BUFFERED]
 
     def on_sample_end(self, *, env_runner=None, **kwargs) -> None:
