@@ -2,13 +2,18 @@
 
 For each algorithm (A3C, IMPALA, APPO, PPO) and environment (CartPole, Pong
 with the paper's network, Mini Pommerman against the rule-based opponent) it
-builds the algorithm with 2 EnvRunners, warms up one iteration, then measures
-env steps per second of wall time over the next iterations, TP off and on
-interleaved (off, on, off, on, ...), median of the repeats. It reports the TP
-overhead ratio (on / off), where the time goes (RLlib's own timers), peak
-resident memory of the Learner and of one EnvRunner, and each figure as a
-fraction of the ceiling: the same EnvRunners stepping the same wrapped
-environment with random actions and no learning.
+builds the algorithm with 2 EnvRunners and the learner in the driver, warms up
+one iteration, then measures env steps per second of wall time over the next
+iterations, TP off and on interleaved (off, on, off, on, ...), median of the
+repeats. Every measurement runs in a fresh Python process (with its own Ray),
+so the learner's peak resident memory is that run's alone and no run inherits
+another's warm caches. It reports the TP overhead ratio (on / off), where the
+time goes (CPU seconds of the learner process and of the EnvRunners per second
+of wall time, and the cores left idle or to Ray's own processes; A3C adds its
+per-rollout sampling and gradient times), peak resident memory of the learner
+and of one EnvRunner, and each figure as a fraction of the ceiling: the same
+EnvRunners stepping the same wrapped environment with random actions and no
+learning.
 
     python benchmarks/throughput.py            # every algorithm x environment, 3 repeats
     python benchmarks/throughput.py --quick    # A3C on CartPole, one repeat (CI checks its JSON)
@@ -17,7 +22,11 @@ environment with random actions and no learning.
 from __future__ import annotations
 
 import argparse
+import json
+import os
 import resource
+import subprocess
+import sys
 import time
 from typing import Dict, List
 
@@ -33,16 +42,20 @@ from rl_tp.models import apply_network_preset
 
 NUM_ENV_RUNNERS = 2
 ALGORITHMS = {"A3C": A3CConfig, "IMPALA": IMPALAConfig, "APPO": APPOConfig, "PPO": PPOConfig}
+# environment -> (env id, env config, network preset)
 ENVIRONMENTS = {
     "cartpole": ("CartPole-v1", {}, "default"),
     "pong": ("rl_tp/PaperAtari-v0", {"game": "Pong"}, "paper_atari"),
     "pommerman_rule_based": ("rl_tp/MiniPommerman-v0", {"opponent": "rule_based"}, "paper_pommerman"),
 }
-# Timers RLlib reports per iteration (seconds); each algorithm reports some of them.
-TIMERS = ("env_runner_sampling_timer", "learner_update_timer", "synch_weights", "training_step")
+# RLlib's PPO defaults (4,000-step batches, 30 epochs of 128-step minibatches) make one iteration
+# on a conv network take minutes on 2 CPU cores; on the image-like environments PPO uses the
+# usual Atari setting instead (1,024-step batches, 4 epochs of 256-step minibatches).
+PPO_ON_CONV_NETWORKS = {"train_batch_size_per_learner": 1024, "minibatch_size": 256, "num_epochs": 4}
 
 
 def build_config(algorithm: str, environment: str, tp_on: bool, iteration_s: float):
+    """The algorithm's RLlib defaults, the environment's network preset, TP on (0.5) or off (0)."""
     env_id, env_config, preset = ENVIRONMENTS[environment]
     config = (
         ALGORITHMS[algorithm]()
@@ -53,6 +66,8 @@ def build_config(algorithm: str, environment: str, tp_on: bool, iteration_s: flo
     )
     if preset != "default":
         config = config.rl_module(model_config={"max_seq_len": 20})
+        if algorithm == "PPO":
+            config = config.training(**PPO_ON_CONV_NETWORKS)
     config = apply_network_preset(config, preset)
     return rl_tp.with_terminal_prediction(config, tp_coeff=0.5 if tp_on else 0.0)
 
@@ -62,31 +77,43 @@ def peak_rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
+def cpu_seconds() -> float:
+    """User + system CPU time the calling process has used so far."""
+    usage = resource.getrusage(resource.RUSAGE_SELF)
+    return usage.ru_utime + usage.ru_stime
+
+
 def measure_training(algorithm: str, environment: str, tp_on: bool, iterations: int, iteration_s: float) -> Dict[str, float]:
     algo = build_config(algorithm, environment, tp_on, iteration_s).build_algo()
+    runners = algo.env_runner_group
     try:
         result = algo.train()  # Warm-up: actors started, first weights synced.
-        start_steps, start = result["num_env_steps_sampled_lifetime"], time.perf_counter()
-        timers: Dict[str, float] = {}
+        start_steps = result["num_env_steps_sampled_lifetime"]
+        runner_cpu = runners.foreach_env_runner(lambda _: cpu_seconds(), local_env_runner=False)
+        learner_cpu, start = cpu_seconds(), time.perf_counter()
         for _ in range(iterations):
             result = algo.train()
-            for name in TIMERS:
-                if name in result.get("timers", {}):
-                    timers[name] = timers.get(name, 0.0) + float(result["timers"][name])
         wall = time.perf_counter() - start
-        figures = {"env_steps_per_s": (result["num_env_steps_sampled_lifetime"] - start_steps) / wall}
-        figures.update({f"{name}_fraction": total / wall for name, total in timers.items()})
+        learner_cpu = cpu_seconds() - learner_cpu
+        runner_cpu = sum(runners.foreach_env_runner(lambda _: cpu_seconds(), local_env_runner=False)) - sum(runner_cpu)
+        figures = {
+            "env_steps_per_s": (result["num_env_steps_sampled_lifetime"] - start_steps) / wall,
+            # Where the time goes, in cores busy per second of wall time.
+            "learner_process_cpu_cores": learner_cpu / wall,
+            "env_runners_cpu_cores": runner_cpu / wall,
+            "idle_or_other_cores": max(os.cpu_count() - (learner_cpu + runner_cpu) / wall, 0.0),
+        }
         if "a3c" in result:  # A3C's own breakdown: per-rollout time on a worker, and updates applied.
             for key in ("updates_per_s", "worker_sample_s", "worker_gradient_s"):
                 figures[f"a3c_{key}"] = float(result["a3c"][key])
-        figures["learner_peak_rss_mb"] = max(call.get() for call in algo.learner_group.foreach_learner(lambda _: peak_rss_mb()))
-        figures["env_runner_peak_rss_mb"] = max(algo.env_runner_group.foreach_env_runner(lambda _: peak_rss_mb(), local_env_runner=False))
+        figures["learner_peak_rss_mb"] = peak_rss_mb()  # The learner lives in this process.
+        figures["env_runner_peak_rss_mb"] = max(runners.foreach_env_runner(lambda _: peak_rss_mb(), local_env_runner=False))
         return figures
     finally:
         algo.stop()
 
 
-def measure_ceiling(environment: str, steps_per_runner: int) -> float:
+def measure_ceiling(environment: str, steps_per_runner: int) -> Dict[str, float]:
     """Env steps/s of the same EnvRunners with random actions: the most training could reach here."""
     algo = build_config("PPO", environment, tp_on=False, iteration_s=0).build_algo()
     try:
@@ -94,9 +121,32 @@ def measure_ceiling(environment: str, steps_per_runner: int) -> float:
         group.foreach_env_runner(lambda er: er.sample(num_timesteps=100, random_actions=True), local_env_runner=False)
         start = time.perf_counter()
         group.foreach_env_runner(lambda er: er.sample(num_timesteps=steps_per_runner, random_actions=True), local_env_runner=False)
-        return NUM_ENV_RUNNERS * steps_per_runner / (time.perf_counter() - start)
+        return {"env_steps_per_s": NUM_ENV_RUNNERS * steps_per_runner / (time.perf_counter() - start)}
     finally:
         algo.stop()
+
+
+def run_measurement(task: Dict) -> Dict[str, float]:
+    """Body of a child process: start Ray, run one measurement, return its figures."""
+    ray.init(address="local", num_cpus=NUM_ENV_RUNNERS, include_dashboard=False, log_to_driver=False)
+    try:
+        if task["kind"] == "ceiling":
+            return measure_ceiling(task["environment"], task["steps_per_runner"])
+        return measure_training(task["algorithm"], task["environment"], task["tp_on"], task["iterations"], task["iteration_s"])
+    finally:
+        ray.shutdown()
+
+
+def in_fresh_process(task: Dict) -> Dict[str, float]:
+    """Run one measurement in a new Python process and return its figures (its last stdout line)."""
+    command = [sys.executable, __file__, "--measurement", json.dumps(task)]
+    try:
+        child = subprocess.run(command, capture_output=True, text=True, timeout=3600)
+    except subprocess.TimeoutExpired:
+        sys.exit(f"throughput.py: measurement {json.dumps(task)} ran past 3600 s")
+    if child.returncode != 0:
+        sys.exit(f"throughput.py: measurement {json.dumps(task)} failed (exit {child.returncode}): {child.stderr.strip().splitlines()[-1:]}")
+    return json.loads(child.stdout.strip().splitlines()[-1])
 
 
 def main() -> None:
@@ -107,24 +157,27 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3, help="interleaved repeats per variant (median)")
     parser.add_argument("--iterations", type=int, default=3, help="timed iterations per measurement")
     parser.add_argument("--iteration-s", type=float, default=10.0, help="min_time_s_per_iteration")
+    parser.add_argument("--measurement", help=argparse.SUPPRESS)  # Internal: one measurement, in a child process.
     args = parser.parse_args()
+    if args.measurement:
+        print(json.dumps(run_measurement(json.loads(args.measurement))))
+        return
     environments = ["cartpole"] if args.quick else args.environments
     algorithms = ["A3C"] if args.quick else args.algorithms
     repeats, iterations, iteration_s = (1, 1, 1.0) if args.quick else (args.repeats, args.iterations, args.iteration_s)
     ceiling_steps = 2_000 if args.quick else 20_000
     package_versions = versions(["ray", "torch", "gymnasium", "ale-py", "numba"])
 
-    ray.init(address="local", num_cpus=NUM_ENV_RUNNERS, include_dashboard=False, log_to_driver=False)
     rows: List[tuple] = []
     for environment in environments:
-        ceiling = measure_ceiling(environment, ceiling_steps)
+        ceiling = in_fresh_process({"kind": "ceiling", "environment": environment, "steps_per_runner": ceiling_steps})["env_steps_per_s"]
         emit("ceiling", {"environment": environment, "env_runners": NUM_ENV_RUNNERS, "steps_per_runner": ceiling_steps}, {"env_steps_per_s": ceiling}, package_versions)
         for algorithm in algorithms:
-            medians = interleaved_medians(
-                ["off", "on"], lambda variant: measure_training(algorithm, environment, variant == "on", iterations, iteration_s), repeats
-            )
+            task = {"kind": "training", "algorithm": algorithm, "environment": environment, "iterations": iterations, "iteration_s": iteration_s}
+            medians = interleaved_medians(["off", "on"], lambda variant: in_fresh_process({**task, "tp_on": variant == "on"}), repeats)
             off, on = medians["off"], medians["on"]
-            config = {"algorithm": algorithm, "environment": environment, "env_runners": NUM_ENV_RUNNERS, "repeats": repeats, "iterations": iterations}
+            config = {"algorithm": algorithm, "environment": environment, "env_runners": NUM_ENV_RUNNERS, "repeats": repeats,
+                      "iterations": iterations, "iteration_s": iteration_s}
             figures = {
                 "env_steps_per_s_tp_off": off["env_steps_per_s"],
                 "env_steps_per_s_tp_on": on["env_steps_per_s"],
@@ -137,17 +190,18 @@ def main() -> None:
                 "env_runner_peak_rss_mb_tp_on": on["env_runner_peak_rss_mb"],
                 "learner_memory_ratio": on["learner_peak_rss_mb"] / off["learner_peak_rss_mb"],
             }
-            figures.update({f"time_{key}_tp_on": value for key, value in on.items() if key.endswith("_fraction") or key.startswith("a3c_")})
+            breakdown = ("learner_process_cpu_cores", "env_runners_cpu_cores", "idle_or_other_cores")
+            figures.update({f"time_{key}_tp_on": value for key, value in on.items() if key in breakdown or key.startswith("a3c_")})
             rows.append((algorithm, environment, figures))
             emit("training_throughput", config, figures, package_versions)
-    ray.shutdown()
 
     print()
-    print(f"{'algorithm':<8} {'environment':<22} {'TP off/s':>10} {'TP on/s':>10} {'on/off':>7} {'of ceiling':>10} {'mem on/off':>10}")
+    print(f"{'algorithm':<8} {'environment':<22} {'TP off/s':>10} {'TP on/s':>10} {'on/off':>7} {'of ceiling':>10} {'mem on/off':>10} {'cores: learner':>14} {'runners':>7} {'idle':>5}")
     for algorithm, environment, f in rows:
         print(
             f"{algorithm:<8} {environment:<22} {f['env_steps_per_s_tp_off']:>10,.0f} {f['env_steps_per_s_tp_on']:>10,.0f} "
-            f"{f['tp_overhead_ratio']:>7.3f} {f['fraction_of_ceiling_tp_on']:>10.2f} {f['learner_memory_ratio']:>10.3f}"
+            f"{f['tp_overhead_ratio']:>7.3f} {f['fraction_of_ceiling_tp_on']:>10.2f} {f['learner_memory_ratio']:>10.3f} "
+            f"{f['time_learner_process_cpu_cores_tp_on']:>14.2f} {f['time_env_runners_cpu_cores_tp_on']:>7.2f} {f['time_idle_or_other_cores_tp_on']:>5.2f}"
         )
 
 

@@ -28,11 +28,16 @@ def test_quick_throughput_benchmark_prints_complete_json():
         assert set(record) == {"benchmark", "config", "figures", "machine", "versions"}
         assert record["machine"]["cores"] > 0 and record["machine"]["cpu"]
         assert {"python", "ray", "torch"} <= set(record["versions"])
-        assert all(value > 0 for value in record["figures"].values()), record
+        # Every figure is positive, except the cores left idle, which can be none.
+        assert all(value > 0 for key, value in record["figures"].items() if "idle" not in key), record
+        assert all(value >= 0 for value in record["figures"].values()), record
         by_name.setdefault(record["benchmark"], []).append(record)
     assert [r["config"]["environment"] for r in by_name["ceiling"]] == ["cartpole"]
     (training,) = by_name["training_throughput"]
     assert training["config"]["algorithm"] == "A3C"
     assert TRAINING_FIGURES <= set(training["figures"])
-    assert any(key.startswith("time_") for key in training["figures"])
+    # Where the time goes: cores busy in the learner's process and the EnvRunners, and A3C's own split.
+    breakdown = {"learner_process_cpu_cores", "env_runners_cpu_cores", "idle_or_other_cores", "a3c_worker_sample_s", "a3c_worker_gradient_s"}
+    assert {f"time_{key}_tp_on" for key in breakdown} <= set(training["figures"])
+    assert training["figures"]["time_idle_or_other_cores_tp_on"] <= training["machine"]["cores"]
     assert "on/off" in out  # The human-readable table follows the JSON.
