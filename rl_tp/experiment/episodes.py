@@ -35,6 +35,7 @@ NODE_KEY = "ray_node_id"
 EPISODES_FILE = "episodes.csv"
 COLUMNS = ("trial", "training_iteration", "env_steps", "wall_time_s", "episode_return", "episode_length")
 BUFFER_ATTR = "_rl_tp_episode_buffer"
+PENDING_ATTR = "_rl_tp_pending_episodes"
 MAX_BUFFERED = 100_000
 DRAIN_TIMEOUT_S = 60.0
 
@@ -69,13 +70,17 @@ class EpisodeRecorder(RLlibCallback):
     def on_train_result(self, *, algorithm, result: dict, **kwargs) -> None:
         group = algorithm.env_runner_group
         drained = group.foreach_env_runner(_drain, local_env_runner=True, timeout_seconds=DRAIN_TIMEOUT_S)
-        result[EPISODES_KEY] = [episode for batch in drained for episode in batch]
-        result[NODE_KEY] = ray.get_runtime_context().get_node_id()  # Which cluster node ran the trial.
+        episodes = getattr(algorithm, PENDING_ATTR, []) + [episode for batch in drained for episode in batch]
         steps = result.get("env_runners", {}).get("num_env_steps_sampled_lifetime")
+        # An iteration can end before any EnvRunner's metrics reach the result (A3C's workers report
+        # with their gradients; actors still starting on a busy machine). Its episodes wait for the
+        # first result that says how many env steps were sampled, so every row has its step count.
+        setattr(algorithm, PENDING_ATTR, episodes if steps is None else [])
+        result[EPISODES_KEY] = [] if steps is None else episodes
+        result[NODE_KEY] = ray.get_runtime_context().get_node_id()  # Which cluster node ran the trial.
         now = time.time()
         previous = getattr(algorithm, "_rl_tp_throughput_mark", None)
-        # NaN on the first iteration after a (re)start: the key must exist from the first
-        # result on, because Tune's progress.csv takes its columns from the first row.
+        # NaN until there are two step counts to measure between (after every (re)start).
         result[THROUGHPUT_KEY] = float("nan")
         if steps is not None and previous is not None and now > previous[0]:
             result[THROUGHPUT_KEY] = (steps - previous[1]) / (now - previous[0])

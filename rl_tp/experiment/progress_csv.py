@@ -1,4 +1,4 @@
-"""Tune's `progress.csv` logger, fixed for resumed trials.
+"""Tune's `progress.csv` logger, fixed for resumed trials and for columns that appear late.
 
 Ray 2.61's `CSVLoggerCallback` continues a resumed trial's file without a
 header, but takes the column order from the resumed session's first result;
@@ -12,6 +12,13 @@ A trial that restarts from a checkpoint older than its last logged row (the
 driver or the trial's node died after a result was logged but before its
 checkpoint was registered) replays those iterations; their earlier rows are
 dropped first, so every iteration appears once.
+
+Tune also fixes the columns at a trial's first row. An iteration can end
+before any EnvRunner or Learner reported (actors still starting on a busy
+machine, an asynchronous algorithm's first call): without a fix every
+`env_runners/*` and `learners/*` column would then be missing for the whole
+trial. When a result brings keys the header lacks, the file is rewritten once
+with the wider header, earlier rows left empty in the new columns.
 """
 
 from __future__ import annotations
@@ -23,10 +30,11 @@ from typing import Dict, List, Optional, Tuple
 
 from ray.tune.logger import CSVLoggerCallback
 from ray.tune.result import EXPR_PROGRESS_FILE, TRAINING_ITERATION
+from ray.tune.utils import flatten_dict
 
 
 class ResumableCSVLoggerCallback(CSVLoggerCallback):
-    """`progress.csv` whose rows always match its header, also after `--resume`, and hold each iteration once."""
+    """`progress.csv` whose rows match its header, hold each iteration once and gain the columns that appear late."""
 
     def __init__(self) -> None:
         super().__init__()
@@ -46,24 +54,40 @@ class ResumableCSVLoggerCallback(CSVLoggerCallback):
             header, rows = _read(path)
             if header:
                 column = header.index(TRAINING_ITERATION) if TRAINING_ITERATION in header else None
-                kept = rows if column is None else _rows_before(rows, column, int(current))
-                self._trial_files[trial].close()
-                temporary = path.with_suffix(".csv.tmp")
-                with temporary.open("w", newline="") as handle:
-                    writer = csv.writer(handle)
-                    writer.writerow(header)
-                    writer.writerows(kept)
-                os.replace(temporary, path)
-                self._trial_files[trial] = path.open("at")
-                self._trial_continue[trial] = True
-                self._trial_csv[trial] = csv.DictWriter(self._trial_files[trial], header, restval="")
+                self._rewrite(trial, path, header, rows if column is None else _rows_before(rows, column, int(current)))
         if self._trial_csv.get(trial) is None and self._trial_continue.get(trial):
             header, _ = _read(path)
             if header:
                 self._trial_csv[trial] = csv.DictWriter(self._trial_files[trial], header, restval="")
+        self._widen_header(trial, path, result)
         super().log_trial_result(iteration, trial, result)
         if current is not None:
             self._last_logged[trial] = int(current)
+
+    def _widen_header(self, trial, path: Path, result: Dict) -> None:
+        """Rewrite the file with the new keys of `result` appended to its header."""
+        writer = self._trial_csv.get(trial)
+        if writer is None:  # No row yet: the parent takes the header from this result.
+            return
+        flat = flatten_dict({key: value for key, value in result.items() if key != "config"}, delimiter="/")
+        new_keys = [key for key in flat if key not in writer.fieldnames]
+        if new_keys:
+            self._trial_files[trial].flush()
+            _, rows = _read(path)
+            self._rewrite(trial, path, list(writer.fieldnames) + new_keys, rows)
+
+    def _rewrite(self, trial, path: Path, header: List[str], rows: List[List[str]]) -> None:
+        """Replace the file atomically with `header` and `rows`, padded to the header; keep appending under it."""
+        self._trial_files[trial].close()
+        temporary = path.with_suffix(".csv.tmp")
+        with temporary.open("w", newline="") as handle:
+            writer = csv.writer(handle)
+            writer.writerow(header)
+            writer.writerows(row + [""] * (len(header) - len(row)) for row in rows)
+        os.replace(temporary, path)
+        self._trial_files[trial] = path.open("at")
+        self._trial_continue[trial] = True
+        self._trial_csv[trial] = csv.DictWriter(self._trial_files[trial], header, restval="")
 
 
 def _read(path: Path) -> Tuple[Optional[List[str]], List[List[str]]]:
