@@ -26,7 +26,7 @@ run: $(STAMP)
 test: $(STAMP)
 	$(PY) -m pytest -q
 
-# The benchmark suite (tens of minutes; see benchmarks/RESULTS.md for the latest figures).
+# The benchmark suite (about two hours on a 2-core machine; benchmarks/RESULTS.md has the latest figures).
 bench: $(STAMP)
 	$(PY) benchmarks/pommerman_speed.py
 	$(PY) benchmarks/a3c_scaling.py

@@ -27,15 +27,16 @@ from benchlib import emit, versions
 from rl_tp.analysis.study import load_study
 from rl_tp.analysis.summary import summarize, trial_scores
 
-# task -> (env id, env config, return threshold, env steps per trial)
+# task -> (env id, env config, network preset, return threshold, env steps per trial)
 TASKS = {
-    "cartpole": ("CartPole-v1", {}, 100.0, 60_000),
-    "acrobot": ("Acrobot-v1", {}, -150.0, 60_000),
+    "cartpole": ("CartPole-v1", {}, "default", 100.0, 60_000),
+    "acrobot": ("Acrobot-v1", {}, "default", -150.0, 60_000),
     "pommerman_6x6_static": (
         "rl_tp/MiniPommerman-v0",
         {"opponent": "static", "board_size": 6, "num_rigid": 4, "num_wood": 4, "num_items": 2},
+        "paper_pommerman",  # RLlib has no default CNN for 22 x 6 x 6 feature planes.
         0.5,
-        100_000,
+        60_000,
     ),
 }
 WINDOW = 20
@@ -43,12 +44,12 @@ LEARNING_RATE = 1e-3  # The paper's 1e-4 is tuned for Atari-length runs.
 
 
 def study_file(task: str, seeds: int, env_steps: int, directory: Path) -> Path:
-    env_id, env_config, _, _ = TASKS[task]
+    env_id, env_config, network, _, _ = TASKS[task]
     study = {
         "name": task,
         "algorithm": "A3C",
         "env": {"id": env_id, "config": env_config} if env_config else {"id": env_id},
-        "network": "default",
+        "network": network,
         "tp": {"coeff": {"grid_search": [0.0, 0.5]}},
         "seeds": list(range(seeds)),
         "stop": {"env_steps": env_steps},
@@ -68,25 +69,24 @@ def _fmt(value, pattern: str) -> str:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="CartPole, 2 seeds, a few thousand steps")
+    parser.add_argument("--tasks", nargs="+", default=list(TASKS), choices=list(TASKS))
     parser.add_argument("--seeds", type=int, default=5)
     parser.add_argument("--storage-path", type=Path, default=None, help="keep the studies here (default: a temp dir)")
     args = parser.parse_args()
-    tasks, seeds = (["cartpole"], 2) if args.quick else (list(TASKS), args.seeds)
+    tasks, seeds = (["cartpole"], 2) if args.quick else (args.tasks, args.seeds)
     package_versions = versions(["ray", "torch"])
     storage = args.storage_path or Path(tempfile.mkdtemp(prefix="rl_tp_learning_"))
     stamp = time.strftime("%Y%m%d-%H%M%S")
     rows = []
     for task in tasks:
-        env_steps = 4_000 if args.quick else TASKS[task][3]
+        env_steps = 4_000 if args.quick else TASKS[task][4]
         config_path = study_file(task, seeds, env_steps, storage)
         name = f"learning-{task}-{stamp}"
-        subprocess.run(
-            [sys.executable, "-m", "rl_tp.tune", str(config_path), "--storage-path", str(storage), "--name", name],
-            check=True,
-            stdout=subprocess.DEVNULL,
-        )
+        command = [sys.executable, "-m", "rl_tp.tune", str(config_path), "--storage-path", str(storage), "--name", name]
+        if subprocess.run(command, stdout=subprocess.DEVNULL).returncode != 0:
+            sys.exit(f"learning.py: the {task} study failed; its trials' error.txt files are under {storage / name}")
         study = load_study(storage / name)
-        table = summarize(trial_scores(study, WINDOW, threshold=TASKS[task][2]))
+        table = summarize(trial_scores(study, WINDOW, threshold=TASKS[task][3]))
         for _, row in table.iterrows():
             figures = {  # Non-finite (e.g. a threshold never reached) is reported as null.
                 key: float(row[key]) if math.isfinite(float(row[key])) else None
@@ -97,7 +97,7 @@ def main() -> None:
                 )
             }
             config = {"task": task, "algorithm": "A3C", "tp_coeff": float(row["tp_coeff"]), "seeds": int(row["seeds"]),
-                      "env_steps_per_trial": env_steps, "threshold": TASKS[task][2], "window": WINDOW,
+                      "env_steps_per_trial": env_steps, "threshold": TASKS[task][3], "window": WINDOW,
                       "reached_threshold": row["reached_threshold"], "verdict": row["verdict"]}
             rows.append((config, figures))
             emit("learning_efficiency", config, figures, package_versions)
