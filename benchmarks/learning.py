@@ -20,6 +20,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import NamedTuple
 
 import yaml
 from benchlib import emit, versions
@@ -27,11 +28,21 @@ from benchlib import emit, versions
 from rl_tp.analysis.study import load_study
 from rl_tp.analysis.summary import summarize, trial_scores
 
-# task -> (env id, env config, network preset, return threshold, env steps per trial)
+
+class Task(NamedTuple):
+    """A small episodic task: what to train on, with which network, and what counts as learned."""
+
+    env_id: str
+    env_config: dict
+    network: str
+    threshold: float  # return the smoothed learning curve must reach
+    env_steps: int  # per trial
+
+
 TASKS = {
-    "cartpole": ("CartPole-v1", {}, "default", 100.0, 60_000),
-    "acrobot": ("Acrobot-v1", {}, "default", -150.0, 60_000),
-    "pommerman_6x6_static": (
+    "cartpole": Task("CartPole-v1", {}, "default", 100.0, 60_000),
+    "acrobot": Task("Acrobot-v1", {}, "default", -150.0, 60_000),
+    "pommerman_6x6_static": Task(
         "rl_tp/MiniPommerman-v0",
         {"opponent": "static", "board_size": 6, "num_rigid": 4, "num_wood": 4, "num_items": 2},
         "paper_pommerman",  # RLlib has no default CNN for 22 x 6 x 6 feature planes.
@@ -43,13 +54,12 @@ WINDOW = 20
 LEARNING_RATE = 1e-3  # The paper's 1e-4 is tuned for Atari-length runs.
 
 
-def study_file(task: str, seeds: int, env_steps: int, directory: Path) -> Path:
-    env_id, env_config, network, _, _ = TASKS[task]
+def study_file(name: str, task: Task, seeds: int, env_steps: int, directory: Path) -> Path:
     study = {
-        "name": task,
+        "name": name,
         "algorithm": "A3C",
-        "env": {"id": env_id, "config": env_config} if env_config else {"id": env_id},
-        "network": network,
+        "env": {"id": task.env_id, "config": task.env_config} if task.env_config else {"id": task.env_id},
+        "network": task.network,
         "tp": {"coeff": {"grid_search": [0.0, 0.5]}},
         "seeds": list(range(seeds)),
         "stop": {"env_steps": env_steps},
@@ -57,7 +67,7 @@ def study_file(task: str, seeds: int, env_steps: int, directory: Path) -> Path:
         "checkpoint": {"frequency": 0, "keep": 1},
         "rllib": {"training": {"lr": LEARNING_RATE}, "reporting": {"min_time_s_per_iteration": 2}},
     }
-    path = directory / f"{task}.yaml"
+    path = directory / f"{name}.yaml"
     path.write_text(yaml.safe_dump(study))
     return path
 
@@ -79,14 +89,14 @@ def main() -> None:
     stamp = time.strftime("%Y%m%d-%H%M%S")
     rows = []
     for task in tasks:
-        env_steps = 4_000 if args.quick else TASKS[task][4]
-        config_path = study_file(task, seeds, env_steps, storage)
+        env_steps = 4_000 if args.quick else TASKS[task].env_steps
+        config_path = study_file(task, TASKS[task], seeds, env_steps, storage)
         name = f"learning-{task}-{stamp}"
         command = [sys.executable, "-m", "rl_tp.tune", str(config_path), "--storage-path", str(storage), "--name", name]
         if subprocess.run(command, stdout=subprocess.DEVNULL).returncode != 0:
             sys.exit(f"learning.py: the {task} study failed; its trials' error.txt files are under {storage / name}")
         study = load_study(storage / name)
-        table = summarize(trial_scores(study, WINDOW, threshold=TASKS[task][3]))
+        table = summarize(trial_scores(study, WINDOW, threshold=TASKS[task].threshold))
         for _, row in table.iterrows():
             figures = {  # Non-finite (e.g. a threshold never reached) is reported as null.
                 key: float(row[key]) if math.isfinite(float(row[key])) else None
@@ -97,7 +107,7 @@ def main() -> None:
                 )
             }
             config = {"task": task, "algorithm": "A3C", "tp_coeff": float(row["tp_coeff"]), "seeds": int(row["seeds"]),
-                      "env_steps_per_trial": env_steps, "threshold": TASKS[task][3], "window": WINDOW,
+                      "env_steps_per_trial": env_steps, "threshold": TASKS[task].threshold, "window": WINDOW,
                       "reached_threshold": row["reached_threshold"], "verdict": row["verdict"]}
             rows.append((config, figures))
             emit("learning_efficiency", config, figures, package_versions)

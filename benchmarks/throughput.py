@@ -89,13 +89,13 @@ def measure_training(algorithm: str, environment: str, tp_on: bool, iterations: 
     try:
         result = algo.train()  # Warm-up: actors started, first weights synced.
         start_steps = result["num_env_steps_sampled_lifetime"]
-        runner_cpu = runners.foreach_env_runner(lambda _: cpu_seconds(), local_env_runner=False)
-        learner_cpu, start = cpu_seconds(), time.perf_counter()
+        runners_cpu_start = sum(runners.foreach_env_runner(lambda _: cpu_seconds(), local_env_runner=False))
+        learner_cpu_start, start = cpu_seconds(), time.perf_counter()
         for _ in range(iterations):
             result = algo.train()
         wall = time.perf_counter() - start
-        learner_cpu = cpu_seconds() - learner_cpu
-        runner_cpu = sum(runners.foreach_env_runner(lambda _: cpu_seconds(), local_env_runner=False)) - sum(runner_cpu)
+        learner_cpu = cpu_seconds() - learner_cpu_start
+        runner_cpu = sum(runners.foreach_env_runner(lambda _: cpu_seconds(), local_env_runner=False)) - runners_cpu_start
         figures = {
             "env_steps_per_s": (result["num_env_steps_sampled_lifetime"] - start_steps) / wall,
             # Where the time goes, in cores busy per second of wall time.
