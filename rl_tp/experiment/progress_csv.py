@@ -98,27 +98,21 @@ def _read(path: Path) -> Tuple[Optional[List[str]], List[List[str]]]:
         return next(reader, None), list(reader)
 
 
+def _iteration_of(row: List[str], column: int) -> Optional[int]:
+    """The row's training iteration, or None where it is missing or unreadable."""
+    try:
+        return int(float(row[column]))
+    except (IndexError, ValueError):
+        return None
+
+
 def _iterations(rows: List[List[str]], header: Optional[List[str]]) -> List[int]:
     if not header or TRAINING_ITERATION not in header:
         return []
     column = header.index(TRAINING_ITERATION)
-    found = []
-    for row in rows:
-        try:
-            found.append(int(float(row[column])))
-        except (IndexError, ValueError):
-            pass
-    return found
+    return [i for i in (_iteration_of(row, column) for row in rows) if i is not None]
 
 
 def _rows_before(rows: List[List[str]], column: int, iteration: int) -> List[List[str]]:
     """The rows of iterations before `iteration` (rows without a readable iteration are kept)."""
-    kept = []
-    for row in rows:
-        try:
-            if int(float(row[column])) >= iteration:
-                continue
-        except (IndexError, ValueError):
-            pass
-        kept.append(row)
-    return kept
+    return [row for row in rows if (found := _iteration_of(row, column)) is None or found < iteration]
