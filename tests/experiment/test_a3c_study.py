@@ -1,17 +1,9 @@
 """The quickstart study (A3C vs A3C-TP on CartPole), shrunk to a few thousand env steps per trial, through the real CLI."""
 
-import csv
-from pathlib import Path
-
 import pytest
 
 from tests.conftest import QUICKSTART_ENV_STEPS
-
-
-
-def read_csv(path: Path):
-    with path.open(newline="") as handle:
-        return list(csv.DictReader(handle))
+from tests.study_files import read_csv
 
 
 @pytest.fixture(scope="module")

@@ -7,7 +7,6 @@ SIGINT (Ctrl-C), then `--resume` completes it. The tests below inspect what
 that left on disk.
 """
 
-import csv
 import functools
 import json
 import re
@@ -21,6 +20,8 @@ import urllib.request
 from pathlib import Path
 
 import pytest
+
+from tests.study_files import finished_progress, finished_trials, read_csv
 
 REPO = Path(__file__).resolve().parents[2]
 RAY_CLI = Path(sys.executable).parent / "ray"
@@ -55,11 +56,6 @@ STUDY = textwrap.dedent(
 )
 
 
-def read_csv(path: Path):
-    with path.open(newline="") as handle:
-        return list(csv.DictReader(handle))
-
-
 @functools.lru_cache(maxsize=1)
 def auth_token() -> str:
     """The token the way the runner's printed instructions tell users to get it."""
@@ -84,10 +80,6 @@ def tp_gauge_lines(url: str) -> list:
     ports = re.findall(r'"metricsExportPort": (\d+)', json.dumps(nodes))
     text = get(f"http://127.0.0.1:{ports[0]}/metrics").decode()
     return [line for line in text.splitlines() if line.startswith("ray_rl_tp_")]
-
-
-def finished_trials(study_dir: Path) -> list:
-    return sorted(p.parent for p in study_dir.glob("*/result.json") if '"done": true' in p.read_text())
 
 
 @pytest.fixture(scope="module")
@@ -117,7 +109,7 @@ def study(tmp_path_factory):
             time.sleep(1)
         while time.time() < deadline and not finished_trials(study_dir):
             time.sleep(0.3)
-        facts["finished_before_interrupt"] = {p.name: (p / "progress.csv").read_text() for p in finished_trials(study_dir)}
+        facts["finished_before_interrupt"] = finished_progress(study_dir)
         process.send_signal(signal.SIGINT)
         facts["interrupted_status"] = process.wait(timeout=180)
     finally:

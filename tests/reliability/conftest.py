@@ -1,10 +1,11 @@
 """Helpers for fault tests that drive the real study runner in a subprocess."""
 
-import csv
 import os
 import subprocess
 import sys
 from pathlib import Path
+
+from tests.study_files import read_csv
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -24,11 +25,6 @@ def runner_command(*argv) -> list:
 
 def run_runner(*argv, timeout=300) -> subprocess.CompletedProcess:
     return subprocess.run(runner_command(*argv), cwd=REPO, env=runner_env(), capture_output=True, text=True, timeout=timeout)
-
-
-def read_csv(path: Path) -> list:
-    with path.open(newline="") as handle:
-        return list(csv.DictReader(handle))
 
 
 def check_no_gaps_no_duplicates(trial_dir: Path, last_iteration: int = None) -> list:

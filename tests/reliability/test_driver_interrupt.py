@@ -15,6 +15,7 @@ from pathlib import Path
 import pytest
 
 from tests.reliability.conftest import REPO, check_no_gaps_no_duplicates, run_runner, runner_command, runner_env
+from tests.study_files import finished_progress
 
 BATCH = 256
 ITERATIONS = 5
@@ -43,10 +44,6 @@ STUDY = textwrap.dedent(
 )
 
 
-def finished(study_dir: Path) -> dict:
-    return {p.parent.name: (p.parent / "progress.csv").read_text() for p in study_dir.glob("*/result.json") if '"done": true' in p.read_text()}
-
-
 def checkpointed_unfinished(study_dir: Path, done: dict) -> list:
     return [p for p in study_dir.iterdir() if p.is_dir() and p.name not in done and list(p.glob("checkpoint_*"))]
 
@@ -70,11 +67,11 @@ def interrupted_and_resumed(tmp_path_factory):
         deadline = time.time() + 240
         # Interrupt once a trial has finished and another is part-way (it has a checkpoint).
         while time.time() < deadline and process.poll() is None:
-            done = finished(study_dir) if study_dir.exists() else {}
+            done = finished_progress(study_dir) if study_dir.exists() else {}
             if done and checkpointed_unfinished(study_dir, done):
                 break
             time.sleep(0.2)
-        facts["finished_before"] = finished(study_dir)
+        facts["finished_before"] = finished_progress(study_dir)
         process.send_signal(signal.SIGINT)
         time.sleep(1.0)
         facts["sigterm_sent"] = process.poll() is None

@@ -14,7 +14,8 @@ import time
 import pytest
 from ray.cluster_utils import Cluster
 
-from tests.reliability.conftest import REPO, check_no_gaps_no_duplicates, read_csv, runner_command, runner_env
+from tests.reliability.conftest import REPO, check_no_gaps_no_duplicates, runner_command, runner_env
+from tests.study_files import read_csv
 
 BATCH = 256
 ITERATIONS = 6
