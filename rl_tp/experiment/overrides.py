@@ -13,7 +13,7 @@ import difflib
 from typing import Any, Dict, Iterable, List, Tuple
 
 from rl_tp.experiment.errors import StudyError
-from rl_tp.experiment.schema import FREE_FORM_SECTIONS, SECTIONS
+from rl_tp.experiment.schema import FREE_FORM_SECTIONS, SECTIONS, SUBSECTIONS
 from rl_tp.experiment.source import parse_scalar
 
 
@@ -23,11 +23,13 @@ def _check_key(file: str, key: str) -> None:
         raise StudyError(file, f"--set {key}", "empty key segment", "dotted keys such as tp.coeff, stop.env_steps")
     if any(key.startswith(free + ".") for free in FREE_FORM_SECTIONS):
         return
-    valid = set(SECTIONS) | {f"{top}.{sub}" for top, subs in SECTIONS.items() for sub in subs}
+    valid = set(SECTIONS) | {f"{top}.{sub}" for top, subs in {**SECTIONS, **SUBSECTIONS}.items() for sub in subs}
     if key in valid:
         return
     top = parts[0]
-    if top in SECTIONS:
+    if ".".join(parts[:2]) in SUBSECTIONS:
+        choices = [f"{parts[0]}.{parts[1]}.{sub}" for sub in SUBSECTIONS[".".join(parts[:2])]]
+    elif top in SECTIONS:
         choices = [f"{top}.{sub}" for sub in SECTIONS[top]] or [top]
         choices += [f"{free}.<key>" for free in FREE_FORM_SECTIONS if free.split(".")[0] == top]
     else:

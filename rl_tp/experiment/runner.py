@@ -200,7 +200,7 @@ def run_study(study: Study, options: RunOptions) -> int:
                 trainable,
                 param_space=study.param_space(),
                 tune_config=TuneConfig(
-                    max_concurrent_trials=study.resources.concurrent_trials,
+                    **study.tune_config_kwargs(),  # concurrency, samples, seeded search, scheduler
                     reuse_actors=False,
                     trial_name_creator=trial_name,
                     trial_dirname_creator=trial_dirname,

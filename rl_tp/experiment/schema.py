@@ -3,9 +3,16 @@
 `parse_study` turns the loaded mapping into a frozen `Study` or raises a
 `StudyError` naming the key, its line and what is allowed. Settings that
 describe a trial (environment, network, TP options, RLlib pass-through) may
-be swept with Tune's own form, `{grid_search: [a, b]}`; settings that
-describe the study as a whole (stop criteria, resources, checkpoints,
-logging) may not, because Tune applies them to every trial alike.
+be swept with Tune's own forms, `{grid_search: [a, b]}` or the sampled
+`{choice: [...]}`, `{uniform: [low, high]}`, `{loguniform: [low, high]}`;
+settings that describe the study as a whole (stop criteria, resources,
+checkpoints, logging, search) may not, because Tune applies them to every
+trial alike.
+
+The sections are dataclasses whose fields carry their checks
+(`rl_tp.validation.option`); one checker (`StudyChecker`, which knows the
+file and every key's line) validates them all. The `tp:` section is
+`rl_tp.tp.options.TPOptions`, the spec `with_terminal_prediction` checks too.
 """
 
 from __future__ import annotations
@@ -16,32 +23,15 @@ import inspect
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Dict, Iterable, List, Optional, Tuple
+from typing import Any, Dict, Iterable, List, Optional, Tuple
 
 from rl_tp.experiment import components
 from rl_tp.experiment.errors import StudyError
 from rl_tp.experiment.source import KeyLines
+from rl_tp.tp.options import TPOptions, check_tp_options
+from rl_tp.validation import GRID, Checker, Number, Section, Text, describe, has_sampled, is_grid, key_and_parents, option, option_names
 
-GRID = "grid_search"
-
-SECTIONS: Dict[str, Tuple[str, ...]] = {
-    "name": (),
-    "algorithm": (),
-    "env": ("id", "config"),
-    "network": (),
-    "tp": ("coeff", "clip", "estimator", "window", "ema_decay"),
-    "seeds": (),
-    "stop": ("env_steps", "wall_time_s", "target_return", "iterations"),
-    "resources": ("env_runners", "envs_per_env_runner", "cpus_per_trial", "concurrent_trials"),
-    "checkpoint": ("frequency", "keep"),
-    "failures": ("max_failures",),
-    "logging": ("wandb", "mlflow"),
-    "rllib": (),
-}
-"""Top-level keys and, for fixed sections, their sub-keys (others are free-form)."""
-
-FREE_FORM_SECTIONS = ("env.config", "logging.wandb", "logging.mlflow", "rllib")
-REQUIRED = ("algorithm", "env", "seeds", "stop")
+__all__ = ["GRID", "SECTIONS", "Study", "StudyChecker", "check_fits_cluster", "is_grid", "parse_study", "swept_keys"]
 
 STOP_RESULT_KEYS = {
     "env_steps": "env_runners/num_env_steps_sampled_lifetime",
@@ -50,6 +40,124 @@ STOP_RESULT_KEYS = {
     "iterations": "training_iteration",
 }
 """Stop criterion -> the Tune result key it bounds."""
+
+SCHEDULER_TIME_KEYS = {key: STOP_RESULT_KEYS[key] for key in ("iterations", "env_steps", "wall_time_s")}
+"""What a scheduler's `time_attr` may count, by the stop criterion's name."""
+
+DEFAULT_SCHEDULER_METRIC = STOP_RESULT_KEYS["target_return"]
+SCHEDULERS = ("asha",)
+
+
+@dataclass(frozen=True)
+class StopCriteria:
+    """When a trial ends: the first criterion reached stops it."""
+
+    env_steps: Optional[float] = option(None, Number(minimum=0, strict=True), nullable=True)
+    wall_time_s: Optional[float] = option(None, Number(minimum=0, strict=True), nullable=True)
+    target_return: Optional[float] = option(None, Number(), nullable=True)
+    iterations: Optional[int] = option(None, Number(minimum=0, strict=True, integer=True), nullable=True)
+
+    def as_tune_stop(self) -> Dict[str, float]:
+        return {STOP_RESULT_KEYS[k]: v for k, v in self.__dict__.items() if v is not None}
+
+
+@dataclass(frozen=True)
+class Resources:
+    """Per-trial parallelism and the CPUs a trial reserves in all.
+
+    The main process (Tune's trial actor: driver and local learner) gets 1 CPU
+    and the EnvRunners share the rest equally; with `cpus_per_trial <= 1` all
+    processes share it equally (every process needs a non-zero share for Ray).
+    `cpus_per_trial` defaults to `env_runners + 1`.
+    """
+
+    env_runners: int = option(1, Number(minimum=0, integer=True))
+    envs_per_env_runner: int = option(1, Number(minimum=1, integer=True))
+    cpus_per_trial: float = option(None, Number(minimum=1))
+    concurrent_trials: Optional[int] = option(None, Number(minimum=1, integer=True), nullable=True)
+
+    def __post_init__(self) -> None:
+        if self.cpus_per_trial is None:
+            object.__setattr__(self, "cpus_per_trial", float(self.env_runners + 1))
+
+    @property
+    def cpus_for_main_process(self) -> float:
+        if self.env_runners == 0:
+            return self.cpus_per_trial
+        if self.cpus_per_trial > 1.0:
+            return 1.0
+        return self.cpus_per_trial / (self.env_runners + 1)
+
+    @property
+    def cpus_per_env_runner(self) -> float:
+        if self.env_runners == 0:
+            return 0.0
+        return (self.cpus_per_trial - self.cpus_for_main_process) / self.env_runners
+
+
+@dataclass(frozen=True)
+class CheckpointPolicy:
+    """Checkpoint every `frequency` iterations (0: only at the end); keep the newest `keep` (null: all)."""
+
+    frequency: int = option(10, Number(minimum=0, integer=True))
+    keep: Optional[int] = option(3, Number(minimum=1, integer=True), nullable=True)
+
+
+@dataclass(frozen=True)
+class Failures:
+    """Restarts of a failed trial from its last checkpoint (-1: forever)."""
+
+    max_failures: int = option(3, Number(minimum=-1, integer=True))
+
+
+@dataclass(frozen=True)
+class Scheduler:
+    """A Tune trial scheduler; `asha` is Tune's `ASHAScheduler` (asynchronous successive halving).
+
+    `time_attr` counts in the units of a stop criterion (`iterations`, `env_steps`,
+    `wall_time_s`); `max_t` and `grace_period` are in that unit.
+    """
+
+    type: str = option("asha", Text(SCHEDULERS))
+    metric: str = option(DEFAULT_SCHEDULER_METRIC, Text())
+    mode: str = option("max", Text(("max", "min")))
+    time_attr: str = option("iterations", Text(tuple(SCHEDULER_TIME_KEYS)))
+    max_t: float = option(100, Number(minimum=0, strict=True))
+    grace_period: float = option(1, Number(minimum=0, strict=True))
+    reduction_factor: float = option(4, Number(minimum=1, strict=True))
+
+
+@dataclass(frozen=True)
+class Search:
+    """Hyperparameter search: how often the sampled values are drawn, with which seed, and an optional scheduler."""
+
+    num_samples: int = option(1, Number(minimum=1, integer=True))
+    seed: int = option(0, Number(minimum=0, integer=True))
+    scheduler: Optional[Scheduler] = option(None, Section(Scheduler), nullable=True)
+
+
+SECTIONS: Dict[str, Tuple[str, ...]] = {
+    "name": (),
+    "algorithm": (),
+    "env": ("id", "config"),
+    "network": (),
+    "tp": option_names(TPOptions),
+    "seeds": (),
+    "stop": option_names(StopCriteria),
+    "resources": option_names(Resources),
+    "checkpoint": option_names(CheckpointPolicy),
+    "failures": option_names(Failures),
+    "logging": ("wandb", "mlflow"),
+    "rllib": (),
+    "search": option_names(Search),
+}
+"""Top-level keys and, for fixed sections, their sub-keys (others are free-form)."""
+
+SUBSECTIONS: Dict[str, Tuple[str, ...]] = {"search.scheduler": option_names(Scheduler)}
+"""Fixed sections nested one level deeper."""
+
+FREE_FORM_SECTIONS = ("env.config", "logging.wandb", "logging.mlflow", "rllib")
+REQUIRED = ("algorithm", "env", "seeds", "stop")
 
 RLLIB_METHODS = (
     "api_stack",
@@ -89,56 +197,6 @@ NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 
 
 @dataclass(frozen=True)
-class StopCriteria:
-    """When a trial ends: the first criterion reached stops it."""
-
-    env_steps: Optional[float] = None
-    wall_time_s: Optional[float] = None
-    target_return: Optional[float] = None
-    iterations: Optional[int] = None
-
-    def as_tune_stop(self) -> Dict[str, float]:
-        return {STOP_RESULT_KEYS[k]: v for k, v in self.__dict__.items() if v is not None}
-
-
-@dataclass(frozen=True)
-class Resources:
-    """Per-trial parallelism and the CPUs a trial reserves in all.
-
-    The main process (Tune's trial actor: driver and local learner) gets 1 CPU
-    and the EnvRunners share the rest equally; with `cpus_per_trial <= 1` all
-    processes share it equally (every process needs a non-zero share for Ray).
-    """
-
-    env_runners: int = 1
-    envs_per_env_runner: int = 1
-    cpus_per_trial: float = 2.0
-    concurrent_trials: Optional[int] = None
-
-    @property
-    def cpus_for_main_process(self) -> float:
-        if self.env_runners == 0:
-            return self.cpus_per_trial
-        if self.cpus_per_trial > 1.0:
-            return 1.0
-        return self.cpus_per_trial / (self.env_runners + 1)
-
-    @property
-    def cpus_per_env_runner(self) -> float:
-        if self.env_runners == 0:
-            return 0.0
-        return (self.cpus_per_trial - self.cpus_for_main_process) / self.env_runners
-
-
-@dataclass(frozen=True)
-class CheckpointPolicy:
-    """Checkpoint every `frequency` iterations (0: only at the end); keep the newest `keep`."""
-
-    frequency: int = 10
-    keep: Optional[int] = 3
-
-
-@dataclass(frozen=True)
 class Study:
     """A validated study: everything Tune needs to run every trial."""
 
@@ -156,12 +214,13 @@ class Study:
     max_failures: int
     logging: Dict[str, Dict[str, Any]] = field(default_factory=dict)
     rllib: Dict[str, Dict[str, Any]] = field(default_factory=dict)
+    search: Search = field(default_factory=Search)
     key_lines: KeyLines = field(default_factory=dict, repr=False)
     overridden: Tuple[str, ...] = ()
     """Where keys came from, for errors found after parsing (cluster size)."""
 
-    def param_space(self) -> Dict[str, Any]:
-        """Tune's `param_space`: one trial's settings, with `grid_search` where swept."""
+    def settings_space(self) -> Dict[str, Any]:
+        """One trial's settings as the study file writes them (sweeps as plain `{kind: [...]}` mappings)."""
         return {
             "algorithm": self.algorithm,
             "env": {"id": self.env_id, "config": self.env_config},
@@ -177,124 +236,46 @@ class Study:
             "rllib": self.rllib,
         }
 
+    def param_space(self) -> Dict[str, Any]:
+        """Tune's `param_space`: `grid_search` where swept, Tune's search spaces where sampled."""
+        from rl_tp.experiment.search import tune_space
 
-def is_grid(value: Any) -> bool:
-    return isinstance(value, dict) and GRID in value
+        return tune_space(self.settings_space())
+
+    @property
+    def samples(self) -> bool:
+        """Whether any setting is sampled (choice, uniform, loguniform) rather than only gridded."""
+        return has_sampled(self.settings_space())
+
+    def tune_config_kwargs(self) -> Dict[str, Any]:
+        """Keyword arguments of `ray.tune.TuneConfig`: concurrency, samples, search algorithm, scheduler."""
+        from rl_tp.experiment.search import tune_config_kwargs
+
+        return tune_config_kwargs(self)
 
 
-class _Checker:
-    """Knows the file and key lines, so every check can raise a precise StudyError."""
+class StudyChecker(Checker):
+    """Knows the file and key lines, so every check raises a precise StudyError."""
+
+    study_keys = True
 
     def __init__(self, file: str, lines: KeyLines, overridden: Iterable[str]) -> None:
         self.file = file
         self.lines = lines
         self.overridden = set(overridden)
 
-    def fail(self, key: str, message: str, allowed: Optional[str] = None) -> StudyError:
+    def fail(self, key: str, message: str, allowed: Optional[str] = None, **_: Any) -> StudyError:
         """The error for `key`: from `--set` if it (or a key above it) was overridden, else with its line."""
-        scopes = list(_key_and_parents(key))
+        scopes = list(key_and_parents(key))
         if any(scope in self.overridden for scope in scopes):
             return StudyError(self.file, f"{key} (from --set)", message, allowed)
         line = next((self.lines[scope] for scope in scopes if scope in self.lines), None)
         return StudyError(self.file, key, message, allowed, line)
 
-    def mapping(self, value: Any, key: str) -> Dict[str, Any]:
-        if value is None:
-            return {}
-        if not isinstance(value, dict):
-            raise self.fail(key, f"must be a mapping, got {_describe(value)}", "a mapping of keys to values")
-        return value
-
-    def known_keys(self, data: Dict[str, Any], prefix: str, allowed: Iterable[str]) -> None:
-        allowed = tuple(allowed)
-        for key in data:
-            if key not in allowed:
-                full = f"{prefix}.{key}" if prefix else str(key)
-                close = difflib.get_close_matches(str(key), allowed, n=1)
-                hint = f" (did you mean '{close[0]}'?)" if close else ""
-                raise self.fail(full, f"unknown key '{key}'{hint}", ", ".join(allowed))
-
-    def sweepable(self, value: Any, key: str, check: Callable[[Any, str], Any]) -> Any:
-        """Check a value that may be `{grid_search: [...]}`: every listed value must pass."""
-        if not is_grid(value):
-            return check(value, key)
-        grid_key = f"{key}.{GRID}"
-        if set(value) != {GRID}:
-            extra = ", ".join(sorted(str(k) for k in value if k != GRID))
-            raise self.fail(key, f"a grid_search mapping may hold only 'grid_search', found {extra}", "{grid_search: [v1, v2, ...]}")
-        items = value[GRID]
-        if not isinstance(items, list) or not items:
-            raise self.fail(grid_key, "grid_search must list at least one value", "a non-empty list, e.g. [0, 0.5]")
-        return {GRID: [check(item, f"{grid_key}[{i}]") for i, item in enumerate(items)]}
-
-    def free_form(self, value: Any, key: str) -> Any:
-        """Check the grid_search entries nested anywhere in a free-form block."""
-        if is_grid(value):
-            return self.sweepable(value, key, self.free_form)
-        if isinstance(value, dict):
-            return {k: self.free_form(v, f"{key}.{k}") for k, v in value.items()}
-        return value
-
-    def not_swept(self, value: Any, key: str) -> Any:
-        if is_grid(value):
-            raise self.fail(key, "cannot be swept: it applies to the whole study", "a single value")
-        return value
-
-    def number(self, value: Any, key: str, *, minimum: Optional[float] = None, strict: bool = False, integer: bool = False) -> Any:
-        kind = "an integer" if integer else "a number"
-        bound = ""
-        if minimum is not None:
-            bound = f" {'>' if strict else '>='} {minimum:g}"
-        allowed = f"{kind}{bound}"
-        ok_type = isinstance(value, int) if integer else isinstance(value, (int, float))
-        if isinstance(value, bool) or not ok_type:
-            if integer and isinstance(value, float) and value.is_integer():
-                value = int(value)
-            else:
-                raise self.fail(key, f"must be {kind}, got {_describe(value)}", allowed)
-        if value != value or (minimum is not None and (value <= minimum if strict else value < minimum)):
-            raise self.fail(key, f"must be{bound}, got {value!r}", allowed)
-        return value
-
-    def string(self, value: Any, key: str, choices: Optional[Iterable[str]] = None) -> str:
-        choices = tuple(choices) if choices is not None else None
-        allowed = ", ".join(choices) if choices else "a string"
-        if not isinstance(value, str) or not value:
-            raise self.fail(key, f"must be a non-empty string, got {_describe(value)}", allowed)
-        if choices is not None and value not in choices:
-            close = difflib.get_close_matches(value, choices, n=1)
-            hint = f" (did you mean '{close[0]}'?)" if close else ""
-            raise self.fail(key, f"unknown value '{value}'{hint}", allowed)
-        return value
-
-    def boolean(self, value: Any, key: str) -> bool:
-        if not isinstance(value, bool):
-            raise self.fail(key, f"must be true or false, got {_describe(value)}", "true, false")
-        return value
-
-
-_LAST_SEGMENT = re.compile(r"(\[\d+\]|\.[^.\[]*)$")
-
-
-def _key_and_parents(key: str) -> Iterable[str]:
-    """`tp.coeff.grid_search[1]`, `tp.coeff.grid_search`, `tp.coeff`, `tp`."""
-    while key:
-        yield key
-        parent = _LAST_SEGMENT.sub("", key)
-        key = parent if parent != key else ""
-
-
-def _describe(value: Any) -> str:
-    if value is None:
-        return "nothing (null)"
-    if isinstance(value, str):
-        return f"the string {value!r}"
-    return f"{type(value).__name__} {value!r}"
-
 
 def parse_study(data: Dict[str, Any], lines: KeyLines, file: str, overridden: Iterable[str] = ()) -> Study:
     """Validate a loaded study mapping; raise StudyError on the first problem found."""
-    c = _Checker(file, lines, overridden)
+    c = StudyChecker(file, lines, overridden)
     c.known_keys(data, "", SECTIONS)
     for key in REQUIRED:
         if key not in data:
@@ -302,8 +283,7 @@ def parse_study(data: Dict[str, Any], lines: KeyLines, file: str, overridden: It
             allowed = ", ".join(SECTIONS["stop"]) if key == "stop" else None
             raise c.fail(key, message, allowed)
 
-    name = data.get("name", Path(file).stem)
-    name = c.string(c.not_swept(name, "name"), "name")
+    name = c.string(c.not_swept(data.get("name", Path(file).stem), "name"), "name")
     if not NAME_PATTERN.match(name):
         raise c.fail("name", f"'{name}' is not a usable folder name", "letters, digits, '_', '.', '-'")
 
@@ -317,24 +297,23 @@ def parse_study(data: Dict[str, Any], lines: KeyLines, file: str, overridden: It
     c.known_keys(env, "env", SECTIONS["env"])
     if "id" not in env:
         raise c.fail("env", "required key 'id' is missing", "env: {id: <gymnasium id>, config: {...}}")
-    env_id = c.sweepable(env["id"], "env.id", lambda v, k: _env_id(c, v, k))
+    env_id = c.sweepable(env["id"], "env.id", _env_id)
     env_config = c.free_form(c.mapping(env.get("config"), "env.config"), "env.config")
+    network = c.sweepable(data.get("network", components.DEFAULT_NETWORK), "network", Text(components.network_presets))
 
-    presets = components.network_presets()
-    network = c.sweepable(data.get("network", components.DEFAULT_NETWORK), "network", lambda v, k: c.string(v, k, presets))
-
-    tp = _tp_options(c, c.mapping(data.get("tp"), "tp"))
+    tp = check_tp_options(c.mapping(data.get("tp"), "tp"), c)
     seeds = _seeds(c, data["seeds"])
-    stop = _stop(c, c.mapping(data["stop"], "stop"))
-    resources = _resources(c, c.mapping(data.get("resources"), "resources"))
-    checkpoint = _checkpoint(c, c.mapping(data.get("checkpoint"), "checkpoint"))
-    failures = c.mapping(data.get("failures"), "failures")
-    c.known_keys(failures, "failures", SECTIONS["failures"])
-    max_failures = c.number(c.not_swept(failures.get("max_failures", 3), "failures.max_failures"), "failures.max_failures", minimum=-1, integer=True)
+    stop = StopCriteria(**c.section(StopCriteria, c.mapping(data["stop"], "stop"), "stop"))
+    if not stop.as_tune_stop():
+        raise c.fail("stop", "no stop criterion: the trials would never end", ", ".join(SECTIONS["stop"]))
+    resources = Resources(**c.section(Resources, c.mapping(data.get("resources"), "resources"), "resources"))
+    checkpoint = CheckpointPolicy(**c.section(CheckpointPolicy, c.mapping(data.get("checkpoint"), "checkpoint"), "checkpoint"))
+    failures = Failures(**c.section(Failures, c.mapping(data.get("failures"), "failures"), "failures"))
     logging = _logging(c, c.mapping(data.get("logging"), "logging"))
     rllib = _rllib(c, c.mapping(data.get("rllib"), "rllib"), config_class)
+    search = Search(**c.section(Search, c.mapping(data.get("search"), "search"), "search"))
 
-    return Study(
+    study = Study(
         file=file,
         name=name,
         algorithm=algorithm,
@@ -346,15 +325,18 @@ def parse_study(data: Dict[str, Any], lines: KeyLines, file: str, overridden: It
         stop=stop,
         resources=resources,
         checkpoint=checkpoint,
-        max_failures=max_failures,
+        max_failures=failures.max_failures,
         logging=logging,
         rllib=rllib,
+        search=search,
         key_lines=dict(lines),
         overridden=tuple(overridden),
     )
+    _check_search(c, study)
+    return study
 
 
-def _env_id(c: _Checker, value: Any, key: str) -> str:
+def _env_id(c: Checker, value: Any, key: str) -> str:
     env_id = c.string(value, key)
     if not components.env_exists(env_id):
         import gymnasium as gym
@@ -365,84 +347,41 @@ def _env_id(c: _Checker, value: Any, key: str) -> str:
     return env_id
 
 
-def _tp_options(c: _Checker, tp: Dict[str, Any]) -> Dict[str, Any]:
-    from rl_tp.tp.estimators import ESTIMATORS
-
-    c.known_keys(tp, "tp", SECTIONS["tp"])
-    return {
-        "coeff": c.sweepable(tp.get("coeff", 0.5), "tp.coeff", lambda v, k: float(c.number(v, k, minimum=0))),
-        "clip": c.sweepable(tp.get("clip", True), "tp.clip", c.boolean),
-        "estimator": c.sweepable(tp.get("estimator", "mean"), "tp.estimator", lambda v, k: c.string(v, k, ESTIMATORS)),
-        "window": c.sweepable(tp.get("window", 100), "tp.window", lambda v, k: c.number(v, k, minimum=1, integer=True)),
-        "ema_decay": c.sweepable(tp.get("ema_decay", 0.99), "tp.ema_decay", lambda v, k: _ema_decay(c, v, k)),
-    }
-
-
-def _ema_decay(c: _Checker, value: Any, key: str) -> float:
-    value = float(c.number(value, key, minimum=0))
-    if value >= 1.0:
-        raise c.fail(key, f"must be below 1, got {value!r}", "a number in [0, 1)")
-    return value
-
-
-def _seeds(c: _Checker, seeds: Any) -> Tuple[int, ...]:
+def _seeds(c: Checker, seeds: Any) -> Tuple[int, ...]:
     allowed = "a non-empty list of distinct integers, e.g. [0, 1, 2]"
     c.not_swept(seeds, "seeds")
     if not isinstance(seeds, list) or not seeds:
-        raise c.fail("seeds", f"must be a list of integers, got {_describe(seeds)}", allowed)
+        raise c.fail("seeds", f"must be a list of integers, got {describe(seeds)}", allowed)
     seen: Dict[int, int] = {}
     for index, seed in enumerate(seeds):
         key = f"seeds[{index}]"
         if isinstance(seed, bool) or not isinstance(seed, int):
-            raise c.fail(key, f"seeds must be integers, got {_describe(seed)}", allowed)
+            raise c.fail(key, f"seeds must be integers, got {describe(seed)}", allowed)
         if seed in seen:
             raise c.fail(key, f"seed {seed} repeats seeds[{seen[seed]}]", allowed)
         seen[seed] = index
     return tuple(seeds)
 
 
-def _stop(c: _Checker, stop: Dict[str, Any]) -> StopCriteria:
-    c.known_keys(stop, "stop", SECTIONS["stop"])
-    if not any(stop.get(k) is not None for k in SECTIONS["stop"]):
-        raise c.fail("stop", "no stop criterion: the trials would never end", ", ".join(SECTIONS["stop"]))
-    values: Dict[str, Any] = {}
-    for key, value in stop.items():
-        if value is None:
-            continue
-        full = f"stop.{key}"
-        c.not_swept(value, full)
-        if key == "target_return":
-            values[key] = float(c.number(value, full))
-        elif key == "iterations":
-            values[key] = c.number(value, full, minimum=0, strict=True, integer=True)
-        else:
-            values[key] = float(c.number(value, full, minimum=0, strict=True))
-    return StopCriteria(**values)
+def _check_search(c: Checker, study: Study) -> None:
+    """What the `search:` section cannot know alone: repeats of identical trials, a grace period past `max_t`."""
+    search = study.search
+    if search.num_samples > 1 and not study.samples:
+        raise c.fail(
+            "search.num_samples",
+            f"{search.num_samples} samples, but no setting is sampled (choice, uniform, loguniform), so every sample would repeat the same trials",
+            "1, or a sampled setting such as rllib.training.lr: {loguniform: [1.0e-5, 1.0e-3]}",
+        )
+    scheduler = search.scheduler
+    if scheduler is not None and scheduler.grace_period > scheduler.max_t:
+        raise c.fail(
+            "search.scheduler.grace_period",
+            f"{scheduler.grace_period:g} is past max_t {scheduler.max_t:g}: no trial could be stopped early",
+            f"a number in (0, {scheduler.max_t:g}]",
+        )
 
 
-def _resources(c: _Checker, resources: Dict[str, Any]) -> Resources:
-    c.known_keys(resources, "resources", SECTIONS["resources"])
-    for key, value in resources.items():
-        c.not_swept(value, f"resources.{key}")
-    env_runners = c.number(resources.get("env_runners", 1), "resources.env_runners", minimum=0, integer=True)
-    envs = c.number(resources.get("envs_per_env_runner", 1), "resources.envs_per_env_runner", minimum=1, integer=True)
-    cpus = float(c.number(resources.get("cpus_per_trial", env_runners + 1), "resources.cpus_per_trial", minimum=1))
-    concurrent = resources.get("concurrent_trials")
-    if concurrent is not None:
-        concurrent = c.number(concurrent, "resources.concurrent_trials", minimum=1, integer=True)
-    return Resources(env_runners, envs, cpus, concurrent)
-
-
-def _checkpoint(c: _Checker, checkpoint: Dict[str, Any]) -> CheckpointPolicy:
-    c.known_keys(checkpoint, "checkpoint", SECTIONS["checkpoint"])
-    frequency = c.number(c.not_swept(checkpoint.get("frequency", 10), "checkpoint.frequency"), "checkpoint.frequency", minimum=0, integer=True)
-    keep = checkpoint.get("keep", 3)
-    if keep is not None:
-        keep = c.number(c.not_swept(keep, "checkpoint.keep"), "checkpoint.keep", minimum=1, integer=True)
-    return CheckpointPolicy(frequency, keep)
-
-
-def _logging(c: _Checker, logging: Dict[str, Any]) -> Dict[str, Dict[str, Any]]:
+def _logging(c: Checker, logging: Dict[str, Any]) -> Dict[str, Dict[str, Any]]:
     c.known_keys(logging, "logging", SECTIONS["logging"])
     result = {}
     for tracker, options in logging.items():
@@ -453,7 +392,7 @@ def _logging(c: _Checker, logging: Dict[str, Any]) -> Dict[str, Dict[str, Any]]:
     return result
 
 
-def _rllib(c: _Checker, rllib: Dict[str, Any], config_class: type) -> Dict[str, Dict[str, Any]]:
+def _rllib(c: Checker, rllib: Dict[str, Any], config_class: type) -> Dict[str, Dict[str, Any]]:
     c.known_keys(rllib, "rllib", RLLIB_METHODS)
     result: Dict[str, Dict[str, Any]] = {}
     for method, kwargs in rllib.items():
@@ -494,7 +433,7 @@ def check_fits_cluster(study: Study, trial_cpus: float, cluster_cpus: float, whe
     plus any learner processes the `rllib:` block (or the algorithm) adds.
     """
     if trial_cpus > cluster_cpus:
-        c = _Checker(study.file, study.key_lines, study.overridden)
+        c = StudyChecker(study.file, study.key_lines, study.overridden)
         extra = "" if trial_cpus == study.resources.cpus_per_trial else f" ({study.resources.cpus_per_trial:g} + learners)"
         raise c.fail(
             "resources.cpus_per_trial",
@@ -504,8 +443,10 @@ def check_fits_cluster(study: Study, trial_cpus: float, cluster_cpus: float, whe
 
 
 def swept_keys(space: Any, prefix: Tuple[str, ...] = ()) -> List[Tuple[str, ...]]:
-    """Paths of every `grid_search` in a param space (for labelling trials)."""
-    if is_grid(space):
+    """Paths of every swept setting in a param space, gridded or sampled (for labelling trials)."""
+    from ray.tune.search.sample import Domain
+
+    if is_grid(space) or isinstance(space, Domain):
         return [prefix]
     if isinstance(space, dict):
         return [path for k, v in space.items() for path in swept_keys(v, prefix + (str(k),))]

@@ -1,16 +1,17 @@
 """The study's trials as Tune will create them, without starting Ray (for `--dry-run`).
 
-Tune's own variant generator expands the param space, so the list, its order
-and its count are exactly what `Tuner.fit()` would run.
+Tune's own variant generator expands the param space (and draws sampled values
+from the same seeded random state the run uses, `rl_tp.experiment.search`), so
+the list, its order, its count and its values are exactly what `Tuner.fit()`
+would run.
 """
 
 from __future__ import annotations
 
 from typing import Any, Dict, List, Tuple
 
-from ray.tune.search.variant_generator import generate_variants
-
 from rl_tp.experiment.schema import Study
+from rl_tp.experiment.search import expand
 
 ALWAYS_SHOWN = (("env", "id"), ("tp", "coeff"), ("seed",))
 
@@ -18,7 +19,7 @@ ALWAYS_SHOWN = (("env", "id"), ("tp", "coeff"), ("seed",))
 def expand_trials(study: Study) -> List[Tuple[Dict[Tuple[str, ...], Any], Dict[str, Any]]]:
     """Every trial as (swept path -> value, fully resolved trial settings)."""
     variants = []
-    for resolved, settings in generate_variants(study.param_space()):
+    for resolved, settings in expand(study):
         swept = {tuple(str(p) for p in path): value for path, value in resolved.items()}
         variants.append((swept, settings))
     return variants

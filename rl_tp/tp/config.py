@@ -21,9 +21,9 @@ from ray.rllib.core.rl_module.rl_module import RLModuleSpec
 from ray.rllib.utils import force_list
 
 from rl_tp.tp.callbacks import TerminalPredictionCallback
-from rl_tp.tp.estimators import ESTIMATORS
 from rl_tp.tp.learner import TPAPPOTorchLearner, TPIMPALATorchLearner, TPPPOTorchLearner, with_tp_loss
 from rl_tp.tp.module import TPAPPOTorchRLModule, TPPPOTorchRLModule, with_tp_head
+from rl_tp.tp.options import check_tp_option, check_tp_options
 from rl_tp.tp.targets import AddTerminalPredictionTargets
 
 DEFAULT_TP_COEFF = 0.5
@@ -45,15 +45,7 @@ def register_tp_algorithm(config_class: Type[AlgorithmConfig], learner_class: ty
 
 def validate_tp_coeff(value: Any) -> Any:
     """Check `tp_coeff` (a number >= 0, or a Tune grid_search of such numbers)."""
-    if isinstance(value, dict) and "grid_search" in value:
-        if not value["grid_search"]:
-            raise ValueError("tp_coeff grid_search must list at least one value")
-        for item in value["grid_search"]:
-            validate_tp_coeff(item)
-        return value
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not value >= 0:
-        raise ValueError(f"tp_coeff must be a number >= 0 (lambda_TP), got {value!r}")
-    return float(value)
+    return check_tp_option("coeff", value)
 
 
 def tp_options(
@@ -64,20 +56,12 @@ def tp_options(
     window: int = 100,
     ema_decay: float = 0.99,
 ) -> Dict[str, Any]:
-    """Validated TP options as the `learner_config_dict` entries the TP parts read."""
-    if estimator not in ESTIMATORS:
-        raise ValueError(f"tp estimator must be one of {list(ESTIMATORS)}, got {estimator!r}")
-    if isinstance(window, bool) or not isinstance(window, int) or window < 1:
-        raise ValueError(f"tp window must be an integer >= 1, got {window!r}")
-    if not isinstance(ema_decay, (int, float)) or not 0.0 <= ema_decay < 1.0:
-        raise ValueError(f"tp ema_decay must be in [0, 1), got {ema_decay!r}")
-    return {
-        "tp_coeff": validate_tp_coeff(tp_coeff),
-        "tp_clip": bool(clip),
-        "tp_estimator": estimator,
-        "tp_window": window,
-        "tp_ema_decay": float(ema_decay),
-    }
+    """Validated TP options as the `learner_config_dict` entries the TP parts read.
+
+    The rules are `rl_tp.tp.options.TPOptions`, the same the study file's `tp:` section follows.
+    """
+    values = check_tp_options({"coeff": tp_coeff, "clip": clip, "estimator": estimator, "window": window, "ema_decay": ema_decay})
+    return {f"tp_{name}": value for name, value in values.items()}
 
 
 def with_terminal_prediction(config: AlgorithmConfig, tp_coeff: Any = DEFAULT_TP_COEFF, **options: Any) -> AlgorithmConfig:

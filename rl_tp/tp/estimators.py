@@ -11,16 +11,14 @@ from __future__ import annotations
 from collections import deque
 from typing import Any, Dict, Iterable, Optional
 
-ESTIMATORS = ("mean", "ema")
+from rl_tp.tp.options import ESTIMATORS, check_tp_option
 
 
 class RunningMean:
     """Mean length of the most recent `window` completed episodes."""
 
     def __init__(self, window: int = 100) -> None:
-        if int(window) < 1:
-            raise ValueError(f"tp window must be an integer >= 1, got {window!r}")
-        self.window = int(window)
+        self.window = check_tp_option("window", window)
         self._lengths: deque = deque(maxlen=self.window)
         self._total_reported = 0
 
@@ -48,9 +46,7 @@ class ExponentialMovingAverage:
     """`N <- decay * N + (1 - decay) * length`, started at the first length."""
 
     def __init__(self, decay: float = 0.99) -> None:
-        if not 0.0 <= float(decay) < 1.0:
-            raise ValueError(f"tp ema_decay must be in [0, 1), got {decay!r}")
-        self.decay = float(decay)
+        self.decay = check_tp_option("ema_decay", decay)
         self._value: Optional[float] = None
         self._total_reported = 0
 
@@ -77,8 +73,6 @@ class ExponentialMovingAverage:
 
 def make_estimator(estimator: str = "mean", window: int = 100, ema_decay: float = 0.99):
     """Build the estimator named `estimator` ("mean" or "ema")."""
-    if estimator == "mean":
+    if check_tp_option("estimator", estimator) == "mean":
         return RunningMean(window)
-    if estimator == "ema":
-        return ExponentialMovingAverage(ema_decay)
-    raise ValueError(f"tp estimator must be one of {list(ESTIMATORS)}, got {estimator!r}")
+    return ExponentialMovingAverage(ema_decay)
