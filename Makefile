@@ -1,37 +1,58 @@
 # Two commands set everything up on a fresh machine: `make run` and `make test`.
+# Each target installs what it needs (the package and the extras its commands import).
 PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
+RL_TP := $(VENV)/bin/rl-tp
 STAMP := $(VENV)/.installed
 
-.PHONY: install run test bench clean
+.PHONY: install run test analyze notebook bench clean
+
+ifneq ($(filter analyze notebook,$(MAKECMDGOALS)),)
+ifeq ($(STUDY),)
+$(error STUDY is not set: make $(firstword $(filter analyze notebook,$(MAKECMDGOALS))) STUDY=results/<study folder>, e.g. the `results:` line `make run` printed)
+endif
+endif
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 
 # torch is installed first, on its own, so pip takes the local CPU build (torch==2.13.0)
-# instead of resolving a CUDA build from the index.
+# instead of resolving a CUDA build from the index; pyproject.toml accepts a range.
 $(STAMP): pyproject.toml | $(PY)
 	$(PY) -m pip install --quiet torch==2.13.0
-	$(PY) -m pip install --quiet swig
-	$(PY) -m pip install --quiet -e '.[test]'
+	$(PY) -m pip install --quiet -e .
 	touch $(STAMP)
+
+# One stamp per extra: `$(VENV)/.extra-analysis` installs '.[analysis]', and so on.
+# Box2D 2.3.10 builds from source with swig, which must be on PATH before pip builds it.
+$(VENV)/.extra-%: $(STAMP)
+	$(if $(filter all box2d,$*),$(PY) -m pip install --quiet swig)
+	$(PY) -m pip install --quiet -e '.[$*]'
+	touch $@
 
 install: $(STAMP)
 
 run: $(STAMP)
-	$(PY) -m rl_tp.tune tune_configs/quickstart.yaml --name quickstart-$$(date +%Y%m%d-%H%M%S)
+	$(RL_TP) tune tune_configs/quickstart.yaml --name quickstart-$$(date +%Y%m%d-%H%M%S)
 
-test: $(STAMP)
+test: $(VENV)/.extra-all
 	$(PY) -m pytest -q
 
+# make analyze STUDY=results/quickstart-<date>: figures and summary into STUDY/analysis/.
+analyze: $(VENV)/.extra-analysis
+	$(RL_TP) analyze '$(STUDY)'
+
+# make notebook STUDY=...: executes notebooks/analysis.ipynb on the study; the executed copy is STUDY/analysis/analysis.ipynb.
+notebook: $(VENV)/.extra-notebook
+	mkdir -p '$(abspath $(STUDY))/analysis'
+	RL_TP_STUDY='$(abspath $(STUDY))' $(VENV)/bin/jupyter nbconvert --to notebook --execute notebooks/analysis.ipynb \
+		--output-dir '$(abspath $(STUDY))/analysis' --output analysis.ipynb
+
 # The benchmark suite (about two hours on a 2-core machine; benchmarks/RESULTS.md has the latest figures).
-bench: $(STAMP)
-	$(PY) benchmarks/pommerman_speed.py
-	$(PY) benchmarks/a3c_scaling.py
-	$(PY) benchmarks/throughput.py
-	$(PY) benchmarks/learning.py
+bench: $(VENV)/.extra-bench
+	$(RL_TP) bench
 
 clean:
 	rm -rf $(VENV)

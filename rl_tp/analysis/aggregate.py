@@ -15,7 +15,11 @@ from __future__ import annotations
 import warnings
 from typing import Dict, List, Tuple
 
-import numpy as np
+from rl_tp._extras import require
+
+require("analysis")
+
+import numpy as np  # noqa: E402
 import pandas as pd
 from matplotlib.figure import Figure
 from rliable import library as rly

@@ -16,6 +16,9 @@ import numpy as np
 
 from rl_tp.analysis.rollout import EpisodeRollout
 
+CALIBRATION_EPISODES = 5
+"""Episodes rolled out per setting for the calibration plot."""
+
 BINS = 10
 
 

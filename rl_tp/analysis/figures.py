@@ -13,7 +13,11 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Dict, List, Optional
 
-import matplotlib
+from rl_tp._extras import require
+
+require("analysis")
+
+import matplotlib  # noqa: E402
 import numpy as np
 import pandas as pd
 from matplotlib import colormaps

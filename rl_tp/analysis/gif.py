@@ -10,7 +10,11 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Optional
 
-import numpy as np
+from rl_tp._extras import require
+
+require("analysis")
+
+import numpy as np  # noqa: E402
 from PIL import Image, ImageDraw
 
 from rl_tp.analysis.errors import AnalysisError

@@ -16,15 +16,13 @@ import pandas as pd
 
 from rl_tp.analysis import figures, stats
 from rl_tp.analysis.aggregate import MIN_ENVIRONMENTS, aggregate_figure, normalised_scores
-from rl_tp.analysis.calibration import Calibration, calibrate
+from rl_tp.analysis.calibration import CALIBRATION_EPISODES, Calibration, calibrate
+from rl_tp.analysis.curves import DEFAULT_WINDOW
 from rl_tp.analysis.errors import AnalysisError
 from rl_tp.analysis.rollout import play, restore
 from rl_tp.analysis.study import Study
 from rl_tp.analysis.summary import summarize, trial_scores, write_summary
 
-DEFAULT_WINDOW = 50
-"""The paper's window for Atari and BipedalWalker (100 for the lambda study, 5,000 for Pommerman)."""
-CALIBRATION_EPISODES = 5
 
 LEARNING_CURVES_PNG = "learning_curves.png"
 SENSITIVITY_PNG = "lambda_sensitivity.png"

@@ -17,6 +17,7 @@ execute arbitrary code.
 from __future__ import annotations
 
 import logging
+import os
 import pickle
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -72,7 +73,8 @@ def _algorithm_config(checkpoint: Path) -> Dict[str, Any]:
 
 def restore(checkpoint: Union[str, Path], module_id: str = DEFAULT_MODULE) -> Agent:
     """Restore the learner module and environment of an RLlib (new API stack) algorithm checkpoint."""
-    path = Path(checkpoint)
+    # Absolute: RLlib passes the path to pyarrow, which refuses relative ones ("URI has empty scheme").
+    path = Path(os.path.abspath(os.path.expanduser(str(checkpoint))))
     if not path.is_dir():
         raise AnalysisError(path, "does not exist" if not path.exists() else "is not a folder (expected an RLlib checkpoint folder)")
     if not (path / CHECKPOINT_MARKER).exists():

@@ -179,3 +179,43 @@ def write_summary(table: pd.DataFrame, out: Path, window: int, resamples: int, p
     table.to_csv(csv_path, index=False)
     md_path.write_text(summary_markdown(table, window, resamples, problems))
     return [csv_path, md_path]
+
+
+FINAL_RETURN_DEFINITION = "final return: mean return of each trial's last 10% of episodes"
+CONSOLE_HEADER = f"Summary ({FINAL_RETURN_DEFINITION}; mean ± std over seeds [95% bootstrap interval]):"
+
+
+def console_table(table: pd.DataFrame) -> str:
+    """The summary as the runner prints it at the end: final return with its interval, Δ vs baseline, verdict."""
+    rows = [
+        {
+            "setting": row["setting"],
+            "λ_TP": f"{row['tp_coeff']:g}",
+            "seeds": str(row["seeds"]),
+            "final return": _estimate(row, "final_return"),
+            "Δ vs baseline": _difference(row, "final_return"),
+            "verdict": row["verdict"],
+        }
+        for _, row in table.iterrows()
+    ]
+    frame = pd.DataFrame(rows)
+    widths = {c: max(len(c), *(len(v) for v in frame[c])) for c in frame.columns}
+    lines = ["  ".join(c.ljust(widths[c]) for c in frame.columns).rstrip()]
+    lines += ["  ".join(str(r[c]).ljust(widths[c]) for c in frame.columns).rstrip() for _, r in frame.iterrows()]
+    few = table[table["verdict"].str.startswith("too few seeds")]
+    if len(few):
+        lines.append(f"Too few seeds to conclude anything: with fewer than {stats.MIN_SEEDS} seeds per arm "
+                     "the intervals and p-values are not evidence either way.")
+    return "\n".join(lines)
+
+
+def write_study_summary(study: Study, out: Path, window: int, resamples: int = stats.BOOTSTRAP_RESAMPLES,
+                        seed: int = 0, threshold: Optional[float] = None) -> pd.DataFrame:
+    """Score, summarise and write `summary.csv` / `summary.md` of a study into `out`; return the table.
+
+    The one place a study's summary is made: the runner calls it when a run
+    ends (into `STUDY/analysis/`), `rl-tp analyze` through `write_report`.
+    """
+    table = summarize(trial_scores(study, window, threshold), resamples, seed)
+    write_summary(table, out, window, resamples, study.problems)
+    return table

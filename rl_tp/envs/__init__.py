@@ -5,10 +5,24 @@ import gymnasium as gym
 POMMERMAN_ENV_ID = "rl_tp/MiniPommerman-v0"
 
 
+PAPER_ATARI_ENV_ID = "rl_tp/PaperAtari-v0"
+
+
 def register_envs() -> None:
-    """Register ``rl_tp/MiniPommerman-v0`` and ``rl_tp/PaperAtari-v0`` with gymnasium (idempotent)."""
-    from rl_tp.envs.atari import register_atari_envs
+    """Register ``rl_tp/MiniPommerman-v0`` and ``rl_tp/PaperAtari-v0`` with gymnasium (idempotent).
+
+    Both are registered by entry point, so neither extra (`pommerman`, `atari`)
+    is imported here; making an env whose extra is missing raises one line
+    naming it. ALE's own ids are registered when `ale_py` is installed.
+    """
+    from rl_tp._extras import missing
 
     if POMMERMAN_ENV_ID not in gym.registry:
         gym.register(id=POMMERMAN_ENV_ID, entry_point="rl_tp.envs.pommerman.env:MiniPommermanEnv")
+    if missing("atari"):
+        if PAPER_ATARI_ENV_ID not in gym.registry:
+            gym.register(id=PAPER_ATARI_ENV_ID, entry_point="rl_tp.envs.atari:PaperAtariEnv")
+        return
+    from rl_tp.envs.atari import register_atari_envs
+
     register_atari_envs()

@@ -19,10 +19,14 @@ from __future__ import annotations
 
 from typing import Any, Dict, Optional, Tuple
 
-import ale_py
-import cv2
-import gymnasium as gym
-import numpy as np
+from rl_tp._extras import require
+
+require("atari")
+
+import ale_py  # noqa: E402
+import cv2  # noqa: E402
+import gymnasium as gym  # noqa: E402
+import numpy as np  # noqa: E402
 
 PAPER_ATARI_ENV_ID = "rl_tp/PaperAtari-v0"
 FRAME_SIZE = 80

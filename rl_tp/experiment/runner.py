@@ -11,6 +11,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import os
+import shlex
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -107,12 +108,53 @@ def _study_exists(study_path: str) -> bool:
 
 
 def _resume_command(study: Study, options: RunOptions) -> str:
-    command = f"python -m rl_tp.tune {study.file} --resume"
+    """The exact command that resumes this study, runnable as printed in a fresh shell here (no activated venv)."""
+    from rl_tp.cli.common import command_prefix, shell_path
+
+    command = f"{command_prefix()} tune {shell_path(study.file)} --resume"
     if options.storage_path:
-        command += f" --storage-path {options.storage_path}"
+        command += f" --storage-path {shell_path(_storage(options))}"
     if options.name:
-        command += f" --name {options.name}"
+        command += f" --name {shlex.quote(options.name)}"
     return command
+
+
+def _next_commands(study_path: str) -> List[str]:
+    """`next: COMMAND` (analyse the study), and the `make` form when run from the checkout."""
+    from rl_tp.cli.common import command_prefix, make_hint, shell_path
+
+    if "://" in study_path:
+        return [f"next: copy {study_path} to local disk, then run `{command_prefix()} analyze <that folder>`"]
+    lines = [f"next: {command_prefix()} analyze {shell_path(study_path)}"]
+    hint = make_hint("analyze", study_path)
+    if hint:
+        lines.append(f"  or: {hint}")
+    return lines
+
+
+def _print_summary(study_path: str) -> None:
+    """The study's summary (the same definitions as `rl-tp analyze`), written to STUDY/analysis/ and printed."""
+    from rl_tp.analysis.curves import DEFAULT_WINDOW
+    from rl_tp.analysis.errors import AnalysisError
+    from rl_tp.analysis.study import load_study as load_study_folder
+    from rl_tp.analysis.summary import CONSOLE_HEADER, SUMMARY_CSV, console_table, write_study_summary
+
+    if "://" in study_path:
+        print(f"summary: not made for a study on {study_path.split('://')[0]}:// storage; `analyze` a local copy")
+        return
+    try:
+        study = load_study_folder(Path(study_path))
+        if study.episodes.empty:
+            print("summary: no trial has reported an episode yet")
+            return
+        out = Path(study_path) / "analysis"
+        table = write_study_summary(study, out, DEFAULT_WINDOW)
+    except AnalysisError as error:
+        print(f"summary: not made ({error})")
+        return
+    print(f"\n{CONSOLE_HEADER}")
+    print(console_table(table))
+    print(f"summary: {out / SUMMARY_CSV}")
 
 
 def check_study_folder(study: Study, options: RunOptions) -> str:
@@ -134,8 +176,9 @@ def _run_config(study: Study, storage: str, swept: List[str]):
     from rl_tp.experiment.episodes import EpisodesCsvCallback
     from rl_tp.experiment.logging_callbacks import logger_callbacks
     from rl_tp.experiment.metrics import TPMetricsCallback
-    from rl_tp.experiment.progress import progress_reporter
+    from rl_tp.experiment.progress import BudgetCallback, progress_reporter
     from rl_tp.experiment.progress_csv import ResumableCSVLoggerCallback
+    from rl_tp.experiment.tensorboard import ScalarTBXLoggerCallback
 
     return RunConfig(
         name=study.name,
@@ -147,7 +190,14 @@ def _run_config(study: Study, storage: str, swept: List[str]):
             checkpoint_at_end=True,
         ),
         failure_config=FailureConfig(max_failures=study.max_failures),
-        callbacks=[EpisodesCsvCallback(), TPMetricsCallback(), ResumableCSVLoggerCallback(), *logger_callbacks(study.logging)],
+        callbacks=[
+            BudgetCallback(study.stop.as_tune_stop()),  # First: the loggers and the table see its keys.
+            EpisodesCsvCallback(),
+            TPMetricsCallback(),
+            ResumableCSVLoggerCallback(),
+            ScalarTBXLoggerCallback(),
+            *logger_callbacks(study.logging),
+        ],
         progress_reporter=progress_reporter(swept),
         verbose=1,
     )
@@ -177,6 +227,9 @@ def _connect(study: Study, options: RunOptions, trial_cpus: float) -> str:
 def run_study(study: Study, options: RunOptions) -> int:
     """Run (or resume) every trial of `study`; print the summary. Returns the exit status."""
     os.environ.setdefault("RAY_AIR_NEW_OUTPUT", "0")  # Tune's classic table shows our columns.
+    # Tune's "snapshotting triggered multiple times" warning fires whenever trials checkpoint often
+    # (every iteration in a short study); 0 is Tune's documented way to turn it off.
+    os.environ.setdefault("TUNE_WARN_EXCESSIVE_EXPERIMENT_CHECKPOINT_SYNC_THRESHOLD_S", "0")
     study_path = check_study_folder(study, options)
     _, trial_cpus = check_trials(study)
     import ray
@@ -184,10 +237,11 @@ def run_study(study: Study, options: RunOptions) -> int:
 
     from rl_tp.experiment.build import study_trainable
     from rl_tp.experiment.dashboard import dashboard_instructions
-    from rl_tp.experiment.summary import summarize, write_summary
+    from rl_tp._quiet import quiet_worker_lines
     from rl_tp.experiment.trials import trial_dirname, trial_name
 
     url = _connect(study, options, trial_cpus)
+    quiet_worker_lines()
     try:
         for line in dashboard_instructions(url):
             print(line, flush=True)
@@ -208,13 +262,14 @@ def run_study(study: Study, options: RunOptions) -> int:
                 run_config=_run_config(study, _storage(options), swept),
             )
         results = tuner.fit()
-        frame = results.get_dataframe()
-        if len(frame):
-            table = summarize(frame, [f"config/{key}" for key in swept])
-            print("\nSummary (final mean return over seeds):")
-            print(write_summary(table, Path(study_path) if "://" not in study_path else None))
+        _print_summary(study_path)
         print(f"results: {study_path}")
+        for line in _next_commands(study_path):
+            print(line)
         if results.errors:
+            for result in results:
+                if result.error is not None:
+                    print(f"failed: {result.path}/error.txt", file=sys.stderr)
             print(f"{len(results.errors)} trial(s) failed; retry them with `{_resume_command(study, options)}`", file=sys.stderr)
             return 1
         unfinished = [r for r in results if not (r.metrics or {}).get("done")]

@@ -38,7 +38,9 @@ def test_quickstart_logs_tp_metrics_only_with_tp(quickstart):
 
 
 def test_quickstart_summary_has_both_arms(quickstart):
+    # The runner writes the analysis' summary (one definition of the final return) into STUDY/analysis/.
     run, study_dir = quickstart
-    rows = read_csv(study_dir / "summary.csv")
+    rows = read_csv(study_dir / "analysis" / "summary.csv")
     assert [(float(r["tp_coeff"]), int(r["seeds"])) for r in rows] == [(0.0, 2), (0.5, 2)]
-    assert float(rows[1]["vs_baseline"]) == pytest.approx(float(rows[1]["final_return_mean"]) - float(rows[0]["final_return_mean"]))
+    assert float(rows[1]["final_return_diff"]) == pytest.approx(float(rows[1]["final_return_mean"]) - float(rows[0]["final_return_mean"]))
+    assert rows[1]["verdict"].startswith("too few seeds to conclude anything")

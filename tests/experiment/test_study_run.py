@@ -9,6 +9,7 @@ that left on disk.
 
 import functools
 import json
+import os
 import re
 import signal
 import subprocess
@@ -142,7 +143,8 @@ def test_tp_metrics_are_ray_gauges_on_the_metrics_endpoint(study):
 
 def test_interrupt_stops_with_a_resume_hint(study):
     assert study["interrupted_status"] == 1, study["interrupted_output"][-3000:]
-    assert f"python -m rl_tp.tune {study['config']} --resume" in study["interrupted_output"]
+    rl_tp = Path(os.path.relpath(Path(sys.executable).parent / "rl-tp", REPO))  # The exact command, for a fresh shell in REPO.
+    assert f"{rl_tp} tune {study['config']} --resume --storage-path {study['storage']}" in study["interrupted_output"]
     assert 1 <= len(study["finished_before_interrupt"]) < TRIALS, "the interrupt must leave unfinished trials"
 
 
@@ -197,10 +199,12 @@ def test_tp_metrics_reach_tunes_results(study):
 
 
 def test_summary_compares_tp_with_the_baseline(study):
-    summary = read_csv(study["study_dir"] / "summary.csv")
+    # One summary, the analysis' (final return: the last 10% of each trial's episodes), in STUDY/analysis/.
+    summary = read_csv(study["study_dir"] / "analysis" / "summary.csv")
     assert [(float(r["tp_coeff"]), int(r["seeds"])) for r in summary] == [(0.0, 2), (0.5, 2)]
-    assert float(summary[0]["vs_baseline"]) == 0.0
-    assert "Summary (final mean return over seeds):" in study["resumed"].stdout
+    assert summary[0]["verdict"] == "baseline" and summary[1]["final_return_diff"] != ""
+    assert "Summary (final return: mean return of each trial's last 10% of episodes;" in study["resumed"].stdout
+    assert "too few seeds to conclude anything" in study["resumed"].stdout
 
 
 def test_a_new_run_refuses_the_existing_study_folder(study):

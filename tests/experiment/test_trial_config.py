@@ -2,13 +2,11 @@
 
 from pathlib import Path
 
-import pandas as pd
 import pytest
 
 from rl_tp.experiment.build import build_algorithm_config, study_trainable
 from rl_tp.experiment.episodes import EpisodeRecorder
 from rl_tp.experiment.runner import load_study
-from rl_tp.experiment.summary import summarize
 from rl_tp.experiment.trials import expand_trials
 from rl_tp.tp.callbacks import TerminalPredictionCallback
 
@@ -61,24 +59,6 @@ def test_network_preset_is_applied():
 def test_trainable_is_named_after_the_algorithm():
     assert study_trainable("A3C").__name__ == "A3C"
     assert study_trainable("IMPALA").__name__ == "IMPALA"
-
-
-def test_summary_aggregates_seeds_per_setting_and_coefficient():
-    frame = pd.DataFrame(
-        {
-            "config/env/config/game": ["Pong"] * 4 + ["Breakout"] * 4,
-            "config/tp/coeff": [0.0, 0.0, 0.5, 0.5] * 2,
-            "config/seed": [0, 1] * 4,
-            "env_runners/episode_return_mean": [1.0, 3.0, 4.0, 8.0, 10.0, 20.0, 30.0, 50.0],
-        }
-    )
-    table = summarize(frame, ["config/env/config/game", "config/tp/coeff", "config/seed"])
-    rows = {(r.setting, r.tp_coeff): r for r in table.itertuples()}
-    assert rows[("Pong", 0.5)].final_return_mean == 6.0
-    assert rows[("Pong", 0.5)].final_return_std == pytest.approx(2.8284271)
-    assert rows[("Pong", 0.5)].vs_baseline == 4.0
-    assert rows[("Breakout", 0.5)].vs_baseline == 25.0
-    assert rows[("Breakout", 0.0)].seeds == 2
 
 
 @pytest.mark.parametrize(

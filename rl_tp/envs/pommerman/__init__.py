@@ -3,6 +3,10 @@
 The RLlib env class is imported lazily so the game core does not pull in Ray.
 """
 
+from rl_tp._extras import require
+
+require("pommerman")
+
 from .agents import RandomAgent, RuleBasedAgent, StaticAgent
 from .board import reset
 from .core import Result, step

@@ -1,0 +1,41 @@
+"""`rl-tp COMMAND ...`: one command line for running, analysing, evaluating and benchmarking TP studies.
+
+Each command is its own module (`rl_tp.cli.tune`, `.analyze`, `.evaluate`,
+`.bench`), imported only when it runs, so `rl-tp --help` starts no Ray and
+loads no torch. `python -m rl_tp.tune`, `python -m rl_tp.analyze` and
+`python -m rl_tp.evaluate` are the same commands.
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+from typing import List, Optional
+
+from rl_tp.cli.common import BAD_INPUT, OK
+
+COMMANDS = {
+    "tune": ("CONFIG", "run (or --dry-run, or --resume) the study a YAML file describes, with Ray Tune"),
+    "analyze": ("STUDY", "figures and the summary table (intervals, verdict) of a study folder"),
+    "evaluate": ("PATH", "play a checkpoint, or a trial's or a study's latest checkpoint, and show its TP head"),
+    "bench": ("", "run the benchmark scripts of this checkout (as `make bench`)"),
+}
+
+HELP = "\n".join(
+    ["usage: rl-tp COMMAND [ARGS ...]", "", "Terminal Prediction for Ray RLlib: run, analyse, evaluate and benchmark studies.", "", "commands:"]
+    + [f"  {f'{name} {arg}'.strip():<18}{text}" for name, (arg, text) in COMMANDS.items()]
+    + ["", "`rl-tp COMMAND --help` lists a command's options."]
+)
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if not argv or argv[0] in ("-h", "--help"):
+        print(HELP, file=sys.stdout if argv else sys.stderr)
+        return OK if argv else BAD_INPUT
+    command, rest = argv[0], argv[1:]
+    if command not in COMMANDS:
+        print(f"error: rl-tp: unknown command '{command}'; allowed: {', '.join(COMMANDS)}", file=sys.stderr)
+        return BAD_INPUT
+    module = importlib.import_module(f"rl_tp.cli.{command}")
+    return module.main(rest, prog=f"rl-tp {command}")

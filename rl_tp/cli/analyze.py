@@ -1,0 +1,100 @@
+"""`rl-tp analyze STUDY_DIR` (also `python -m rl_tp.analyze`): the paper's figures and an honest summary of a study.
+
+Writes `learning_curves.png`, `tp_diagnostics.png` (with the calibration
+panel when a TP trial has a checkpoint), `lambda_sensitivity.png` (for a
+lambda_TP sweep), `aggregate.png` (five or more environments), `summary.md`
+and `summary.csv` to `--out` (default `STUDY_DIR/analysis`). Works on a study
+that is still running. Everything is written into a temporary folder first and
+moved into `--out` only when all of it succeeded, so a failure leaves `--out`
+as it was. Bad input is one line, `error: PATH: problem`, and exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import sys
+import tempfile
+from pathlib import Path
+from typing import List, Optional
+
+from rl_tp.cli.common import OK, OneLineParser, absolute, guarded
+
+PROG = "rl-tp analyze"
+
+
+def _positive(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
+def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
+    from rl_tp.analysis.calibration import CALIBRATION_EPISODES
+    from rl_tp.analysis.curves import DEFAULT_WINDOW
+    from rl_tp.analysis.stats import BOOTSTRAP_RESAMPLES
+
+    parser = OneLineParser(prog=prog, description="Figures and summary statistics of a TP study folder.")
+    parser.add_argument("study_dir", type=Path, help="the study folder, <storage>/<name>/ (as printed by `rl-tp tune`)")
+    parser.add_argument("--out", type=Path, help="output folder (default: STUDY_DIR/analysis)")
+    parser.add_argument("--window", type=_positive, default=DEFAULT_WINDOW,
+                        help=f"moving-average window in episodes (default {DEFAULT_WINDOW}; the paper: 100 lambda study, 5000 Pommerman)")
+    parser.add_argument("--threshold", type=float, help="return threshold for 'steps to threshold' (default: per setting, the baseline's mean final return)")
+    parser.add_argument("--calibration-episodes", type=int, default=CALIBRATION_EPISODES,
+                        help=f"episodes rolled out per setting for the calibration plot (default {CALIBRATION_EPISODES}; 0 skips it)")
+    parser.add_argument("--resamples", type=_positive, default=BOOTSTRAP_RESAMPLES, help=f"bootstrap resamples (default {BOOTSTRAP_RESAMPLES})")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the bootstrap and the roll-outs (default 0)")
+    return parser
+
+
+def write_atomically(out: Path, write) -> List[Path]:
+    """Call `write(tmp_dir)` -> files written there; on success move them into `out`, else leave `out` alone."""
+    out.parent.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".partial", dir=out.parent))
+    try:
+        written = write(staging)
+        out.mkdir(parents=True, exist_ok=True)
+        moved = []
+        for path in written:
+            target = out / path.relative_to(staging)
+            target.parent.mkdir(parents=True, exist_ok=True)
+            os.replace(path, target)
+            moved.append(target)
+        return moved
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+
+
+def main(argv: Optional[List[str]] = None, prog: str = PROG) -> int:
+    args = build_parser(prog).parse_args(argv)
+
+    def run() -> int:
+        from rl_tp._extras import require
+
+        require("analysis")
+        from rl_tp.analysis.report import write_report
+        from rl_tp.analysis.study import load_study
+        from rl_tp.analysis.summary import SUMMARY_MD
+
+        study_dir = absolute(args.study_dir)
+        out = absolute(args.out) if args.out else study_dir / "analysis"
+        study = load_study(study_dir)
+        reports = []
+
+        def write(staging: Path) -> List[Path]:
+            report = write_report(study, staging, args.window, args.threshold, args.calibration_episodes, args.resamples, args.seed)
+            reports.append(report)
+            return report.files
+
+        files = write_atomically(out, write)
+        report = reports[0]
+        print(out.joinpath(SUMMARY_MD).read_text())
+        for note in report.notes + study.problems:
+            print(f"note: {note}", file=sys.stderr)
+        for path in files:
+            print(f"wrote {path}")
+        return OK
+
+    return guarded(run)

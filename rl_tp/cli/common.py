@@ -1,0 +1,91 @@
+"""What every `rl-tp` command shares: one-line errors, exit statuses, absolute paths and printable commands.
+
+Exit statuses: 0 success, 1 a run that failed or was interrupted, 2 bad input
+(a wrong argument, a path that is not what the command needs, a missing extra).
+Every error a user can cause is one line, `error: WHERE: what is wrong`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shlex
+import sys
+from pathlib import Path
+from typing import Callable, Optional, Union
+
+OK = 0
+FAILED = 1
+BAD_INPUT = 2
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """An ArgumentParser whose usage errors are one line and exit status 2."""
+
+    def __init__(self, *args, allowed_hint: bool = False, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self._allowed_hint = allowed_hint
+
+    def error(self, message: str) -> None:
+        hint = f"; allowed: see `{self.prog} --help`" if self._allowed_hint else ""
+        self.exit(BAD_INPUT, f"error: {self.prog}: {message}{hint}\n")
+
+
+def absolute(path: Union[str, Path]) -> Path:
+    """`path` made absolute against the current directory (`~` expanded), symlinks kept.
+
+    RLlib hands checkpoint paths to pyarrow, which refuses relative ones
+    ("URI has empty scheme"), so every path a user passes goes through here.
+    """
+    return Path(os.path.abspath(os.path.expanduser(str(path))))
+
+
+def shell_path(path: Union[str, Path]) -> str:
+    """`path` as a user would type it here: relative to the current directory when inside it, quoted."""
+    text = str(path)
+    if "://" in text:
+        return shlex.quote(text)
+    full = absolute(text)
+    try:
+        text = str(full.relative_to(Path.cwd()))
+    except ValueError:
+        text = str(full)
+    return shlex.quote(text)
+
+
+def command_prefix() -> str:
+    """How to call `rl-tp` in a fresh shell in the current directory (no activated virtualenv needed)."""
+    script = Path(sys.executable).parent / "rl-tp"
+    if script.exists():
+        return shell_path(script)
+    return f"{shlex.quote(sys.executable)} -m rl_tp.cli"
+
+
+def make_hint(target: str, study: Union[str, Path]) -> Optional[str]:
+    """`make TARGET STUDY=...` when the current directory is an rl-tp checkout with that target, else None."""
+    makefile = Path.cwd() / "Makefile"
+    try:
+        if f"\n{target}:" not in "\n" + makefile.read_text():
+            return None
+    except OSError:
+        return None
+    return f"make {target} STUDY={shell_path(study)}"
+
+
+def guarded(run: Callable[[], int]) -> int:
+    """Run a command; turn the errors a user can cause into one line on stderr and exit status 2."""
+    from rl_tp._extras import MissingExtra
+
+    errors = [MissingExtra]
+    try:
+        from rl_tp.analysis.errors import AnalysisError
+        from rl_tp.experiment.errors import StudyError
+
+        errors += [AnalysisError, StudyError]
+    except ImportError:  # pragma: no cover - both ship with the package
+        pass
+    try:
+        return run()
+    except tuple(errors) as error:
+        print(error.one_line(), file=sys.stderr)
+        return BAD_INPUT
