@@ -1,7 +1,139 @@
-"""What tests that run real studies read back: CSV files and which trials have finished."""
+"""What tests that run real studies share: the study file, the CLI run, and reading back what it wrote.
+
+- `tiny_study(...)` writes the suite's small PPO-on-CartPole study text (each test module changes what it needs);
+  `write_study(folder, text)` puts it in a file.
+- `run_cli(...)` runs `python -m rl_tp.tune` to the end; `CliProcess` starts it and collects its output while the
+  test watches it (with `tests.waiting.wait_until`).
+- `read_csv`, `finished_trials`, `finished_progress` read a study folder, tolerating files that are being written.
+"""
 
 import csv
+import json
+import os
+import subprocess
+import sys
+import threading
 from pathlib import Path
+from typing import Any, Dict, List, Optional
+
+import yaml
+
+from tests.waiting import wait_for_exit
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+# --- the study file ---------------------------------------------------------
+
+
+def _flow(value: Any) -> str:
+    """`value` as one line of YAML (a str is taken as YAML text already)."""
+    if isinstance(value, str):
+        return value
+    return yaml.safe_dump(value, default_flow_style=True, width=10_000, sort_keys=False).strip().removesuffix("...").strip()
+
+
+def tiny_study(
+    name: str = "tiny",
+    *,
+    algorithm: str = "PPO",
+    env_id: str = "CartPole-v1",
+    env_config: Optional[Dict] = None,
+    coeff: Any = "{grid_search: [0.0, 0.5]}",
+    seeds: Any = "[0, 1]",
+    stop: Optional[Dict] = None,
+    checkpoint: Optional[Dict] = None,
+    failures: Optional[Dict] = None,
+    rllib: Optional[Dict] = None,
+    extra: str = "",
+) -> str:
+    """A study file's text: one trial per (coeff, seed), each on one CPU with no extra EnvRunner.
+
+    The layout is fixed (tests read line numbers from it): name 1, algorithm 2, env 3, env.id 4,
+    then [env.config], tp, tp.coeff, seeds, stop, its criteria, resources (2 lines), then the
+    optional sections in this order and `extra` verbatim.
+    """
+    lines = [f"name: {name}", f"algorithm: {algorithm}", "env:", f"  id: {env_id}"]
+    if env_config is not None:
+        lines.append(f"  config: {_flow(env_config)}")
+    lines += ["tp:", f"  coeff: {_flow(coeff)}", f"seeds: {_flow(seeds)}", "stop:"]
+    lines += [f"  {key}: {_flow(value)}" for key, value in (stop or {"iterations": 2}).items()]
+    lines += ["resources:", "  env_runners: 0", "  cpus_per_trial: 1"]
+    for section, values in (("checkpoint", checkpoint), ("failures", failures), ("rllib", rllib)):
+        if values:
+            lines.append(f"{section}:")
+            lines += [f"  {key}: {_flow(value)}" for key, value in values.items()]
+    return "\n".join(lines) + "\n" + extra
+
+
+def small_batches(batch: int = 256, minibatch: int = 128) -> Dict[str, Dict]:
+    """The `rllib:` block of a fast PPO trial: one small batch per iteration, one epoch."""
+    return {"training": {"train_batch_size_per_learner": batch, "minibatch_size": minibatch, "num_epochs": 1}}
+
+
+def write_study(folder: Path, text: str, name: str = "study.yaml") -> Path:
+    path = Path(folder) / name
+    path.write_text(text)
+    return path
+
+
+# --- running the CLI ----------------------------------------------------------
+
+
+def cli_command(*argv: Any, module: str = "rl_tp.tune") -> List[str]:
+    """`python -u -m MODULE ARGV...`"""
+    return [sys.executable, "-u", "-m", module, *map(str, argv)]
+
+
+def with_repo_on_path(env: Optional[Dict[str, str]] = None) -> Dict[str, str]:
+    """The environment with the repo root on PYTHONPATH (so Ray workers can import `tests`)."""
+    env = dict(os.environ if env is None else env)
+    env["PYTHONPATH"] = os.pathsep.join(p for p in (str(REPO), env.get("PYTHONPATH", "")) if p)
+    return env
+
+
+def run_cli(*argv: Any, timeout: float = 300, module: str = "rl_tp.tune", env: Optional[Dict[str, str]] = None) -> subprocess.CompletedProcess:
+    """Run the command to the end; a run past `timeout` fails the test with the output so far."""
+    command = cli_command(*argv, module=module)
+    try:
+        return subprocess.run(command, cwd=REPO, env=env, capture_output=True, text=True, timeout=timeout)
+    except subprocess.TimeoutExpired as error:
+        output = (error.stdout or b"") + (error.stderr or b"")
+        output = output.decode(errors="replace") if isinstance(output, bytes) else output
+        raise AssertionError(f"`{' '.join(command)}` did not finish within {timeout:.0f} s; last output:\n{output[-3000:]}") from None
+
+
+class CliProcess:
+    """The command running in the background, its output (stdout and stderr) collected line by line.
+
+    Use as a context manager: on leaving, a process that is still running is killed.
+    """
+
+    def __init__(self, *argv: Any, module: str = "rl_tp.tune", env: Optional[Dict[str, str]] = None) -> None:
+        self.command = cli_command(*argv, module=module)
+        self.process = subprocess.Popen(self.command, cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        self.lines: List[str] = []
+        self._reader = threading.Thread(target=lambda: self.lines.extend(self.process.stdout), daemon=True)
+        self._reader.start()
+
+    def output(self) -> str:
+        return "".join(list(self.lines))
+
+    def wait(self, timeout: float) -> int:
+        """The exit status; fails the test (with the output's tail) past `timeout`."""
+        return wait_for_exit(self.process, timeout, f"`{' '.join(self.command)}`", self.output)
+
+    def __enter__(self) -> "CliProcess":
+        return self
+
+    def __exit__(self, *exc_info) -> None:
+        if self.process.poll() is None:
+            self.process.kill()
+            self.process.wait()
+        self._reader.join(timeout=10)
+
+
+# --- reading a study folder -----------------------------------------------------
 
 
 def read_csv(path: Path) -> list:
@@ -10,9 +142,27 @@ def read_csv(path: Path) -> list:
         return list(csv.DictReader(handle))
 
 
+def _is_done(result_json: Path) -> bool:
+    """Whether a trial's `result.json` (one JSON object per line) holds a result with `done: true`.
+
+    A file not written yet, or a half-written last line, reads as not done (yet).
+    """
+    try:
+        lines = result_json.read_text().splitlines()
+    except FileNotFoundError:
+        return False
+    for line in lines:
+        if '"done": true' in line:
+            try:
+                return bool(json.loads(line).get("done"))
+            except json.JSONDecodeError:
+                return False
+    return False
+
+
 def finished_trials(study_dir: Path) -> list:
     """Trial folders whose last result says `done`, sorted."""
-    return sorted(p.parent for p in study_dir.glob("*/result.json") if '"done": true' in p.read_text())
+    return sorted(p.parent for p in Path(study_dir).glob("*/result.json") if _is_done(p))
 
 
 def finished_progress(study_dir: Path) -> dict:

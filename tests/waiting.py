@@ -1,0 +1,95 @@
+"""Every wait of the suite: poll until a deadline, retrying what is only not ready *yet*.
+
+On a loaded machine a server may not listen yet (connection refused), a request
+may time out, a file may not be written yet or be half-written (a JSON decode
+error). `wait_until` retries those until its deadline; when the deadline passes
+it fails with what it waited for, how long, the last value and the last error,
+instead of a bare traceback from the first refused connection.
+"""
+
+import json
+import subprocess
+import sys
+import time
+import urllib.error
+from typing import Any, Callable, Optional, Tuple, Type, Union
+
+TRANSIENT: Tuple[Type[BaseException], ...] = (
+    ConnectionError,  # refused, reset, aborted
+    urllib.error.URLError,  # wraps a refused connection; also HTTP errors while a server starts
+    TimeoutError,  # socket.timeout is TimeoutError
+    FileNotFoundError,  # not written yet, or replaced while read
+    json.JSONDecodeError,  # half-written
+)
+"""Errors that mean "not ready yet" for every wait."""
+
+
+def ray_transient() -> Tuple[Type[BaseException], ...]:
+    """Ray's not-ready-yet errors (a `ray.get` timeout, an actor that is restarting)."""
+    from ray.exceptions import ActorUnavailableError, GetTimeoutError
+
+    return (GetTimeoutError, ActorUnavailableError)
+
+
+class Deadline:
+    """One time budget shared by several waits (`wait_until(..., deadline, ...)`)."""
+
+    def __init__(self, seconds: float) -> None:
+        self.seconds = seconds
+        self.end = time.monotonic() + seconds
+
+    def remaining(self) -> float:
+        return max(0.0, self.end - time.monotonic())
+
+
+class WaitTimeout(AssertionError):
+    """A wait ran past its deadline (an AssertionError, so pytest reports it as a failure)."""
+
+
+def wait_until(
+    predicate: Callable[[], Any],
+    deadline: Union[float, Deadline],
+    what: str,
+    *,
+    interval_s: float = 0.2,
+    transient: Tuple[Type[BaseException], ...] = (),
+    process: Optional[subprocess.Popen] = None,
+    required: bool = True,
+) -> Any:
+    """Call `predicate` until it returns something truthy and return that.
+
+    Errors in `TRANSIENT` (and `transient`) count as "not yet". `process`: stop
+    waiting when that process exits. At the deadline (or the exit) a required
+    wait raises `WaitTimeout` naming `what`; otherwise it returns None and says
+    on stderr what it gave up on (the test's own assertions then decide).
+    """
+    budget = deadline if isinstance(deadline, Deadline) else Deadline(deadline)
+    retry = TRANSIENT + tuple(transient)
+    last_value: Any = None
+    last_error: Optional[BaseException] = None
+    while True:
+        try:
+            last_value = predicate()
+            if last_value:
+                return last_value
+        except retry as error:
+            last_error = error
+        exited = process is not None and process.poll() is not None
+        if exited or budget.remaining() <= 0:
+            reason = f"the process exited (status {process.returncode})" if exited else f"{budget.seconds:.0f} s passed"
+            message = f"gave up waiting for {what}: {reason}; last value {last_value!r}"
+            if last_error is not None:
+                message += f"; last error {type(last_error).__name__}: {last_error}"
+            if required:
+                raise WaitTimeout(message)
+            print(message, file=sys.stderr)
+            return None
+        time.sleep(min(interval_s, max(budget.remaining(), 0.01)))
+
+
+def wait_for_exit(process: subprocess.Popen, deadline_s: float, what: str, output: Callable[[], str] = lambda: "") -> int:
+    """The exit status of `process`; `WaitTimeout` (with the output's tail) if it runs past `deadline_s`."""
+    try:
+        return process.wait(timeout=deadline_s)
+    except subprocess.TimeoutExpired:
+        raise WaitTimeout(f"{what} did not exit within {deadline_s:.0f} s; last output:\n{output()[-3000:]}") from None
