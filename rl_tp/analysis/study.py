@@ -27,16 +27,14 @@ from typing import Any, Dict, List, Optional, Tuple, Union
 import pandas as pd
 
 from rl_tp.analysis.errors import AnalysisError
+from rl_tp.experiment.tables import EPISODE_COLUMNS as WRITTEN_EPISODE_COLUMNS
+from rl_tp.experiment.tables import EPISODES_FILE, PROGRESS_FILE
 
 PARAMS_FILE = "params.json"
-EPISODES_FILE = "episodes.csv"
-PROGRESS_FILE = "progress.csv"
 RESULT_FILE = "result.json"
 
 IDENTITY_COLUMNS = ["trial", "algorithm", "environment", "setting", "tp_coeff", "seed"]
-EPISODE_COLUMNS = IDENTITY_COLUMNS + [
-    "episode", "training_iteration", "env_steps", "wall_time_s", "episode_return", "episode_length",
-]
+EPISODE_COLUMNS = IDENTITY_COLUMNS + ["episode"] + [column for column in WRITTEN_EPISODE_COLUMNS if column != "trial"]
 ITERATION_COLUMNS = IDENTITY_COLUMNS + ["training_iteration", "env_steps", "time_total_s", "episode_return_mean"]
 RESULT_KEYS = {
     "training_iteration": "training_iteration",
@@ -162,7 +160,7 @@ def _numeric(frame: pd.DataFrame, columns: List[str]) -> pd.DataFrame:
 
 def _trial_episodes(trial_dir: Path, problems: List[str]) -> pd.DataFrame:
     raw = _read_csv(trial_dir / EPISODES_FILE, problems)
-    columns = ["training_iteration", "env_steps", "wall_time_s", "episode_return", "episode_length"]
+    columns = [column for column in WRITTEN_EPISODE_COLUMNS if column != "trial"]
     frame = _numeric(raw.copy(), columns)[columns] if len(raw) else pd.DataFrame(columns=columns)
     frame = frame.dropna(subset=["training_iteration", "episode_return", "episode_length"])
     # Rows are appended in completion order within an iteration: keep it (stable sort).

@@ -11,13 +11,12 @@ the trial's other files (and which a resumed trial fetches back first).
 
 No episode is written twice: rows carry the training iteration they arrived
 in, and when a restored trial reports an iteration again (it resumed from an
-earlier checkpoint) the rows of the replayed iterations are dropped first.
+earlier checkpoint) the rows of the replayed iterations are dropped first
+(`rl_tp.experiment.tables`, the same filter and atomic rewrite as `progress.csv`).
 """
 
 from __future__ import annotations
 
-import csv
-import os
 import time
 from pathlib import Path
 from typing import Any, Dict, List, Optional, Tuple
@@ -27,13 +26,12 @@ import ray
 from ray.rllib.callbacks.callbacks import RLlibCallback
 from ray.tune import Callback
 
+from rl_tp.experiment.tables import EPISODE_COLUMNS, EPISODES_FILE, append_rows, drop_replayed, last_iteration
 from rl_tp.tp.callbacks import episode_length
 
 EPISODES_KEY = "rl_tp_episodes"
 THROUGHPUT_KEY = "env_steps_per_s"
 NODE_KEY = "ray_node_id"
-EPISODES_FILE = "episodes.csv"
-COLUMNS = ("trial", "training_iteration", "env_steps", "wall_time_s", "episode_return", "episode_length")
 BUFFER_ATTR = "_rl_tp_episode_buffer"
 PENDING_ATTR = "_rl_tp_pending_episodes"
 MAX_BUFFERED = 100_000
@@ -88,13 +86,6 @@ class EpisodeRecorder(RLlibCallback):
             algorithm._rl_tp_throughput_mark = (now, steps)
 
 
-def read_episodes(path: Path) -> List[Dict[str, str]]:
-    if not path.exists():
-        return []
-    with path.open(newline="") as handle:
-        return list(csv.DictReader(handle))
-
-
 class EpisodesCsvCallback(Callback):
     """Writes the episodes each result carries to the trial's `episodes.csv`."""
 
@@ -111,9 +102,9 @@ class EpisodesCsvCallback(Callback):
         last = self._last_iteration.get(trial.trial_id)
         if last is None:  # First result of this trial in this driver session.
             self._restore_from_storage(trial, path)
-            last = max((int(r["training_iteration"]) for r in read_episodes(path)), default=0)
+            last = last_iteration(path) or 0
         if current <= last:
-            self._drop_from(path, current)
+            drop_replayed(path, current)
         self._last_iteration[trial.trial_id] = current
         self._append(path, trial, current, result, episodes)
 
@@ -133,25 +124,7 @@ class EpisodesCsvCallback(Callback):
             pass  # The trial reported no episode before its checkpoint.
 
     @staticmethod
-    def _drop_from(path: Path, iteration: int) -> None:
-        """Rewrite the file without rows of `iteration` or later (they are being replayed)."""
-        kept = [r for r in read_episodes(path) if int(r["training_iteration"]) < iteration]
-        temporary = path.with_suffix(".csv.tmp")
-        with temporary.open("w", newline="") as handle:
-            writer = csv.DictWriter(handle, fieldnames=COLUMNS)
-            writer.writeheader()
-            writer.writerows(kept)
-        os.replace(temporary, path)
-
-    @staticmethod
     def _append(path: Path, trial, iteration: int, result: Dict[str, Any], episodes: List) -> None:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        new_file = not path.exists()
         steps: Optional[float] = result.get("env_runners", {}).get("num_env_steps_sampled_lifetime")
         wall = result.get("time_total_s")
-        with path.open("a", newline="") as handle:
-            writer = csv.writer(handle)
-            if new_file:
-                writer.writerow(COLUMNS)
-            for episode_return, length in episodes:
-                writer.writerow((str(trial), iteration, steps, wall, episode_return, length))
+        append_rows(path, EPISODE_COLUMNS, [[str(trial), iteration, steps, wall, episode_return, length] for episode_return, length in episodes])

@@ -19,18 +19,21 @@ machine, an asynchronous algorithm's first call): without a fix every
 `env_runners/*` and `learners/*` column would then be missing for the whole
 trial. When a result brings keys the header lacks, the file is rewritten once
 with the wider header, earlier rows left empty in the new columns.
+
+Reading, the replay filter and the atomic rewrite are `rl_tp.experiment.tables`,
+shared with `episodes.csv`.
 """
 
 from __future__ import annotations
 
 import csv
-import os
 from pathlib import Path
-from typing import Dict, List, Optional, Tuple
+from typing import Dict, List
 
 from ray.tune.logger import CSVLoggerCallback
-from ray.tune.result import EXPR_PROGRESS_FILE, TRAINING_ITERATION
 from ray.tune.utils import flatten_dict
+
+from rl_tp.experiment import tables
 
 
 class ResumableCSVLoggerCallback(CSVLoggerCallback):
@@ -43,20 +46,16 @@ class ResumableCSVLoggerCallback(CSVLoggerCallback):
     def log_trial_result(self, iteration: int, trial, result: Dict) -> None:
         if trial not in self._trial_files:
             self._setup_trial(trial)
-        path = Path(trial.local_path, EXPR_PROGRESS_FILE)
-        current = result.get(TRAINING_ITERATION)
+        path = Path(trial.local_path, tables.PROGRESS_FILE)
+        current = result.get(tables.ITERATION)
         last = self._last_logged.get(trial)
         if last is None and self._trial_continue.get(trial):  # Continuing a file an earlier session wrote.
-            header, rows = _read(path)
-            last = max(_iterations(rows, header), default=None)
-        if current is not None and last is not None and int(current) <= last:
+            last = tables.last_iteration(path)
+        if current is not None and last is not None and int(current) <= last and tables.read_table(path)[0]:
             # Restarted from an older checkpoint: the replayed iterations' rows go first.
-            header, rows = _read(path)
-            if header:
-                column = header.index(TRAINING_ITERATION) if TRAINING_ITERATION in header else None
-                self._rewrite(trial, path, header, rows if column is None else _rows_before(rows, column, int(current)))
+            self._reopen_after(trial, path, lambda: tables.drop_replayed(path, int(current)))
         if self._trial_csv.get(trial) is None and self._trial_continue.get(trial):
-            header, _ = _read(path)
+            header, _ = tables.read_table(path)
             if header:
                 self._trial_csv[trial] = csv.DictWriter(self._trial_files[trial], header, restval="")
         self._widen_header(trial, path, result)
@@ -73,46 +72,18 @@ class ResumableCSVLoggerCallback(CSVLoggerCallback):
         new_keys = [key for key in flat if key not in writer.fieldnames]
         if new_keys:
             self._trial_files[trial].flush()
-            _, rows = _read(path)
-            self._rewrite(trial, path, list(writer.fieldnames) + new_keys, rows)
+            header = list(writer.fieldnames) + new_keys
 
-    def _rewrite(self, trial, path: Path, header: List[str], rows: List[List[str]]) -> None:
-        """Replace the file atomically with `header` and `rows`, padded to the header; keep appending under it."""
+            def widen() -> List[str]:
+                tables.write_table(path, header, tables.read_table(path)[1])
+                return header
+
+            self._reopen_after(trial, path, widen)
+
+    def _reopen_after(self, trial, path: Path, rewrite) -> None:
+        """Close the trial's file, let `rewrite()` replace it (it returns the header), and keep appending under that header."""
         self._trial_files[trial].close()
-        temporary = path.with_suffix(".csv.tmp")
-        with temporary.open("w", newline="") as handle:
-            writer = csv.writer(handle)
-            writer.writerow(header)
-            writer.writerows(row + [""] * (len(header) - len(row)) for row in rows)
-        os.replace(temporary, path)
+        header = rewrite()
         self._trial_files[trial] = path.open("at")
         self._trial_continue[trial] = True
         self._trial_csv[trial] = csv.DictWriter(self._trial_files[trial], header, restval="")
-
-
-def _read(path: Path) -> Tuple[Optional[List[str]], List[List[str]]]:
-    if not path.exists():
-        return None, []
-    with path.open(newline="") as handle:
-        reader = csv.reader(handle)
-        return next(reader, None), list(reader)
-
-
-def _iteration_of(row: List[str], column: int) -> Optional[int]:
-    """The row's training iteration, or None where it is missing or unreadable."""
-    try:
-        return int(float(row[column]))
-    except (IndexError, ValueError):
-        return None
-
-
-def _iterations(rows: List[List[str]], header: Optional[List[str]]) -> List[int]:
-    if not header or TRAINING_ITERATION not in header:
-        return []
-    column = header.index(TRAINING_ITERATION)
-    return [i for i in (_iteration_of(row, column) for row in rows) if i is not None]
-
-
-def _rows_before(rows: List[List[str]], column: int, iteration: int) -> List[List[str]]:
-    """The rows of iterations before `iteration` (rows without a readable iteration are kept)."""
-    return [row for row in rows if (found := _iteration_of(row, column)) is None or found < iteration]
