@@ -46,6 +46,11 @@ def build_algorithm_config(trial: Dict[str, Any]) -> AlgorithmConfig:
         num_cpus_per_env_runner=resources["cpus_per_env_runner"],
     )
     config.resources(num_cpus_for_main_process=resources["cpus_for_main_process"])
+    gpus = resources.get("gpus_per_learner", 0)
+    if gpus:
+        if trial["algorithm"] == "A3C":
+            raise ValueError("resources.gpus_per_learner: A3C's learners run on CPUs (the central one in the driver); use IMPALA, APPO or PPO for GPU learners")
+        config.learners(num_gpus_per_learner=gpus)
     if config.num_learners == 0 and config.num_cpus_per_learner == "auto":
         # The local learner lives in the main process; RLlib would reserve 1 CPU for it.
         config.learners(num_cpus_per_learner=resources["cpus_for_main_process"])

@@ -75,6 +75,7 @@ class Resources:
     envs_per_env_runner: int = option(1, Number(minimum=1, integer=True))
     cpus_per_trial: float = option(None, Number(minimum=1))
     concurrent_trials: Optional[int] = option(None, Number(minimum=1, integer=True), nullable=True)
+    gpus_per_learner: float = option(0, Number(minimum=0))  # IMPALA/APPO/PPO learners; A3C learns on CPUs
 
     def __post_init__(self) -> None:
         if self.cpus_per_trial is None:
@@ -186,6 +187,7 @@ OWNED_RLLIB_SETTINGS = {
     ("env_runners", "num_envs_per_env_runner"): "resources.envs_per_env_runner",
     ("env_runners", "num_cpus_per_env_runner"): "resources.cpus_per_trial",
     ("resources", "num_cpus_for_main_process"): "resources.cpus_per_trial",
+    ("learners", "num_gpus_per_learner"): "resources.gpus_per_learner",
     ("learners", "learner_config_dict"): "tp",
     ("training", "learner_config_dict"): "tp",
     ("callbacks", "callbacks_class"): "the runner",
@@ -232,6 +234,7 @@ class Study:
                 "envs_per_env_runner": self.resources.envs_per_env_runner,
                 "cpus_per_env_runner": self.resources.cpus_per_env_runner,
                 "cpus_for_main_process": self.resources.cpus_for_main_process,
+                "gpus_per_learner": self.resources.gpus_per_learner,
             },
             "rllib": self.rllib,
         }
