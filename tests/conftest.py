@@ -1,11 +1,11 @@
 """Shared fixtures: a real local Ray session per test module, and one real tiny study for the suite."""
 
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 import ray
+
+from tests.study_files import run_cli
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -30,10 +30,10 @@ def quickstart_study(tmp_path_factory):
     Returns the finished process and the study folder.
     """
     storage = tmp_path_factory.mktemp("quickstart") / "results"
-    command = [
-        sys.executable, "-m", "rl_tp.tune", "tune_configs/quickstart.yaml", "--storage-path", str(storage), "--name", "tiny",
+    run = run_cli(
+        "tune_configs/quickstart.yaml", "--storage-path", storage, "--name", "tiny",
         "--set", f"stop.env_steps={QUICKSTART_ENV_STEPS}", "--set", "rllib.reporting.min_time_s_per_iteration=1",
         "--set", "checkpoint.frequency=1",
-    ]
-    run = subprocess.run(command, cwd=REPO, capture_output=True, text=True, timeout=420)
+        timeout=420,
+    )
     return run, storage / "tiny"

@@ -1,42 +1,24 @@
 """Every bad input is refused with one line naming file, key, line and what is allowed; exit 2; no Ray."""
 
+import os
 import re
-import subprocess
-import sys
-import textwrap
 from pathlib import Path
 
 import pytest
 import ray
 
 from rl_tp.tune import main
+from tests.study_files import run_cli, tiny_study, write_study
 
-REPO = Path(__file__).resolve().parents[2]
 FILE_LEVEL_FORMAT = re.compile(r"^error: (?P<file>[^:]+): (?P<message>[^;]+); allowed: (?P<allowed>.+)$")
 LINE_FORMAT = re.compile(r"^error: (?P<file>[^:]+): (?P<key>.+?)(?: \(line (?P<line>\d+)\))?: (?P<message>.+?)(?:; allowed: (?P<allowed>.+))?$")
 
-VALID = textwrap.dedent(
-    """\
-    name: tiny
-    algorithm: PPO
-    env:
-      id: CartPole-v1
-    tp:
-      coeff: {grid_search: [0.0, 0.5]}
-    seeds: [0, 1]
-    stop:
-      iterations: 2
-    resources:
-      env_runners: 0
-      cpus_per_trial: 1
-    """
-)
+VALID = tiny_study()
+"""A valid 4-trial study; the tests below read its line numbers (tp.coeff on 6, seeds 7, cpus_per_trial 12)."""
 
 
 def write(tmp_path: Path, text: str, name: str = "study.yaml") -> Path:
-    path = tmp_path / name
-    path.write_text(text)
-    return path
+    return write_study(tmp_path, text, name)
 
 
 def refused(capsys, argv, file_level=False):
@@ -229,14 +211,7 @@ def test_as_a_subprocess_no_traceback_and_no_ray_started(tmp_path):
     """The real command: exit 2, one stderr line, and no Ray session directory is created."""
     bad = write(tmp_path, VALID.replace("seeds: [0, 1]", "seeds: [0, 0]"))
     temp_dir = tmp_path / "ray_tmp"
-    result = subprocess.run(
-        [sys.executable, "-m", "rl_tp.tune", str(bad), "--storage-path", str(tmp_path / "r")],
-        cwd=REPO,
-        capture_output=True,
-        text=True,
-        env={**__import__("os").environ, "RAY_TMPDIR": str(temp_dir)},
-        timeout=120,
-    )
+    result = run_cli(bad, "--storage-path", tmp_path / "r", env={**os.environ, "RAY_TMPDIR": str(temp_dir)}, timeout=120)
     assert result.returncode == 2
     assert result.stdout == ""
     assert result.stderr == f"error: {bad}: seeds[1] (line 7): seed 0 repeats seeds[0]; allowed: a non-empty list of distinct integers, e.g. [0, 1, 2]\n"

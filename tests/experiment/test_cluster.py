@@ -1,37 +1,13 @@
 """A two-node local Ray cluster: `--address` joins it and trials run on both nodes."""
 
 import csv
-import subprocess
-import sys
-import textwrap
-from pathlib import Path
 
 import pytest
 from ray.cluster_utils import Cluster
 
-REPO = Path(__file__).resolve().parents[2]
+from tests.study_files import run_cli, small_batches, tiny_study
 
-STUDY = textwrap.dedent(
-    """\
-    name: two_nodes
-    algorithm: PPO
-    env:
-      id: CartPole-v1
-    tp:
-      coeff: 0.5
-    seeds: [0, 1]
-    stop:
-      iterations: 2
-    resources:
-      env_runners: 0
-      cpus_per_trial: 1
-    rllib:
-      training:
-        train_batch_size_per_learner: 128
-        minibatch_size: 64
-        num_epochs: 1
-    """
-)
+STUDY = tiny_study("two_nodes", coeff=0.5, rllib=small_batches(128, 64))
 
 
 @pytest.fixture(scope="module")
@@ -44,7 +20,7 @@ def cluster():
 
 
 def cli(*argv, timeout=300):
-    return subprocess.run([sys.executable, "-m", "rl_tp.tune", *map(str, argv)], cwd=REPO, capture_output=True, text=True, timeout=timeout)
+    return run_cli(*argv, timeout=timeout)
 
 
 def test_trials_are_spread_over_both_nodes(cluster, tmp_path):
@@ -52,7 +28,7 @@ def test_trials_are_spread_over_both_nodes(cluster, tmp_path):
     config.write_text(STUDY)
     run = cli(config, "--address", cluster.address, "--storage-path", tmp_path / "shared")
     assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
-    trial_dirs = sorted(p for p in (tmp_path / "shared" / "two_nodes").iterdir() if p.is_dir())
+    trial_dirs = sorted(p.parent for p in (tmp_path / "shared" / "two_nodes").glob("*/params.json"))
     assert len(trial_dirs) == 2
     nodes = set()
     for trial_dir in trial_dirs:

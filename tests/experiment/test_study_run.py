@@ -14,47 +14,28 @@ import re
 import signal
 import subprocess
 import sys
-import textwrap
-import threading
-import time
 import urllib.request
 from pathlib import Path
 
 import pytest
 
-from tests.study_files import finished_progress, finished_trials, read_csv
+from tests.study_files import CliProcess, finished_progress, finished_trials, read_csv, run_cli, small_batches, tiny_study, write_study
+from tests.waiting import Deadline, wait_until
 
 REPO = Path(__file__).resolve().parents[2]
 RAY_CLI = Path(sys.executable).parent / "ray"
 ITERATIONS = 5
 TRIALS = 4
 
-STUDY = textwrap.dedent(
-    f"""\
-    name: tiny
-    algorithm: PPO
-    env:
-      id: CartPole-v1
-    tp:
-      coeff: {{grid_search: [0.5, 0.0]}}  # TP trials first: their gauges are checked while they run
-    seeds: [0, 1]
-    stop:
-      iterations: {ITERATIONS}
-    resources:
-      env_runners: 0
-      cpus_per_trial: 1
-    checkpoint:
-      frequency: 1
-      keep: 2
-    rllib:
-      training:
-        train_batch_size_per_learner: 256
-        minibatch_size: 128
-        num_epochs: 1
-      reporting:
-        min_time_s_per_iteration: 0
-    """
+STUDY = tiny_study(
+    "tiny",
+    coeff="{grid_search: [0.5, 0.0]}",  # TP trials first: their gauges are checked while they run
+    stop={"iterations": ITERATIONS},
+    checkpoint={"frequency": 1, "keep": 2},
+    rllib={**small_batches(256, 128), "reporting": {"min_time_s_per_iteration": 0}},
 )
+SECONDS_TO_FIRST_FINISHED_TRIAL = 420
+SECONDS_FOR_GAUGES = 30
 
 
 @functools.lru_cache(maxsize=1)
@@ -79,48 +60,51 @@ def tp_gauge_lines(url: str) -> list:
     """`rl_tp_*` lines of the node's Prometheus endpoint, found through the dashboard's node API."""
     nodes = json.loads(get(f"{url}/nodes?view=summary"))
     ports = re.findall(r'"metricsExportPort": (\d+)', json.dumps(nodes))
+    if not ports:  # The node has not reported its metrics port yet.
+        return []
     text = get(f"http://127.0.0.1:{ports[0]}/metrics").decode()
     return [line for line in text.splitlines() if line.startswith("ray_rl_tp_")]
+
+
+def if_any(items: list, condition) -> list:
+    """`items` if one of them meets `condition`, else an empty list (not there yet)."""
+    return items if any(condition(item) for item in items) else []
 
 
 @pytest.fixture(scope="module")
 def study(tmp_path_factory):
     root = tmp_path_factory.mktemp("study")
-    config = root / "tiny.yaml"
-    config.write_text(STUDY)
+    config = write_study(root, STUDY, "tiny.yaml")
     storage = root / "results"
     study_dir = storage / "tiny"
-    command = [sys.executable, "-u", "-m", "rl_tp.tune", str(config), "--storage-path", str(storage)]
-    process = subprocess.Popen(command, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    output: list = []
-    reader = threading.Thread(target=lambda: output.extend(process.stdout), daemon=True)
-    reader.start()
-    facts = {"study_dir": study_dir, "config": config, "storage": storage, "actor_names": []}
-    try:
-        deadline = time.time() + 420
-        while time.time() < deadline and "url" not in facts:
-            facts.update({"url": line.split()[-1] for line in list(output) if line.startswith("Ray dashboard: ")})
-            time.sleep(0.5)
-        while time.time() < deadline and not any(n.startswith("tp_tracker_") for n in facts["actor_names"]):
-            facts["actor_names"] = dashboard_actor_names(facts["url"])
-            time.sleep(1)
-        facts["gauges"] = []
-        while time.time() < deadline and not any("ray_rl_tp_tp_loss{" in line for line in facts["gauges"]):
-            facts["gauges"] = tp_gauge_lines(facts["url"])
-            time.sleep(1)
-        while time.time() < deadline and not finished_trials(study_dir):
-            time.sleep(0.3)
+    argv = [config, "--storage-path", storage]
+    facts = {"study_dir": study_dir, "config": config, "storage": storage}
+    with CliProcess(*argv) as cli:
+        # One budget for the whole run up to the interrupt; every step retries what is not up yet
+        # (the dashboard or the metrics agent refusing connections on a loaded machine).
+        deadline = Deadline(SECONDS_TO_FIRST_FINISHED_TRIAL)
+        facts["url"] = wait_until(
+            lambda: next((line.split()[-1] for line in list(cli.lines) if line.startswith("Ray dashboard: ")), None),
+            deadline, "the runner to print the dashboard address", process=cli.process,
+        )
+        facts["actor_names"] = wait_until(
+            lambda: if_any(dashboard_actor_names(facts["url"]), lambda name: name.startswith("tp_tracker_")),
+            deadline, "a tp_tracker_ actor in the dashboard's actor list", interval_s=1, process=cli.process,
+        )
+        # Not required, and bounded: if the metrics agent is slow to listen, only the gauge test fails
+        # (with what was seen), and the interrupt below still finds unfinished trials.
+        facts["gauges"] = wait_until(
+            lambda: if_any(tp_gauge_lines(facts["url"]), lambda line: "ray_rl_tp_tp_loss{" in line),
+            min(deadline.remaining(), SECONDS_FOR_GAUGES), "a ray_rl_tp_tp_loss gauge on the node's metrics endpoint",
+            interval_s=1, process=cli.process, required=False,
+        ) or []
+        wait_until(lambda: finished_trials(study_dir), deadline, "a finished trial", interval_s=0.3, process=cli.process)
         facts["finished_before_interrupt"] = finished_progress(study_dir)
-        process.send_signal(signal.SIGINT)
-        facts["interrupted_status"] = process.wait(timeout=180)
-    finally:
-        if process.poll() is None:
-            process.kill()
-    reader.join(timeout=10)
-    facts["interrupted_output"] = "".join(output)
-    resumed = subprocess.run(command + ["--resume"], cwd=REPO, capture_output=True, text=True, timeout=400)
-    facts["resumed"] = resumed
-    facts["trial_dirs"] = sorted(p for p in study_dir.iterdir() if p.is_dir())
+        cli.process.send_signal(signal.SIGINT)
+        facts["interrupted_status"] = cli.wait(timeout=180)
+    facts["interrupted_output"] = cli.output()
+    facts["resumed"] = run_cli(*argv, "--resume", timeout=400)
+    facts["trial_dirs"] = sorted(p.parent for p in study_dir.glob("*/params.json"))
     return facts
 
 
@@ -209,10 +193,7 @@ def test_summary_compares_tp_with_the_baseline(study):
 
 def test_a_new_run_refuses_the_existing_study_folder(study):
     before = sorted(p.name for p in study["study_dir"].iterdir())
-    result = subprocess.run(
-        [sys.executable, "-m", "rl_tp.tune", str(study["config"]), "--storage-path", str(study["storage"])],
-        cwd=REPO, capture_output=True, text=True, timeout=120,
-    )
+    result = run_cli(study["config"], "--storage-path", study["storage"], timeout=120)
     assert result.returncode == 2
     assert "already exists and is never overwritten; allowed: --resume" in result.stderr
     assert sorted(p.name for p in study["study_dir"].iterdir()) == before

@@ -1,30 +1,30 @@
 """Helpers for fault tests that drive the real study runner in a subprocess."""
 
-import os
 import subprocess
-import sys
 from pathlib import Path
 
-from tests.study_files import read_csv
+from tests.study_files import REPO, CliProcess, read_csv, run_cli, with_repo_on_path
 
-REPO = Path(__file__).resolve().parents[2]
+__all__ = ["REPO", "check_no_gaps_no_duplicates", "run_runner", "start_runner"]
+
+LAUNCH = "tests.reliability.launch"
+"""`python -m rl_tp.tune` with the test envs registered (see launch.py)."""
 
 
 def runner_env() -> dict:
     """The runner's environment: the repo root on PYTHONPATH, so Ray workers can import `tests`."""
-    env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join(p for p in (str(REPO), env.get("PYTHONPATH", "")) if p)
+    env = with_repo_on_path()
     env.setdefault("RAY_AIR_NEW_OUTPUT", "0")
     return env
 
 
-def runner_command(*argv) -> list:
-    """`python -m rl_tp.tune ARGV...` with the test envs registered (see launch.py)."""
-    return [sys.executable, "-u", "-m", "tests.reliability.launch", *map(str, argv)]
-
-
 def run_runner(*argv, timeout=300) -> subprocess.CompletedProcess:
-    return subprocess.run(runner_command(*argv), cwd=REPO, env=runner_env(), capture_output=True, text=True, timeout=timeout)
+    return run_cli(*argv, timeout=timeout, module=LAUNCH, env=runner_env())
+
+
+def start_runner(*argv) -> CliProcess:
+    """The runner in the background (a context manager that kills it if it is still running)."""
+    return CliProcess(*argv, module=LAUNCH, env=runner_env())
 
 
 def check_no_gaps_no_duplicates(trial_dir: Path, last_iteration: int = None) -> list:

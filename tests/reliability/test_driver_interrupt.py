@@ -6,41 +6,24 @@ trial's `progress.csv` and `episodes.csv` have no gaps and no duplicate rows.
 """
 
 import signal
-import subprocess
-import textwrap
-import threading
 import time
 from pathlib import Path
 
 import pytest
 
-from tests.reliability.conftest import REPO, check_no_gaps_no_duplicates, run_runner, runner_command, runner_env
-from tests.study_files import finished_progress
+from tests.reliability.conftest import check_no_gaps_no_duplicates, run_runner, start_runner
+from tests.study_files import finished_progress, small_batches, tiny_study, write_study
+from tests.waiting import wait_until
 
 BATCH = 256
 ITERATIONS = 5
 TRIALS = 4
 
-STUDY = textwrap.dedent(
-    f"""\
-    name: interrupted
-    algorithm: PPO
-    env:
-      id: CartPole-v1
-    tp:
-      coeff: {{grid_search: [0.0, 0.5]}}
-    seeds: [0, 1]
-    stop:
-      env_steps: {BATCH * ITERATIONS}
-    resources:
-      env_runners: 0
-      cpus_per_trial: 1
-    checkpoint:
-      frequency: 1
-      keep: 2
-    rllib:
-      training: {{train_batch_size_per_learner: {BATCH}, minibatch_size: 128, num_epochs: 1}}
-    """
+STUDY = tiny_study(
+    "interrupted",
+    stop={"env_steps": BATCH * ITERATIONS},
+    checkpoint={"frequency": 1, "keep": 2},
+    rllib=small_batches(BATCH, 128),
 )
 
 
@@ -51,38 +34,25 @@ def checkpointed_unfinished(study_dir: Path, done: dict) -> list:
 @pytest.fixture(scope="module")
 def interrupted_and_resumed(tmp_path_factory):
     root = tmp_path_factory.mktemp("interrupt")
-    config = root / "interrupted.yaml"
-    config.write_text(STUDY)
+    config = write_study(root, STUDY, "interrupted.yaml")
     storage = root / "results"
     study_dir = storage / "interrupted"
-    process = subprocess.Popen(
-        runner_command(config, "--storage-path", storage), cwd=REPO, env=runner_env(),
-        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-    )
-    output = []
-    reader = threading.Thread(target=lambda: output.extend(process.stdout), daemon=True)
-    reader.start()
     facts = {"study_dir": study_dir}
-    try:
-        deadline = time.time() + 240
+    with start_runner(config, "--storage-path", storage) as runner:
         # Interrupt once a trial has finished and another is part-way (it has a checkpoint).
-        while time.time() < deadline and process.poll() is None:
-            done = finished_progress(study_dir) if study_dir.exists() else {}
-            if done and checkpointed_unfinished(study_dir, done):
-                break
-            time.sleep(0.2)
+        # Not required: if the run ends first, the tests below say what was missing.
+        wait_until(
+            lambda: study_dir.exists() and (done := finished_progress(study_dir)) and checkpointed_unfinished(study_dir, done),
+            240, "a finished trial and a checkpointed unfinished one", process=runner.process, required=False,
+        )
         facts["finished_before"] = finished_progress(study_dir)
-        process.send_signal(signal.SIGINT)
+        runner.process.send_signal(signal.SIGINT)
         time.sleep(1.0)
-        facts["sigterm_sent"] = process.poll() is None
+        facts["sigterm_sent"] = runner.process.poll() is None
         if facts["sigterm_sent"]:
-            process.send_signal(signal.SIGTERM)
-        facts["status"] = process.wait(timeout=120)
-    finally:
-        if process.poll() is None:
-            process.kill()
-    reader.join(timeout=10)
-    facts["output"] = "".join(output)
+            runner.process.send_signal(signal.SIGTERM)
+        facts["status"] = runner.wait(timeout=120)
+    facts["output"] = runner.output()
     facts["resumed"] = run_runner(config, "--storage-path", storage, "--resume", timeout=300)
     return facts
 
@@ -98,7 +68,7 @@ def test_resume_finishes_every_trial_without_gaps_or_duplicates(interrupted_and_
     facts = interrupted_and_resumed
     resumed = facts["resumed"]
     assert resumed.returncode == 0, resumed.stdout[-3000:] + resumed.stderr[-3000:]
-    trial_dirs = sorted(p for p in facts["study_dir"].iterdir() if p.is_dir())
+    trial_dirs = sorted(p.parent for p in facts["study_dir"].glob("*/params.json"))
     assert len(trial_dirs) == TRIALS
     for trial_dir in trial_dirs:
         progress = check_no_gaps_no_duplicates(trial_dir, last_iteration=ITERATIONS)

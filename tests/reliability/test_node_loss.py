@@ -6,42 +6,23 @@ shows both nodes, continues the iteration and env-step counts, and has no
 gaps or duplicate rows.
 """
 
-import subprocess
-import textwrap
-import threading
-import time
-
 import pytest
 from ray.cluster_utils import Cluster
 
-from tests.reliability.conftest import REPO, check_no_gaps_no_duplicates, runner_command, runner_env
-from tests.study_files import read_csv
+from tests.reliability.conftest import check_no_gaps_no_duplicates, start_runner
+from tests.study_files import read_csv, small_batches, tiny_study, write_study
+from tests.waiting import wait_until
 
 BATCH = 256
 ITERATIONS = 6
 
-STUDY = textwrap.dedent(
-    f"""\
-    name: node_loss
-    algorithm: PPO
-    env:
-      id: CartPole-v1
-    tp:
-      coeff: 0.5
-    seeds: [0, 1]
-    stop:
-      env_steps: {BATCH * ITERATIONS}
-    resources:
-      env_runners: 0
-      cpus_per_trial: 1
-    checkpoint:
-      frequency: 1
-      keep: 2
-    failures:
-      max_failures: 2
-    rllib:
-      training: {{train_batch_size_per_learner: {BATCH}, minibatch_size: 128, num_epochs: 1}}
-    """
+STUDY = tiny_study(
+    "node_loss",
+    coeff=0.5,
+    stop={"env_steps": BATCH * ITERATIONS},
+    checkpoint={"frequency": 1, "keep": 2},
+    failures={"max_failures": 2},
+    rllib=small_batches(BATCH, 128),
 )
 
 
@@ -53,41 +34,31 @@ def rows_on(trial_dir, node_id):
 @pytest.fixture(scope="module")
 def node_loss(tmp_path_factory):
     root = tmp_path_factory.mktemp("node_loss")
-    config = root / "node_loss.yaml"
-    config.write_text(STUDY)
+    config = write_study(root, STUDY, "node_loss.yaml")
     storage = root / "shared"
     study_dir = storage / "node_loss"
     cluster = Cluster(initialize_head=True, head_node_args={"num_cpus": 1})
     worker = cluster.add_node(num_cpus=1)
     cluster.wait_for_nodes()
     facts = {"study_dir": study_dir, "head": cluster.head_node.node_id, "worker": worker.node_id}
-    process = subprocess.Popen(
-        runner_command(config, "--address", cluster.address, "--storage-path", storage), cwd=REPO, env=runner_env(),
-        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-    )
-    output = []
-    reader = threading.Thread(target=lambda: output.extend(process.stdout), daemon=True)
-    reader.start()
+
+    def part_way_on_the_worker():
+        # Remove the node once its trial has a checkpoint and is part-way through.
+        trial_dirs = study_dir.glob("*/") if study_dir.exists() else []
+        return next((d for d in trial_dirs if len(rows_on(d, worker.node_id)) >= 2 and list(d.glob("checkpoint_*"))), None)
+
     try:
-        deadline = time.time() + 200
-        victim = None
-        while time.time() < deadline and process.poll() is None and victim is None:
-            for trial_dir in study_dir.glob("*/") if study_dir.exists() else []:
-                # Remove the node once its trial has a checkpoint and is part-way through.
-                if len(rows_on(trial_dir, worker.node_id)) >= 2 and list(trial_dir.glob("checkpoint_*")):
-                    victim = trial_dir
-            time.sleep(0.2)
-        facts["victim"] = victim
-        if victim is not None:
-            facts["iterations_before_removal"] = len(read_csv(victim / "progress.csv"))
-            cluster.remove_node(worker)
-        facts["status"] = process.wait(timeout=240)
+        with start_runner(config, "--address", cluster.address, "--storage-path", storage) as runner:
+            # Not required: the test below says so when no trial ran on the second node.
+            victim = wait_until(part_way_on_the_worker, 200, "a checkpointed trial part-way on the second node", process=runner.process, required=False)
+            facts["victim"] = victim
+            if victim is not None:
+                facts["iterations_before_removal"] = len(read_csv(victim / "progress.csv"))
+                cluster.remove_node(worker)
+            facts["status"] = runner.wait(timeout=240)
+        facts["output"] = runner.output()
     finally:
-        if process.poll() is None:
-            process.kill()
-        reader.join(timeout=10)
         cluster.shutdown()
-    facts["output"] = "".join(output)
     return facts
 
 
@@ -95,7 +66,7 @@ def test_trials_of_a_removed_node_resume_on_the_other_node(node_loss):
     facts = node_loss
     assert facts["victim"] is not None, "no trial ran on the second node: " + facts["output"][-3000:]
     assert facts["status"] == 0, facts["output"][-4000:]
-    trial_dirs = sorted(p for p in facts["study_dir"].iterdir() if p.is_dir())
+    trial_dirs = sorted(p.parent for p in facts["study_dir"].glob("*/params.json"))
     assert len(trial_dirs) == 2
     for trial_dir in trial_dirs:
         progress = check_no_gaps_no_duplicates(trial_dir, last_iteration=ITERATIONS)

@@ -8,7 +8,6 @@ import logging
 import os
 import pickle
 import signal
-import time
 from pathlib import Path
 
 import ray
@@ -18,6 +17,7 @@ import rl_tp
 from rl_tp.tp.callbacks import INACTIVE_WARNING
 from rl_tp.tp.learner import TRACKER_STATE_KEY
 from tests.reliability.envs import NeverEndingEnv
+from tests.waiting import ray_transient, wait_until
 
 
 def ppo_tp(env="CartPole-v1", tp_coeff=0.5):
@@ -33,7 +33,11 @@ def ppo_tp(env="CartPole-v1", tp_coeff=0.5):
 
 
 def pid_of(actor) -> int:
-    return ray.get(actor.__ray_call__.remote(lambda self: os.getpid()), timeout=60)
+    """The actor's process id; waits (retrying timed-out calls) while Ray restarts it."""
+    return wait_until(
+        lambda: ray.get(actor.__ray_call__.remote(lambda self: os.getpid()), timeout=20),
+        120, "the actor's pid", transient=ray_transient(),
+    )
 
 
 def local_learner(algo):
@@ -65,9 +69,7 @@ def test_killed_tracker_restarts_masks_targets_and_restores_from_checkpoint(ray_
         # request sent after the restart comes from the empty tracker, so N is None and every
         # TP mask is zero until new episodes are reported.
         client.latest_mean()
-        deadline = time.time() + 30
-        while not ray.wait([client._pending], timeout=0)[0] and time.time() < deadline:
-            time.sleep(0.05)
+        wait_until(lambda: ray.wait([client._pending], timeout=0)[0], 30, "the tracker's reply to the Learner's request", interval_s=0.05)
         assert client.latest_mean() is None
         assert rl_tp.tp.targets.tp_targets([0, 5, 9], client.cached_mean)[1].sum() == 0
 

@@ -5,10 +5,9 @@ Real study runner, real Tune: the retry budget comes from the YAML's
 env-step counts from the checkpoint instead of starting again from zero.
 """
 
-import textwrap
-
 from tests.reliability.conftest import check_no_gaps_no_duplicates, run_runner
 from tests.reliability.envs import FAILING_MODULE_ID
+from tests.study_files import small_batches, tiny_study
 
 BATCH = 256
 FAIL_AT = 900  # Env step 900 falls in iteration 4 (steps 769..1024).
@@ -16,29 +15,16 @@ ENV_STEPS = 1500  # 6 iterations.
 
 
 def study(marker, max_failures):
-    return textwrap.dedent(
-        f"""\
-        name: failing
-        algorithm: PPO
-        env:
-          id: {FAILING_MODULE_ID}
-          config: {{fail_at_step: {FAIL_AT}, marker: {marker}}}
-        tp:
-          coeff: 0.5
-        seeds: [0]
-        stop:
-          env_steps: {ENV_STEPS}
-        resources:
-          env_runners: 0
-          cpus_per_trial: 1
-        checkpoint:
-          frequency: 2  # The failure in iteration 4 rolls back to iteration 2: iteration 3 is replayed.
-          keep: 2
-        failures:
-          max_failures: {max_failures}
-        rllib:
-          training: {{train_batch_size_per_learner: {BATCH}, minibatch_size: 128, num_epochs: 1}}
-        """
+    return tiny_study(
+        "failing",
+        env_id=FAILING_MODULE_ID,
+        env_config={"fail_at_step": FAIL_AT, "marker": str(marker)},
+        coeff=0.5,
+        seeds=[0],
+        stop={"env_steps": ENV_STEPS},
+        checkpoint={"frequency": 2, "keep": 2},  # The failure in iteration 4 rolls back to iteration 2: iteration 3 is replayed.
+        failures={"max_failures": max_failures},
+        rllib=small_batches(BATCH, 128),
     )
 
 
@@ -49,7 +35,7 @@ def test_failing_trial_is_retried_from_its_checkpoint(tmp_path):
     run = run_runner(config, "--storage-path", tmp_path / "results")
     assert run.returncode == 0, run.stdout[-4000:] + run.stderr[-4000:]
     assert marker.exists(), "the environment never raised: no fault was injected"
-    (trial_dir,) = [p for p in (tmp_path / "results" / "failing").iterdir() if p.is_dir()]
+    (trial_dir,) = [p.parent for p in (tmp_path / "results" / "failing").glob("*/params.json")]
     assert f"injected failure at step {FAIL_AT}" in (trial_dir / "error.txt").read_text()
     progress = check_no_gaps_no_duplicates(trial_dir, last_iteration=6)
     # Steps continue from the checkpoint: iteration i has sampled exactly i batches in all.

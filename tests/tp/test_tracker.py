@@ -1,7 +1,5 @@
 """The episode-length tracker under real Ray: window, pooling, isolation, checkpoints, restarts."""
 
-import time
-
 import pytest
 import ray
 from ray.rllib.algorithms.algorithm import Algorithm
@@ -10,18 +8,13 @@ from ray.rllib.algorithms.ppo import PPOConfig
 from rl_tp import with_terminal_prediction
 from rl_tp.tp.tracker import EpisodeLengthTracker, TrackerClient
 from tests.tp.helpers import StepCounterEnv
+from tests.waiting import ray_transient, wait_until
 
 pytestmark = pytest.mark.usefixtures("ray_session")
 
 
-def _eventually(predicate, timeout_s=20.0):
-    deadline = time.time() + timeout_s
-    while time.time() < deadline:
-        value = predicate()
-        if value:
-            return value
-        time.sleep(0.1)
-    raise AssertionError("condition not reached in time")
+def _eventually(predicate, timeout_s=20.0, what="the tracker's answer"):
+    return wait_until(predicate, timeout_s, what, interval_s=0.1, transient=ray_transient())
 
 
 def _ppo(env_config, num_env_runners=0):
@@ -55,7 +48,10 @@ def test_client_never_blocks_and_restarted_tracker_masks_until_new_data():
 
     ray.kill(tracker, no_restart=False)  # The actor restarts with an empty estimator.
     # The restarted tracker answers "unknown": the client masks TP instead of keeping a stale N.
-    _eventually(lambda: client.latest_mean() is None and client.cached_mean is None and ray.get(tracker.mean.remote()) is None, timeout_s=30)
+    _eventually(
+        lambda: client.latest_mean() is None and client.cached_mean is None and ray.get(tracker.mean.remote()) is None,
+        timeout_s=30, what="the restarted tracker to answer 'unknown'",
+    )
     client.report([30])
     assert _eventually(client.latest_mean, timeout_s=30) == pytest.approx(30.0)
 
