@@ -4,6 +4,7 @@ import pickle
 from pathlib import Path
 
 import numpy as np
+import pytest
 import ray
 from ray import tune
 from ray.rllib.algorithms.algorithm import Algorithm
@@ -21,8 +22,10 @@ def _weights(algo):
     return {name: p.detach().numpy().copy() for name, p in _central(algo).named_parameters()}
 
 
-def test_a3c_tp_checkpoint_restores_and_training_continues(ray_session, cartpole_config, tmp_path):
-    algo = rl_tp.with_terminal_prediction(cartpole_config(seconds_per_iteration=1.0), tp_coeff=0.5).build_algo()
+@pytest.mark.parametrize("num_envs", [1, 4])
+def test_a3c_tp_checkpoint_restores_and_training_continues(ray_session, cartpole_config, tmp_path, num_envs):
+    config = cartpole_config(seconds_per_iteration=1.0).env_runners(num_envs_per_env_runner=num_envs)
+    algo = rl_tp.with_terminal_prediction(config, tp_coeff=0.5).build_algo()
     try:
         saved = algo.train()
         # Save once the tracker holds completed episodes (its actor starts asynchronously).
@@ -60,8 +63,9 @@ def test_a3c_tp_checkpoint_restores_and_training_continues(ray_session, cartpole
         restored.stop()
 
 
-def test_worker_crash_is_survived_and_the_restarted_worker_gets_current_weights(ray_session, cartpole_config):
-    algo = cartpole_config(seconds_per_iteration=2.0).build_algo()
+@pytest.mark.parametrize("num_envs", [1, 4])
+def test_worker_crash_is_survived_and_the_restarted_worker_gets_current_weights(ray_session, cartpole_config, num_envs):
+    algo = cartpole_config(seconds_per_iteration=2.0).env_runners(num_envs_per_env_runner=num_envs).build_algo()
     try:
         algo.train()
         crash_version = _central(algo).weights_version

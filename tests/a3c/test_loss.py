@@ -12,7 +12,7 @@ from ray.rllib.env.single_agent_episode import SingleAgentEpisode
 
 from rl_tp.algorithms import A3CConfig
 from rl_tp.algorithms.a3c.learner import A3CTorchLearner, a3c_loss_terms
-from rl_tp.algorithms.a3c.returns import n_step_returns, returns_for_elongated_chunks
+from rl_tp.algorithms.a3c.returns import affine_returns_for_elongated_chunks, bootstrap_slot_indices, n_step_returns
 
 GAMMA = 0.9
 OBS_SPACE = gym.spaces.Box(-1.0, 1.0, (3,), np.float32)
@@ -26,14 +26,22 @@ def test_n_step_returns_bootstrap_and_terminal():
     np.testing.assert_allclose(n_step_returns(np.array([1.0, 2.0]), 0.0, GAMMA), [2.8, 2.0], rtol=1e-6)
 
 
-def test_returns_for_elongated_chunks_uses_the_right_bootstrap_per_chunk():
+def test_affine_returns_use_the_right_bootstrap_per_chunk():
     # Chunk A (truncated): rewards 1, 2 then its bootstrap slot with V = 10.
     # Chunk B (terminated after reward 5): slot value 7 must be ignored.
     rewards = np.array([1.0, 2.0, 0.0, 5.0, 0.0])
     values = np.array([0.0, 0.0, 10.0, 0.0, 7.0])
     terminateds = np.array([False, False, False, True, False])
-    returns = returns_for_elongated_chunks(rewards, values, terminateds, [3, 2], GAMMA)
+    # Returns are G + d * V(slot), each step reading its own chunk's slot.
+    sums, discounts = affine_returns_for_elongated_chunks(rewards, terminateds, [3, 2], GAMMA)
+    returns = sums + discounts * values[bootstrap_slot_indices([3, 2])]
     np.testing.assert_allclose(returns, [1 + 0.9 * (2 + 0.9 * 10), 2 + 0.9 * 10, 10.0, 5.0, 7.0], rtol=1e-6)
+
+
+def test_bootstrap_slots_of_zero_padded_recurrent_batches():
+    # Chunks of 3 and 5 steps padded to rows of 4: slots at flat positions 2 and 4 + 4 = 8.
+    np.testing.assert_array_equal(bootstrap_slot_indices([3, 5], max_seq_len=4), [2, 2, 2, 8, 8, 8, 8, 8])
+    np.testing.assert_array_equal(bootstrap_slot_indices([3, 5]), [2, 2, 2, 7, 7, 7, 7, 7])
 
 
 def test_loss_terms_by_hand():

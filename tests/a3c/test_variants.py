@@ -1,6 +1,7 @@
 """A3C with an LSTM network and with a Gaussian policy on a Box-action environment."""
 
 import numpy as np
+import pytest
 import tree
 from ray.rllib.core.columns import Columns
 from ray.rllib.core.distribution.torch.torch_distribution import TorchDiagGaussian
@@ -17,15 +18,18 @@ def _finite_losses(result) -> bool:
     return all(np.isfinite(stats[key]) for key in ("policy_loss", "vf_loss", "entropy"))
 
 
-def test_lstm_variant_trains(ray_session, cartpole_config):
-    config = cartpole_config(seconds_per_iteration=1.0).rl_module(
-        model_config={"fcnet_hiddens": [16], "use_lstm": True, "lstm_cell_size": 16, "max_seq_len": 20}
+@pytest.mark.parametrize("num_envs", [1, 4])
+def test_lstm_variant_trains(ray_session, cartpole_config, num_envs):
+    config = (
+        cartpole_config(seconds_per_iteration=1.0)
+        .rl_module(model_config={"fcnet_hiddens": [16], "use_lstm": True, "lstm_cell_size": 16, "max_seq_len": 20})
+        .env_runners(num_envs_per_env_runner=num_envs)
     )
     def _start_states_of_continued_chunks(env_runner):
         # Defined here so Ray ships it to the worker by value.
         norms = []
         for _ in range(5):
-            for episode in env_runner.sample():
+            for episode in env_runner.sample_rollout()[0]:
                 if episode.t_started > 0:
                     state = episode.get_extra_model_outputs(key=Columns.STATE_OUT, indices=-1, neg_index_as_lookback=True)
                     norms.append(float(sum(np.abs(leaf).sum() for leaf in tree.flatten(state))))
@@ -35,7 +39,7 @@ def test_lstm_variant_trains(ray_session, cartpole_config):
     try:
         result = algo.train()
         assert _central_module(algo).is_stateful()
-        # The LSTM state carries across rollouts within an episode: a chunk that
+        # The LSTM state carries across rollouts within each env's episode: a chunk that
         # continues an episode starts from the previous rollout's last state, not zeros.
         (states,) = algo.env_runner_group.foreach_env_runner(
             _start_states_of_continued_chunks, remote_worker_ids=[1], local_env_runner=False

@@ -118,8 +118,13 @@ class A3CConfig(AlgorithmConfig):
             self._value_error("A3C needs at least one remote EnvRunner (num_env_runners >= 1): workers compute the gradients")
         if self.num_learners != 0:
             self._value_error("A3C's central learner runs on the driver: set num_learners=0")
-        if self.num_envs_per_env_runner != 1:
-            self._value_error("A3C runs one env per EnvRunner (num_envs_per_env_runner=1), like the paper's actor-learners")
+        if not isinstance(self.num_envs_per_env_runner, int) or self.num_envs_per_env_runner < 1:
+            self._value_error(f"num_envs_per_env_runner (K) must be an integer >= 1, got {self.num_envs_per_env_runner!r}")
+        if self._env_to_module_connector is not None or self._module_to_env_connector is not None:
+            self._value_error(
+                "A3C's lean sampler feeds observations straight to the module and actions straight to the env: "
+                "it runs no env-to-module or module-to-env connector; preprocess in the env (gymnasium wrappers)"
+            )
         if self.batch_mode != "truncate_episodes":
             self._value_error("A3C rollouts are t_max-step fragments: batch_mode must be 'truncate_episodes'")
         if not isinstance(self.rollout_fragment_length, int) or self.rollout_fragment_length < 1:

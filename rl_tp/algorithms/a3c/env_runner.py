@@ -1,33 +1,54 @@
-"""`A3CEnvRunner`: one of the paper's actor-learners, as an RLlib EnvRunner.
+"""`A3CEnvRunner`: an A3C actor-learner that steps K environments in lockstep and returns gradients.
 
 Besides sampling, each worker holds a full local copy of the network inside
 its own Learner (same class and loss as the central one) and turns each
 `t_max`-step rollout into gradients, so only gradients travel to the driver
-and only weights travel back. The EnvRunner samples with that Learner's
-module, so acting and differentiating always use the same, possibly slightly
-stale, weights, as in the paper. The driver-side EnvRunner (no env) never
-samples and keeps RLlib's plain inference module.
+and only weights travel back. The worker samples with that Learner's module,
+so acting and differentiating always use the same, possibly slightly stale,
+weights, as in the paper.
+
+Sampling is lean: one batched forward pass over the K current observations
+per lockstep, actions drawn from the module's exploration distribution, and
+the rollout written into preallocated numpy arrays (`rollout.RolloutBuffer`).
+RLlib's per-step machinery (env-to-module and module-to-env connector
+pipelines, one `SingleAgentEpisode.add_env_step` per env and step, per-step
+episode callbacks) is not run; the episode chunks the learner connector
+needs are cut from the arrays once per rollout. What stays RLlib's: the
+vector env (`make_env`), env-step fault handling, the learner connector
+(n-step returns, TP targets), RLlib's sampling and episode metrics, and the
+`on_episode_end` / `on_sample_end` callbacks. Evaluation EnvRunners and the
+driver-side EnvRunner keep RLlib's own `sample()`.
 """
 
 from __future__ import annotations
 
-import copy
 import time
-from typing import Any, Dict, Optional
+from typing import Any, Dict, List, Optional, Tuple
 
+import numpy as np
 import torch
+import tree
+from ray.rllib.callbacks.utils import make_callback
 from ray.rllib.core import DEFAULT_MODULE_ID
+from ray.rllib.core.columns import Columns
+from ray.rllib.env.env_runner import ENV_STEP_FAILURE
 from ray.rllib.env.single_agent_env_runner import SingleAgentEnvRunner
+from ray.rllib.env.single_agent_episode import SingleAgentEpisode
+from ray.rllib.utils.annotations import override
+from ray.rllib.utils.spaces.space_utils import clip_action, unsquash_action
 
+from rl_tp.algorithms.a3c.rollout import OngoingEpisode, RolloutBuffer, Segment
 from rl_tp.tp.callbacks import env_runner_tracker
 
 
 class A3CEnvRunner(SingleAgentEnvRunner):
-    """Samples `t_max` steps and returns the A3C gradients of that rollout."""
+    """Samples `t_max` locksteps of K envs and returns the A3C gradients of that rollout."""
 
+    @override(SingleAgentEnvRunner)
     def make_module(self) -> None:
         self.gradient_learner = None
         self._tracker_attached = None
+        self._observations: Optional[np.ndarray] = None
         if self.env is None:
             super().make_module()
             return
@@ -39,6 +60,18 @@ class A3CEnvRunner(SingleAgentEnvRunner):
         self.gradient_learner = self.config.learner_class(config=self.config, module_spec=module_spec)
         self.gradient_learner.build()
         self.module = self.gradient_learner.module[DEFAULT_MODULE_ID]
+        self._action_dist_cls = self.module.get_exploration_action_dist_cls()
+        self._initial_state = (
+            tree.map_structure(lambda s: s.detach().cpu().numpy(), self.module.get_initial_state())
+            if self.module.is_stateful()
+            else None
+        )
+
+    @override(SingleAgentEnvRunner)
+    def make_env(self) -> None:
+        super().make_env()
+        self._observations = None  # A new env starts every episode afresh,
+        self._seed_next_reset = True  # seeded on its first reset, as RLlib's sampler does.
 
     def set_module_weights(self, weights: Dict[str, Any], weights_version: int) -> None:
         """Load the central learner's weights (all modules, numpy) and remember their version."""
@@ -48,7 +81,7 @@ class A3CEnvRunner(SingleAgentEnvRunner):
     def sample_and_compute_gradients(
         self, weights: Optional[Dict[str, Any]] = None, weights_version: int = 0
     ) -> Dict[str, Any]:
-        """One A3C worker step: (take new weights,) sample `t_max` steps, compute gradients.
+        """One A3C worker step: (take new weights,) sample `t_max` locksteps of K envs, compute gradients.
 
         Returns the gradients keyed by parameter name, the metadata the driver
         records per update (worker index, weights version used, env steps,
@@ -58,24 +91,178 @@ class A3CEnvRunner(SingleAgentEnvRunner):
             self.set_module_weights(weights, weights_version)
         self._attach_tracker_to_learner()
         start = time.perf_counter()
-        episodes = self.sample()
+        episodes, env_steps = self.sample_rollout()
         sampled = time.perf_counter()
+        # Taken before the learner connector renames and elongates the chunks.
         chunks = [(str(e.id_), int(e.t_started), len(e), bool(e.is_done)) for e in episodes]
         env_runner_metrics = self.get_metrics()
-        # The learner connector elongates episodes in place; the EnvRunner keeps
-        # references to these chunks for its episode metrics, so it gets copies.
-        gradients = self.gradient_learner.compute_gradients_from_episodes(copy.deepcopy(episodes))
+        gradients = self.gradient_learner.compute_gradients_from_episodes(episodes)
         return {
             "gradients": gradients,
             "worker_index": self.worker_index,
             "weights_version": self._weights_seq_no,
-            "env_steps": sum(length for _, _, length, _ in chunks),
+            "env_steps": env_steps,
             "episode_chunks": chunks,
             "sample_s": sampled - start,
             "gradient_s": time.perf_counter() - sampled,
             "env_runner_metrics": env_runner_metrics,
             "learner_metrics": self.gradient_learner.metrics.reduce(),
         }
+
+    def sample_rollout(self) -> Tuple[List[SingleAgentEpisode], int]:
+        """`t_max` locksteps of all K envs: the episode chunks (for the learner) and the env steps taken.
+
+        If an env step fails and `restart_failed_sub_environments` is set, RLlib
+        recreates the env; the unfinished rollout is dropped and sampling starts
+        again on fresh episodes.
+        """
+        while True:
+            if self._observations is None:
+                self._reset_all_envs()
+            rollout = self._try_rollout()
+            if rollout is not None:
+                return rollout
+
+    @override(SingleAgentEnvRunner)
+    def sample(self, **kwargs) -> List[SingleAgentEpisode]:
+        """RLlib's sampler (evaluation, or a caller that wants episodes); the next rollout then starts afresh."""
+        self._observations = None  # RLlib's sampler moved the envs on under its own episodes.
+        return super().sample(**kwargs)
+
+    def _reset_all_envs(self) -> None:
+        observations, _ = self._try_env_reset(seed=self._seed if self._seed_next_reset else None)
+        self._seed_next_reset = False
+        self._observations = observations
+        self._episodes = [OngoingEpisode() for _ in range(self.num_envs)]
+        self._resetting = np.zeros(self.num_envs, dtype=bool)  # True: this env's next step() is its autoreset
+        self._state = None if self._initial_state is None else self._batched_initial_state(self.num_envs)
+
+    def _try_rollout(self) -> Optional[Tuple[List[SingleAgentEpisode], int]]:
+        self._needs_initial_reset = True  # RLlib's own sampler shares these envs: it must reset before its next use.
+        t_max, num_envs = self.config.t_max, self.num_envs
+        # As RLlib's sampler: lockstep until the K envs took >= t_max * K env steps between them
+        # (autoreset steps do not count), so a K=1 rollout is exactly t_max steps. Every env takes a
+        # real step at least every second lockstep, so 2 * t_max rows always suffice.
+        target_steps, max_rows = t_max * num_envs, 2 * t_max
+        # Sampling calls forward_exploration, which leaves the module in eval mode; entering it here
+        # once spares a train()/eval() round trip over every submodule at every step.
+        self.module.eval()
+        buffer = RolloutBuffer(
+            max_rows, self._observations, self.env.single_observation_space, self.env.single_action_space, self._state
+        )
+        # The open segment of every env; none for an env whose first step here is its autoreset.
+        open_segments: List[Optional[Segment]] = [
+            None if self._resetting[k] else Segment(k, 0, 0, episode, episode.t) for k, episode in enumerate(self._episodes)
+        ]
+        finished: List[Segment] = []
+        env_steps = 0
+        rows = 0
+        while env_steps < target_steps:
+            t, rows = rows, rows + 1
+            actions, state_out = self._act(self._observations, self._state)
+            results = self._try_env_step(self._actions_for_env(actions))
+            if results == ENV_STEP_FAILURE:
+                self._observations = None
+                return None
+            observations, rewards, terminateds, truncateds, _ = results
+            buffer.record(t, actions, rewards, observations, state_out)
+            stepped = ~self._resetting
+            done = (terminateds | truncateds) & stepped
+            env_steps += int(stepped.sum())
+            for k in np.flatnonzero(stepped):
+                episode = self._episodes[k]
+                episode.t += 1
+                episode.episode_return += float(rewards[k])
+            for k in np.flatnonzero(done):
+                segment = open_segments[k]
+                segment.end, segment.terminated = t + 1, bool(terminateds[k])
+                segment.truncated = not segment.terminated
+                finished.append(segment)
+                open_segments[k] = None
+            for k in np.flatnonzero(self._resetting):
+                self._episodes[k] = OngoingEpisode()
+                open_segments[k] = Segment(k, t + 1, t + 1, self._episodes[k], 0)
+                if state_out is not None:
+                    tree.map_structure(lambda s, init: s.__setitem__(k, init), state_out, self._initial_state)
+            self._resetting = done
+            self._observations = observations
+            self._state = state_out
+        return self._finish_rollout(buffer, rows, finished, open_segments, env_steps), env_steps
+
+    def _finish_rollout(
+        self,
+        buffer: RolloutBuffer,
+        rows: int,
+        finished: List[Segment],
+        open_segments: List[Optional[Segment]],
+        env_steps: int,
+    ) -> List[SingleAgentEpisode]:
+        """Cut the chunks, run the episode-end callbacks and metrics, carry unfinished episodes on."""
+        ongoing = [s for s in open_segments if s is not None]
+        for segment in ongoing:
+            segment.end = rows
+        chunks = [buffer.chunk(segment) for segment in finished + ongoing if segment.end > segment.start]
+        for segment in finished:
+            episode = segment.episode
+            # The callbacks get their own copy: the learner connector renames and elongates its chunks.
+            self._episode_end_callback(segment.env_index, buffer.chunk(segment), episode)
+            self._log_episode_metrics(episode.t, episode.episode_return, time.perf_counter() - episode.start_time)
+        for segment in ongoing:
+            if segment.end > segment.start:
+                segment.episode.earlier_chunks.append(buffer.chunk(segment))
+                segment.episode.last_step = buffer.last_step(segment.env_index, segment.end - 1)
+        self._increase_sampled_metrics(env_steps, len(finished))
+        make_callback(
+            "on_sample_end",
+            callbacks_objects=self._callbacks,
+            callbacks_functions=self.config.callbacks_on_sample_end,
+            kwargs=dict(env_runner=self, metrics_logger=self.metrics, samples=chunks),
+        )
+        return chunks
+
+    def _episode_end_callback(self, env_index: int, last_chunk: SingleAgentEpisode, episode: OngoingEpisode) -> None:
+        make_callback(
+            "on_episode_end",
+            callbacks_objects=self._callbacks,
+            callbacks_functions=self.config.callbacks_on_episode_end,
+            kwargs=dict(
+                episode=last_chunk,
+                prev_episode_chunks=episode.earlier_chunks,
+                env_runner=self,
+                metrics_logger=self.metrics,
+                env=self.env.unwrapped,
+                rl_module=self.module,
+                env_index=env_index,
+            ),
+        )
+
+    def _act(self, observations: np.ndarray, state: Any) -> Tuple[np.ndarray, Any]:
+        """One batched exploration forward pass over the K observations: actions (and the next state)."""
+        obs = torch.from_numpy(observations)
+        if obs.dtype == torch.float64:
+            obs = obs.float()
+        batch = {Columns.OBS: obs}
+        if state is not None:
+            batch = {Columns.OBS: obs.unsqueeze(1), Columns.STATE_IN: tree.map_structure(torch.from_numpy, state)}
+        out = self.module.forward_exploration(batch)
+        logits = out[Columns.ACTION_DIST_INPUTS]
+        if state is not None:
+            logits = logits[:, 0]
+        actions = self._action_dist_cls.from_logits(logits).sample().numpy()
+        state_out = None if state is None else tree.map_structure(lambda s: s.numpy(), out[Columns.STATE_OUT])
+        return actions, state_out
+
+    def _actions_for_env(self, actions: np.ndarray) -> np.ndarray:
+        """The actions as the env takes them: unsquashed or clipped to a Box space, as RLlib's module-to-env does."""
+        space = self.env.single_action_space
+        if not np.issubdtype(actions.dtype, np.floating):
+            return actions
+        if self.config.normalize_actions:
+            return unsquash_action(actions, space)
+        return clip_action(actions, space) if self.config.clip_actions else actions
+
+    def _batched_initial_state(self, num_envs: int) -> Any:
+        return tree.map_structure(lambda s: np.repeat(s[None], num_envs, axis=0), self._initial_state)
 
     def _attach_tracker_to_learner(self) -> None:
         # With TP on, the driver pushes the run's episode-length tracker to every

@@ -18,9 +18,9 @@ import torch
 from ray.rllib.core.columns import Columns
 from ray.rllib.core.learner.learner import Learner
 from ray.rllib.core.learner.torch.torch_learner import TorchLearner
-from ray.rllib.evaluation.postprocessing import Postprocessing
 from ray.rllib.utils.typing import EpisodeType, ModuleID
 
+from rl_tp.algorithms.a3c.returns import value_targets
 from rl_tp.tp.learner import TerminalPredictionLearnerMixin
 
 NamedGradients = Dict[str, np.ndarray]
@@ -72,7 +72,7 @@ class A3CTorchLearner(TorchLearner):
             logp=action_dist.logp(batch[Columns.ACTIONS]),
             entropy=action_dist.entropy(),
             values=values,
-            value_targets=batch[Postprocessing.VALUE_TARGETS],
+            value_targets=value_targets(batch, values),
             mask=mask,
         )
         self.metrics.log_dict({k: v.detach() for k, v in terms.items()}, key=module_id, window=1)
@@ -90,6 +90,8 @@ class A3CTorchLearner(TorchLearner):
         for module_id, loss in loss_per_module.items():
             self.metrics.log_value((module_id, Learner.TOTAL_LOSS_KEY), loss.detach(), window=1)
         gradients = self.postprocess_gradients(self.compute_gradients(loss_per_module))
+        # A worker's update is this rollout's gradient: the once-per-update hooks (TP statistics) run here.
+        self.after_gradient_based_update(timesteps={})
         return {
             name: gradients[param].detach().cpu().numpy()
             for name, param in self.named_parameters()
