@@ -2,7 +2,7 @@
 
 `TerminalPredictionLearnerMixin` goes in front of IMPALA's, APPO's or PPO's
 Torch learner. It adds the TP term after the base loss is computed, logs the
-TP diagnostics per module, gives the learner connector's TP piece its source
+TP diagnostics per module once per update (`rl_tp.tp.loss.TPStatistics`), gives the learner connector's TP piece its source
 of N, and keeps the tracker's window in the Learner's checkpoint state so a
 restored run continues with the same N. With `tp_coeff == 0` it returns the
 base loss object untouched: the baseline, bit for bit.
@@ -20,7 +20,7 @@ from ray.rllib.algorithms.ppo.torch.ppo_torch_learner import PPOTorchLearner
 from ray.rllib.core.columns import Columns
 
 from rl_tp.tp.columns import TP_MASK, TP_PREDICTIONS, TP_TARGETS
-from rl_tp.tp.loss import tp_loss_and_stats
+from rl_tp.tp.loss import TPStatistics, tp_loss
 from rl_tp.tp.targets import AddTerminalPredictionTargets
 from rl_tp.tp.tracker import TrackerClient
 
@@ -38,6 +38,7 @@ class TerminalPredictionLearnerMixin:
         self._tp_client: Optional[TrackerClient] = None
         self._tp_owns_tracker = False
         self._tp_pending_state: Optional[Dict[str, Any]] = None
+        self._tp_statistics: Dict[str, TPStatistics] = {}
         for piece in self._tp_connector_pieces():
             piece.clip = bool(self.config.learner_config_dict.get("tp_clip", True))
 
@@ -73,11 +74,20 @@ class TerminalPredictionLearnerMixin:
         mask = batch[TP_MASK]
         if Columns.LOSS_MASK in batch:
             mask = mask * batch[Columns.LOSS_MASK].to(mask.dtype)
-        tp_loss, stats = tp_loss_and_stats(fwd_out[TP_PREDICTIONS], batch[TP_TARGETS], mask)
-        if self._tp_client is not None and self._tp_client.cached_mean is not None:
-            stats["tp_episode_len_mean"] = self._tp_client.cached_mean
-        self.metrics.log_dict(stats, key=module_id, window=1)
-        return base_loss + tp_coeff * tp_loss
+        loss = tp_loss(fwd_out[TP_PREDICTIONS], batch[TP_TARGETS], mask)
+        self._tp_statistics.setdefault(module_id, TPStatistics()).observe(fwd_out[TP_PREDICTIONS], batch[TP_TARGETS], mask, loss)
+        return base_loss + tp_coeff * loss
+
+    def after_gradient_based_update(self, *, timesteps: Dict[str, Any]) -> None:
+        """Log the TP diagnostics once per update (not per minibatch), from its last minibatch."""
+        super().after_gradient_based_update(timesteps=timesteps)
+        for module_id, statistics in self._tp_statistics.items():
+            stats = statistics.summarise()
+            if stats is None:
+                continue
+            if self._tp_client is not None and self._tp_client.cached_mean is not None:
+                stats["tp_episode_len_mean"] = self._tp_client.cached_mean
+            self.metrics.log_dict(stats, key=module_id, window=1)
 
     def get_state(self, components=None, *, not_components=None, **kwargs):
         state = super().get_state(components, not_components=not_components, **kwargs)

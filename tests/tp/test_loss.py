@@ -13,7 +13,7 @@ from ray.rllib.env.single_agent_env_runner import SingleAgentEnvRunner
 
 from rl_tp import with_terminal_prediction
 from rl_tp.tp.columns import TP_MASK, TP_PREDICTIONS, TP_TARGETS
-from rl_tp.tp.loss import tp_loss_and_stats
+from rl_tp.tp.loss import TPStatistics, tp_loss
 from tests.tp.helpers import StepCounterEnv
 
 MODULE_ID = "default_policy"
@@ -85,10 +85,12 @@ def test_positive_coeff_adds_coeff_times_tp_loss():
     _, _, zero_loss = _batch_and_loss(zero_learner, episodes)
     batch, fwd_out, total = _batch_and_loss(tp_learner, episodes)
     mask = batch[TP_MASK] * batch[Columns.LOSS_MASK].float()
-    tp_loss, stats = tp_loss_and_stats(fwd_out[TP_PREDICTIONS], batch[TP_TARGETS], mask)
-    assert tp_loss.item() > 0
-    torch.testing.assert_close(total, zero_loss + 0.75 * tp_loss)
-    assert 0.0 <= stats["tp_prediction_mean"].item() <= 1.0
+    loss = tp_loss(fwd_out[TP_PREDICTIONS], batch[TP_TARGETS], mask)
+    assert loss.item() > 0
+    torch.testing.assert_close(total, zero_loss + 0.75 * loss)
+    statistics = TPStatistics()
+    statistics.observe(fwd_out[TP_PREDICTIONS], batch[TP_TARGETS], mask, loss)
+    assert 0.0 <= statistics.summarise()["tp_prediction_mean"] <= 1.0
 
 
 def test_tp_gradient_reaches_trunk_and_not_policy_or_value_heads():
@@ -98,8 +100,7 @@ def test_tp_gradient_reaches_trunk_and_not_policy_or_value_heads():
     module = learner.module[MODULE_ID]
     module.zero_grad(set_to_none=True)
     mask = batch[TP_MASK] * batch[Columns.LOSS_MASK].float()
-    tp_loss, _ = tp_loss_and_stats(fwd_out[TP_PREDICTIONS], batch[TP_TARGETS], mask)
-    tp_loss.backward()
+    tp_loss(fwd_out[TP_PREDICTIONS], batch[TP_TARGETS], mask).backward()
 
     def grad_norm(prefix):
         grads = [p.grad for name, p in module.named_parameters() if name.startswith(prefix)]
@@ -116,9 +117,28 @@ def test_tp_loss_is_masked_mean_squared_error():
     predictions = torch.tensor([0.5, 0.2, 0.9, 0.1])
     targets = torch.tensor([0.0, 0.2, 0.4, 1.0])
     mask = torch.tensor([1.0, 1.0, 1.0, 0.0])
-    loss, stats = tp_loss_and_stats(predictions, targets, mask)
+    loss = tp_loss(predictions, targets, mask)
     assert loss.item() == pytest.approx((0.25 + 0.0 + 0.25) / 3)
-    assert stats["tp_valid_fraction"].item() == pytest.approx(0.75)
-    assert stats["tp_prediction_target_corr"].item() == pytest.approx(np.corrcoef([0.5, 0.2, 0.9], [0.0, 0.2, 0.4])[0, 1], abs=1e-5)
-    empty, empty_stats = tp_loss_and_stats(predictions, targets, torch.zeros(4))
-    assert empty.item() == 0.0 and "tp_prediction_target_corr" not in empty_stats
+    statistics = TPStatistics()
+    statistics.observe(predictions, targets, mask, loss)
+    stats = statistics.summarise()
+    assert stats["tp_loss"] == pytest.approx(loss.item())
+    assert stats["tp_valid_fraction"] == pytest.approx(0.75)
+    assert stats["tp_prediction_target_corr"] == pytest.approx(np.corrcoef([0.5, 0.2, 0.9], [0.0, 0.2, 0.4])[0, 1], abs=1e-5)
+    assert statistics.summarise() is None  # Nothing new since the last update.
+    empty = tp_loss(predictions, targets, torch.zeros(4))
+    empty_statistics = TPStatistics()
+    empty_statistics.observe(predictions, targets, torch.zeros(4), empty)
+    assert empty.item() == 0.0 and "tp_prediction_target_corr" not in empty_statistics.summarise()
+
+
+def test_tp_correlation_pools_the_last_window_of_updates():
+    statistics = TPStatistics(window=2)
+    batches = [([0.1, 0.2], [0.0, 0.3]), ([0.5, 0.4], [0.6, 0.2]), ([0.9, 0.7], [0.8, 1.0])]
+    for predictions, targets in batches:
+        p, t = torch.tensor(predictions), torch.tensor(targets)
+        statistics.observe(p, t, torch.ones(2), tp_loss(p, t, torch.ones(2)))
+        stats = statistics.summarise()
+    # The last two updates' four valid steps, pooled.
+    expected = np.corrcoef([0.5, 0.4, 0.9, 0.7], [0.6, 0.2, 0.8, 1.0])[0, 1]
+    assert stats["tp_prediction_target_corr"] == pytest.approx(expected, abs=1e-6)
