@@ -144,9 +144,7 @@ class A3CEnvRunner(SingleAgentEnvRunner):
         # (autoreset steps do not count), so a K=1 rollout is exactly t_max steps. Every env takes a
         # real step at least every second lockstep, so 2 * t_max rows always suffice.
         target_steps, max_rows = t_max * num_envs, 2 * t_max
-        # Sampling calls forward_exploration, which leaves the module in eval mode; entering it here
-        # once spares a train()/eval() round trip over every submodule at every step.
-        self.module.eval()
+        self.module.eval()  # Sampling runs in eval mode; the learner's forward_train switches back to train().
         buffer = RolloutBuffer(
             max_rows, self._observations, self.env.single_observation_space, self.env.single_action_space, self._state
         )
@@ -244,7 +242,10 @@ class A3CEnvRunner(SingleAgentEnvRunner):
         batch = {Columns.OBS: obs}
         if state is not None:
             batch = {Columns.OBS: obs.unsqueeze(1), Columns.STATE_IN: tree.map_structure(torch.from_numpy, state)}
-        out = self.module.forward_exploration(batch)
+        with torch.no_grad():
+            # `forward_exploration` minus its per-call eval()/train() walk over every submodule (11% of
+            # a K=1 worker's time in the profile): the module is put in eval mode once per rollout.
+            out = self.module._forward_exploration(batch)
         logits = out[Columns.ACTION_DIST_INPUTS]
         if state is not None:
             logits = logits[:, 0]
