@@ -1,11 +1,16 @@
-"""Training throughput with TP off and on, its overhead ratio, memory, and the random-action ceiling.
+"""Training throughput with TP off and on, beside the machine's compute ceiling and Stable-Baselines3.
 
-For each algorithm (A3C, IMPALA, APPO, PPO) and environment (CartPole, Pong
-with the paper's network, Mini Pommerman against the rule-based opponent) it
+For each algorithm variant (A3C with K=1 and K=8 envs per worker, IMPALA,
+APPO and PPO with 8 envs per EnvRunner) and environment (CartPole, Pong with
+the paper's network, Mini Pommerman against the rule-based opponent) it
 builds the algorithm with 2 EnvRunners and the learner in the driver, warms up
 one iteration, then measures env steps per second of wall time over the next
 iterations, TP off and on interleaved (off, on, off, on, ...), median of the
-repeats. Every measurement runs in a fresh Python process (with its own Ray),
+repeats. In the same run it measures the two yardsticks of `references.py`:
+the plain-PyTorch compute ceiling of the same network (act + learn every
+step, one thread per core, K envs per worker) and SB3's A2C with K envs on
+one thread (CartPole and Mini Pommerman; SB3's A2C has no recurrent policy
+for Pong's LSTM network). Every measurement runs in a fresh Python process (with its own Ray),
 so the learner's peak resident memory is that run's alone and no run inherits
 another's warm caches. It reports the TP overhead ratio (on / off), where the
 time goes (CPU seconds of the learner process and of the EnvRunners per second
@@ -15,8 +20,8 @@ and of one EnvRunner, and each figure as a fraction of the ceiling: the same
 EnvRunners stepping the same wrapped environment with random actions and no
 learning.
 
-    python benchmarks/throughput.py            # every algorithm x environment, 3 repeats
-    python benchmarks/throughput.py --quick    # A3C on CartPole, one repeat (CI checks its JSON)
+    python benchmarks/throughput.py            # every variant x environment, 3 repeats
+    python benchmarks/throughput.py --quick    # A3C (K=1) on CartPole, one repeat (CI checks its JSON)
 """
 
 from __future__ import annotations
@@ -30,8 +35,11 @@ import sys
 import time
 from typing import Dict, List
 
+import gymnasium as gym
 import ray
+import references
 from benchlib import emit, interleaved_medians, versions
+from ray.rllib.core import DEFAULT_MODULE_ID
 from ray.rllib.algorithms.appo import APPOConfig
 from ray.rllib.algorithms.impala import IMPALAConfig
 from ray.rllib.algorithms.ppo import PPOConfig
@@ -41,7 +49,15 @@ from rl_tp.algorithms import A3CConfig
 from rl_tp.models import apply_network_preset
 
 NUM_ENV_RUNNERS = 2
-ALGORITHMS = {"A3C": A3CConfig, "IMPALA": IMPALAConfig, "APPO": APPOConfig, "PPO": PPOConfig}
+# variant -> (config class, envs per EnvRunner)
+VARIANTS = {
+    "A3C": (A3CConfig, 1),
+    "A3C_K8": (A3CConfig, 8),
+    "IMPALA": (IMPALAConfig, 8),
+    "APPO": (APPOConfig, 8),
+    "PPO": (PPOConfig, 8),
+}
+SB3_PRESETS = ("default", "paper_pommerman")  # Networks SB3's A2C can express.
 # environment -> (env id, env config, network preset)
 ENVIRONMENTS = {
     "cartpole": ("CartPole-v1", {}, "default"),
@@ -55,18 +71,19 @@ PPO_ON_CONV_NETWORKS = {"train_batch_size_per_learner": 1024, "minibatch_size": 
 
 
 def build_config(algorithm: str, environment: str, tp_on: bool, iteration_s: float):
-    """The algorithm's RLlib defaults, the environment's network preset, TP on (0.5) or off (0)."""
+    """The variant's RLlib defaults and envs per runner, the environment's network preset, TP on (0.5) or off (0)."""
     env_id, env_config, preset = ENVIRONMENTS[environment]
+    config_class, num_envs = VARIANTS[algorithm]
     config = (
-        ALGORITHMS[algorithm]()
+        config_class()
         .environment(env_id, env_config=env_config)
-        .env_runners(num_env_runners=NUM_ENV_RUNNERS)
+        .env_runners(num_env_runners=NUM_ENV_RUNNERS, num_envs_per_env_runner=num_envs)
         .learners(num_learners=0)
         .reporting(min_time_s_per_iteration=iteration_s)
     )
     if preset != "default":
         config = config.rl_module(model_config={"max_seq_len": 20})
-        if algorithm == "PPO":
+        if config_class is PPOConfig:
             config = config.training(**PPO_ON_CONV_NETWORKS)
     config = apply_network_preset(config, preset)
     return rl_tp.with_terminal_prediction(config, tp_coeff=0.5 if tp_on else 0.0)
@@ -126,8 +143,21 @@ def measure_ceiling(environment: str, steps_per_runner: int) -> Dict[str, float]
         algo.stop()
 
 
+def measure_compute_ceiling(environment: str, num_envs: int) -> Dict[str, float]:
+    """The plain-PyTorch ceiling of the environment's network with `num_envs` envs per worker."""
+    env_id, env_config, _ = ENVIRONMENTS[environment]
+    env = gym.make(env_id, **env_config)
+    spec = build_config("A3C", environment, tp_on=True, iteration_s=0).get_rl_module_spec(spaces={DEFAULT_MODULE_ID: (env.observation_space, env.action_space)})
+    return references.compute_ceiling(spec.build(), env.observation_space, num_envs, NUM_ENV_RUNNERS)
+
+
 def run_measurement(task: Dict) -> Dict[str, float]:
     """Body of a child process: start Ray, run one measurement, return its figures."""
+    if task["kind"] == "compute_ceiling":
+        return measure_compute_ceiling(task["environment"], task["num_envs"])
+    if task["kind"] == "sb3":
+        env_id, env_config, preset = ENVIRONMENTS[task["environment"]]
+        return references.sb3_a2c(env_id, env_config, preset, task["num_envs"], task["seconds"])
     ray.init(address="local", num_cpus=NUM_ENV_RUNNERS, include_dashboard=False, log_to_driver=False)
     try:
         if task["kind"] == "ceiling":
@@ -149,10 +179,23 @@ def in_fresh_process(task: Dict) -> Dict[str, float]:
     return json.loads(child.stdout.strip().splitlines()[-1])
 
 
+def reference_rates(environment: str, num_envs: int, quick: bool, package_versions: Dict[str, str]) -> Dict[str, float]:
+    """The compute ceiling and (where SB3 can express the network) SB3's A2C with `num_envs` envs, each emitted."""
+    rates = {}
+    ceiling = in_fresh_process({"kind": "compute_ceiling", "environment": environment, "num_envs": num_envs})
+    emit("compute_ceiling", {"environment": environment, "envs_per_worker": num_envs, "workers": NUM_ENV_RUNNERS}, ceiling, package_versions)
+    rates["compute_ceiling"] = ceiling["env_steps_per_s"]
+    if ENVIRONMENTS[environment][2] in SB3_PRESETS:
+        sb3 = in_fresh_process({"kind": "sb3", "environment": environment, "num_envs": num_envs, "seconds": 3.0 if quick else 20.0})
+        emit("sb3_a2c", {"environment": environment, "envs": num_envs, "torch_threads": 1}, sb3, package_versions)
+        rates["sb3"] = sb3["env_steps_per_s"]
+    return rates
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="A3C on CartPole, one short repeat")
-    parser.add_argument("--algorithms", nargs="+", default=list(ALGORITHMS), choices=list(ALGORITHMS))
+    parser.add_argument("--algorithms", nargs="+", default=list(VARIANTS), choices=list(VARIANTS))
     parser.add_argument("--environments", nargs="+", default=list(ENVIRONMENTS), choices=list(ENVIRONMENTS))
     parser.add_argument("--repeats", type=int, default=3, help="interleaved repeats per variant (median)")
     parser.add_argument("--iterations", type=int, default=3, help="timed iterations per measurement")
@@ -166,42 +209,54 @@ def main() -> None:
     algorithms = ["A3C"] if args.quick else args.algorithms
     repeats, iterations, iteration_s = (1, 1, 1.0) if args.quick else (args.repeats, args.iterations, args.iteration_s)
     ceiling_steps = 2_000 if args.quick else 20_000
-    package_versions = versions(["ray", "torch", "gymnasium", "ale-py", "numba"])
+    package_versions = versions(["ray", "torch", "gymnasium", "ale-py", "numba", "stable_baselines3"])
 
     rows: List[tuple] = []
     for environment in environments:
         ceiling = in_fresh_process({"kind": "ceiling", "environment": environment, "steps_per_runner": ceiling_steps})["env_steps_per_s"]
         emit("ceiling", {"environment": environment, "env_runners": NUM_ENV_RUNNERS, "steps_per_runner": ceiling_steps}, {"env_steps_per_s": ceiling}, package_versions)
+        references_by_k: Dict[int, Dict[str, float]] = {}
         for algorithm in algorithms:
+            num_envs = VARIANTS[algorithm][1]
+            if num_envs not in references_by_k:
+                references_by_k[num_envs] = reference_rates(environment, num_envs, args.quick, package_versions)
+            yardsticks = references_by_k[num_envs]
             task = {"kind": "training", "algorithm": algorithm, "environment": environment, "iterations": iterations, "iteration_s": iteration_s}
             medians = interleaved_medians(["off", "on"], lambda variant: in_fresh_process({**task, "tp_on": variant == "on"}), repeats)
             off, on = medians["off"], medians["on"]
-            config = {"algorithm": algorithm, "environment": environment, "env_runners": NUM_ENV_RUNNERS, "repeats": repeats,
-                      "iterations": iterations, "iteration_s": iteration_s}
+            config = {"algorithm": algorithm, "environment": environment, "env_runners": NUM_ENV_RUNNERS, "envs_per_env_runner": num_envs,
+                      "repeats": repeats, "iterations": iterations, "iteration_s": iteration_s}
             figures = {
                 "env_steps_per_s_tp_off": off["env_steps_per_s"],
                 "env_steps_per_s_tp_on": on["env_steps_per_s"],
                 "tp_overhead_ratio": on["env_steps_per_s"] / off["env_steps_per_s"],
                 "fraction_of_ceiling_tp_off": off["env_steps_per_s"] / ceiling,
                 "fraction_of_ceiling_tp_on": on["env_steps_per_s"] / ceiling,
+                "fraction_of_compute_ceiling_tp_on": on["env_steps_per_s"] / yardsticks["compute_ceiling"],
                 "learner_peak_rss_mb_tp_off": off["learner_peak_rss_mb"],
                 "learner_peak_rss_mb_tp_on": on["learner_peak_rss_mb"],
                 "env_runner_peak_rss_mb_tp_off": off["env_runner_peak_rss_mb"],
                 "env_runner_peak_rss_mb_tp_on": on["env_runner_peak_rss_mb"],
                 "learner_memory_ratio": on["learner_peak_rss_mb"] / off["learner_peak_rss_mb"],
+                "env_runner_memory_ratio": on["env_runner_peak_rss_mb"] / off["env_runner_peak_rss_mb"],
             }
+            if "sb3" in yardsticks:
+                figures["ratio_to_sb3_a2c_tp_on"] = on["env_steps_per_s"] / yardsticks["sb3"]
             breakdown = ("learner_process_cpu_cores", "env_runners_cpu_cores", "idle_or_other_cores")
             figures.update({f"time_{key}_tp_on": value for key, value in on.items() if key in breakdown or key.startswith("a3c_")})
             rows.append((algorithm, environment, figures))
             emit("training_throughput", config, figures, package_versions)
 
     print()
-    print(f"{'algorithm':<8} {'environment':<22} {'TP off/s':>10} {'TP on/s':>10} {'on/off':>7} {'of ceiling':>10} {'mem on/off':>10} {'cores: learner':>14} {'runners':>7} {'idle':>5}")
+    print(f"{'variant':<8} {'environment':<22} {'TP off/s':>10} {'TP on/s':>10} {'on/off':>7} {'of compute':>10} {'vs SB3':>7} "
+          f"{'of env':>7} {'mem on/off':>10} {'cores: learner':>14} {'runners':>7} {'idle':>5}")
     for algorithm, environment, f in rows:
+        sb3 = f"{f['ratio_to_sb3_a2c_tp_on']:>7.2f}" if "ratio_to_sb3_a2c_tp_on" in f else f"{'-':>7}"
         print(
             f"{algorithm:<8} {environment:<22} {f['env_steps_per_s_tp_off']:>10,.0f} {f['env_steps_per_s_tp_on']:>10,.0f} "
-            f"{f['tp_overhead_ratio']:>7.3f} {f['fraction_of_ceiling_tp_on']:>10.2f} {f['learner_memory_ratio']:>10.3f} "
-            f"{f['time_learner_process_cpu_cores_tp_on']:>14.2f} {f['time_env_runners_cpu_cores_tp_on']:>7.2f} {f['time_idle_or_other_cores_tp_on']:>5.2f}"
+            f"{f['tp_overhead_ratio']:>7.3f} {f['fraction_of_compute_ceiling_tp_on']:>10.2f} {sb3} {f['fraction_of_ceiling_tp_on']:>7.2f} "
+            f"{f['learner_memory_ratio']:>10.3f} {f['time_learner_process_cpu_cores_tp_on']:>14.2f} "
+            f"{f['time_env_runners_cpu_cores_tp_on']:>7.2f} {f['time_idle_or_other_cores_tp_on']:>5.2f}"
         )
 
 

@@ -17,6 +17,9 @@ TRAINING_FIGURES = {
     "env_runner_peak_rss_mb_tp_off",
     "env_runner_peak_rss_mb_tp_on",
     "learner_memory_ratio",
+    "env_runner_memory_ratio",
+    "fraction_of_compute_ceiling_tp_on",
+    "ratio_to_sb3_a2c_tp_on",
 }
 
 
@@ -33,6 +36,12 @@ def test_quick_throughput_benchmark_prints_complete_json():
         assert all(value >= 0 for value in record["figures"].values()), record
         by_name.setdefault(record["benchmark"], []).append(record)
     assert [r["config"]["environment"] for r in by_name["ceiling"]] == ["cartpole"]
+    # The yardsticks measured in the same run: the network's plain-PyTorch ceiling and SB3's A2C, K = 1.
+    (compute,) = by_name["compute_ceiling"]
+    assert compute["config"]["envs_per_worker"] == 1
+    assert {"inference_samples_per_s", "learn_samples_per_s", "env_steps_per_s"} <= set(compute["figures"])
+    (sb3,) = by_name["sb3_a2c"]
+    assert sb3["config"] == {"environment": "cartpole", "envs": 1, "torch_threads": 1}
     (training,) = by_name["training_throughput"]
     assert training["config"]["algorithm"] == "A3C"
     assert TRAINING_FIGURES <= set(training["figures"])
