@@ -7,6 +7,8 @@
 # resources.concurrent_trials. Shrink to try it on a laptop:
 #   python -m rl_tp.tune tune_configs/atari.yaml --set seeds=[0] \
 #     --set resources.env_runners=1 --set resources.cpus_per_trial=2 --set stop.wall_time_s=600
+# K (resources.envs_per_env_runner) stays 1: the paper's A3C, one env per actor-learner; K > 1
+# batches each worker's envs into one gradient (A2C-like within a worker) and would change the study.
 name: atari
 algorithm: A3C
 env:

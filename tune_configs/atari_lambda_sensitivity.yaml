@@ -4,6 +4,8 @@
 # Compute at the paper's scale: 9 CPUs per trial for 1 day, i.e. 24 x 9 = 216 CPUs
 # for a day. Shrink with e.g. --set seeds=[0] --set stop.wall_time_s=600
 # --set resources.env_runners=1 --set resources.cpus_per_trial=2.
+# K (resources.envs_per_env_runner) stays 1: the paper's A3C, one env per actor-learner; K > 1
+# batches each worker's envs into one gradient (A2C-like within a worker) and would change the study.
 name: atari_lambda_sensitivity
 algorithm: A3C
 env:

@@ -25,7 +25,8 @@ stop:
   wall_time_s: 259200        # 3 days per trial
 resources:
   env_runners: 8
-  envs_per_env_runner: 1
+  envs_per_env_runner: 4      # IMPALA batches rollouts anyway: 4 envs per EnvRunner is faster and
+                               # leaves the study's meaning (train batch, V-trace) unchanged
   cpus_per_trial: 9
 checkpoint:
   frequency: 50

@@ -2,6 +2,8 @@
 # Compute at the paper's scale: 25 CPUs per trial (24 workers + learner) for 6 hours,
 # i.e. 150 CPUs for 6 hours. Shrink with e.g. --set seeds=[0]
 # --set resources.env_runners=1 --set resources.cpus_per_trial=2 --set stop.wall_time_s=600.
+# K (resources.envs_per_env_runner) stays 1: the paper's A3C, one env per actor-learner; K > 1
+# batches each worker's envs into one gradient (A2C-like within a worker) and would change the study.
 name: pommerman_static
 algorithm: A3C
 env:

@@ -14,7 +14,7 @@ stop:
   wall_time_s: 150           # per trial; 4 trials, 2 at a time
 resources:
   env_runners: 1
-  envs_per_env_runner: 1
+  envs_per_env_runner: 1      # the paper's A3C (K=1); A3C's lean sampler is what makes it fast
   cpus_per_trial: 1          # the EnvRunner shares the trial's one CPU
 checkpoint:
   frequency: 5
