@@ -160,6 +160,11 @@ def _is_done(result_json: Path) -> bool:
     return False
 
 
+def trial_dirs(study_dir: Path) -> list:
+    """A study's trial folders (those with a `params.json`; the study folder also holds `analysis/`), sorted."""
+    return sorted(p.parent for p in Path(study_dir).glob("*/params.json"))
+
+
 def finished_trials(study_dir: Path) -> list:
     """Trial folders whose last result says `done`, sorted."""
     return sorted(p.parent for p in Path(study_dir).glob("*/result.json") if _is_done(p))

@@ -3,7 +3,7 @@
 import pytest
 
 from tests.conftest import QUICKSTART_ENV_STEPS
-from tests.study_files import read_csv
+from tests.study_files import read_csv, trial_dirs
 
 
 @pytest.fixture(scope="module")
@@ -14,9 +14,9 @@ def quickstart(quickstart_study):
 def test_quickstart_runs_every_a3c_trial(quickstart):
     run, study_dir = quickstart
     assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
-    trial_dirs = sorted(p for p in study_dir.iterdir() if p.is_dir())
-    assert [d.name.split("_")[0] for d in trial_dirs] == ["A3C"] * 4
-    for trial_dir in trial_dirs:
+    trials = trial_dirs(study_dir)
+    assert [d.name.split("_")[0] for d in trials] == ["A3C"] * 4
+    for trial_dir in trials:
         progress = read_csv(trial_dir / "progress.csv")
         assert float(progress[-1]["env_runners/num_env_steps_sampled_lifetime"]) >= QUICKSTART_ENV_STEPS
         assert progress[-1]["done"] == "True"
@@ -29,7 +29,7 @@ def test_quickstart_runs_every_a3c_trial(quickstart):
 
 def test_quickstart_logs_tp_metrics_only_with_tp(quickstart):
     _, study_dir = quickstart
-    for trial_dir in sorted(p for p in study_dir.iterdir() if p.is_dir()):
+    for trial_dir in trial_dirs(study_dir):
         header = read_csv(trial_dir / "progress.csv")[-1]
         has_tp = "learners/default_policy/tp_loss" in header
         assert has_tp == ("coeff=0.5" in trial_dir.name), trial_dir.name

@@ -5,7 +5,7 @@ import csv
 import pytest
 from ray.cluster_utils import Cluster
 
-from tests.study_files import run_cli, small_batches, tiny_study
+from tests.study_files import run_cli, small_batches, tiny_study, trial_dirs
 
 STUDY = tiny_study("two_nodes", coeff=0.5, rllib=small_batches(128, 64))
 
@@ -28,10 +28,10 @@ def test_trials_are_spread_over_both_nodes(cluster, tmp_path):
     config.write_text(STUDY)
     run = cli(config, "--address", cluster.address, "--storage-path", tmp_path / "shared")
     assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
-    trial_dirs = sorted(p.parent for p in (tmp_path / "shared" / "two_nodes").glob("*/params.json"))
-    assert len(trial_dirs) == 2
+    trials = trial_dirs(tmp_path / "shared" / "two_nodes")
+    assert len(trials) == 2
     nodes = set()
-    for trial_dir in trial_dirs:
+    for trial_dir in trials:
         with (trial_dir / "progress.csv").open(newline="") as handle:
             rows = list(csv.DictReader(handle))
         assert int(rows[-1]["training_iteration"]) == 2

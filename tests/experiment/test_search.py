@@ -8,7 +8,7 @@ import ray
 
 from rl_tp.experiment.runner import load_study
 from rl_tp.tune import main
-from tests.study_files import read_csv, run_cli, small_batches, tiny_study, write_study
+from tests.study_files import read_csv, run_cli, small_batches, tiny_study, trial_dirs, write_study
 
 SEARCH = """\
 search:
@@ -144,10 +144,10 @@ def test_a_tiny_asha_search_runs_the_dry_run_trials(tmp_path, capsys):
     planned = sorted(float(fields(line)["rllib.training.lr"]) for line in dry_run_lines(capsys, path)[:-1])
     run = run_cli(path, "--storage-path", tmp_path / "results", timeout=400)
     assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
-    trial_dirs = sorted(p.parent for p in (tmp_path / "results" / "search").glob("*/params.json"))
-    assert len(trial_dirs) == 2
-    ran = sorted(json.loads((d / "params.json").read_text())["rllib"]["training"]["lr"] for d in trial_dirs)
+    trials = trial_dirs(tmp_path / "results" / "search")
+    assert len(trials) == 2
+    ran = sorted(json.loads((d / "params.json").read_text())["rllib"]["training"]["lr"] for d in trials)
     assert all(math.isclose(a, b, rel_tol=1e-12) for a, b in zip(ran, planned)), (ran, planned)
-    for trial_dir in trial_dirs:
+    for trial_dir in trials:
         iterations = [int(r["training_iteration"]) for r in read_csv(trial_dir / "progress.csv")]
         assert iterations == list(range(1, len(iterations) + 1)) and 1 <= len(iterations) <= 3

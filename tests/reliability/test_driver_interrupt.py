@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from tests.reliability.conftest import check_no_gaps_no_duplicates, run_runner, start_runner
-from tests.study_files import finished_progress, small_batches, tiny_study, write_study
+from tests.study_files import finished_progress, small_batches, tiny_study, trial_dirs, write_study
 from tests.waiting import wait_until
 
 BATCH = 256
@@ -68,9 +68,9 @@ def test_resume_finishes_every_trial_without_gaps_or_duplicates(interrupted_and_
     facts = interrupted_and_resumed
     resumed = facts["resumed"]
     assert resumed.returncode == 0, resumed.stdout[-3000:] + resumed.stderr[-3000:]
-    trial_dirs = sorted(p.parent for p in facts["study_dir"].glob("*/params.json"))
-    assert len(trial_dirs) == TRIALS
-    for trial_dir in trial_dirs:
+    trials = trial_dirs(facts["study_dir"])
+    assert len(trials) == TRIALS
+    for trial_dir in trials:
         progress = check_no_gaps_no_duplicates(trial_dir, last_iteration=ITERATIONS)
         assert progress[-1]["done"] == "True"
         for row in progress:

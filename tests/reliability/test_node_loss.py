@@ -10,7 +10,7 @@ import pytest
 from ray.cluster_utils import Cluster
 
 from tests.reliability.conftest import check_no_gaps_no_duplicates, start_runner
-from tests.study_files import read_csv, small_batches, tiny_study, write_study
+from tests.study_files import read_csv, small_batches, tiny_study, trial_dirs, write_study
 from tests.waiting import wait_until
 
 BATCH = 256
@@ -44,8 +44,8 @@ def node_loss(tmp_path_factory):
 
     def part_way_on_the_worker():
         # Remove the node once its trial has a checkpoint and is part-way through.
-        trial_dirs = study_dir.glob("*/") if study_dir.exists() else []
-        return next((d for d in trial_dirs if len(rows_on(d, worker.node_id)) >= 2 and list(d.glob("checkpoint_*"))), None)
+        candidates = study_dir.glob("*/") if study_dir.exists() else []
+        return next((d for d in candidates if len(rows_on(d, worker.node_id)) >= 2 and list(d.glob("checkpoint_*"))), None)
 
     try:
         with start_runner(config, "--address", cluster.address, "--storage-path", storage) as runner:
@@ -66,9 +66,9 @@ def test_trials_of_a_removed_node_resume_on_the_other_node(node_loss):
     facts = node_loss
     assert facts["victim"] is not None, "no trial ran on the second node: " + facts["output"][-3000:]
     assert facts["status"] == 0, facts["output"][-4000:]
-    trial_dirs = sorted(p.parent for p in facts["study_dir"].glob("*/params.json"))
-    assert len(trial_dirs) == 2
-    for trial_dir in trial_dirs:
+    trials = trial_dirs(facts["study_dir"])
+    assert len(trials) == 2
+    for trial_dir in trials:
         progress = check_no_gaps_no_duplicates(trial_dir, last_iteration=ITERATIONS)
         assert progress[-1]["done"] == "True"
         for row in progress:
