@@ -100,7 +100,7 @@ class RolloutBuffer:
             observation=self.observations[row, env_index],
             action=self.actions[row, env_index],
             reward=float(self.rewards[row, env_index]),
-            state_out=self._state_outs(env_index, row, row + 1, squeeze=True),
+            state_out=None if self.state_outs is None else tree.map_structure(lambda buffer: buffer[row, env_index], self.state_outs),
         )
 
     def chunk(self, segment: Segment) -> SingleAgentEpisode:
@@ -133,10 +133,8 @@ class RolloutBuffer:
             len_lookback_buffer=0 if lookback is None else 1,
         )
 
-    def _state_outs(self, env_index: int, start: int, end: int, squeeze: bool = False) -> Any:
+    def _state_outs(self, env_index: int, start: int, end: int) -> Any:
         if self.state_outs is None:
             return None
-        if squeeze:
-            return tree.map_structure(lambda buffer: buffer[start, env_index], self.state_outs)
         return tree.map_structure(lambda buffer: buffer[start:end, env_index], self.state_outs)
 
