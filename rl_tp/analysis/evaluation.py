@@ -3,23 +3,18 @@
 Mean +- std of the return and of the episode length, and for Pommerman
 (whose infos carry `learner_id`) the learner's win / loss / tie rates: a win
 when it is among the `winners`, a loss when the opponent is, a tie otherwise
-(double death or the step limit).
+(double death or the step limit): the rule of `episodes.csv`'s `outcome`
+column (`rl_tp.experiment.outcomes`), so evaluation and training agree.
 """
 
 from __future__ import annotations
 
-from typing import Dict, List, Sequence
+from typing import List, Sequence
 
 import numpy as np
 
 from rl_tp.analysis.rollout import EpisodeRollout
-
-
-def pommerman_outcome(info: Dict) -> str:
-    winners = info.get("winners")
-    if not winners:
-        return "tie"
-    return "win" if info["learner_id"] in winners else "loss"
+from rl_tp.experiment.outcomes import OUTCOMES, pommerman_outcome
 
 
 def evaluation_lines(rollouts: Sequence[EpisodeRollout]) -> List[str]:
@@ -33,5 +28,5 @@ def evaluation_lines(rollouts: Sequence[EpisodeRollout]) -> List[str]:
     ]
     if all("learner_id" in r.final_info for r in rollouts):
         outcomes = [pommerman_outcome(r.final_info) for r in rollouts]
-        lines.append(", ".join(f"{name} rate: {outcomes.count(name) / len(outcomes):.2f}" for name in ("win", "loss", "tie")))
+        lines.append(", ".join(f"{name} rate: {outcomes.count(name) / len(outcomes):.2f}" for name in OUTCOMES))
     return lines

@@ -2,7 +2,8 @@
 
 The paper's figures are built from individual episodes, not from the
 iteration means Tune logs. `EpisodeRecorder` (an RLlib callback) buffers each
-completed episode's return and length on its EnvRunner and, once per training
+completed episode's return, length and outcome (who won, from the final
+step's info: `rl_tp.experiment.outcomes`) on its EnvRunner and, once per training
 iteration on the algorithm's side, drains every EnvRunner into the result
 under `EPISODES_KEY`. `EpisodesCsvCallback` (a Tune callback, on the driver)
 removes that key from the result before Tune's loggers see it and appends the
@@ -19,14 +20,15 @@ from __future__ import annotations
 
 import time
 from pathlib import Path
-from typing import Any, Dict, List, Optional, Tuple
+from typing import Any, Dict, List, NamedTuple, Optional
 
 import pyarrow.fs
 import ray
 from ray.rllib.callbacks.callbacks import RLlibCallback
 from ray.tune import Callback
 
-from rl_tp.experiment.tables import EPISODE_COLUMNS, EPISODES_FILE, append_rows, drop_replayed, last_iteration
+from rl_tp.experiment.outcomes import episode_outcome
+from rl_tp.experiment.tables import EPISODE_COLUMNS, EPISODES_FILE, append_rows, conform_columns, drop_replayed, last_iteration
 from rl_tp.tp.callbacks import episode_length
 
 EPISODES_KEY = "rl_tp_episodes"
@@ -38,14 +40,22 @@ MAX_BUFFERED = 100_000
 DRAIN_TIMEOUT_S = 60.0
 
 
-def _drain(env_runner) -> List[Tuple[float, int]]:
+class EpisodeRecord(NamedTuple):
+    """What `episodes.csv` keeps of one completed episode besides its trial, iteration, steps and time."""
+
+    episode_return: float
+    length: int
+    outcome: str  # `rl_tp.experiment.outcomes.OUTCOMES`, or "" where the env reports none
+
+
+def _drain(env_runner) -> List[EpisodeRecord]:
     episodes = getattr(env_runner, BUFFER_ATTR, [])
     setattr(env_runner, BUFFER_ATTR, [])
     return episodes
 
 
 class EpisodeRecorder(RLlibCallback):
-    """Collects (return, length) of completed training episodes and reports them per iteration.
+    """Collects an `EpisodeRecord` of every completed training episode and reports them per iteration.
 
     Each result also gets the iteration's env steps/s (`THROUGHPUT_KEY`, for the
     progress table) and the Ray node that ran the trial (`NODE_KEY`).
@@ -57,11 +67,13 @@ class EpisodeRecorder(RLlibCallback):
         chunks = list(prev_episode_chunks or []) + [episode]
         episode_return = float(sum(chunk.get_return() for chunk in chunks))
         length = episode_length(episode)
+        # Only the last step's info is read: it is the one that says who won.
+        outcome = episode_outcome(episode.get_infos(-1))
         buffer = getattr(env_runner, BUFFER_ATTR, None)
         if buffer is None:
             buffer = []
             setattr(env_runner, BUFFER_ATTR, buffer)
-        buffer.append((episode_return, length))
+        buffer.append(EpisodeRecord(episode_return, length, outcome))
         if len(buffer) > MAX_BUFFERED:  # Bounded if the driver stops draining (e.g. it is gone).
             del buffer[:-MAX_BUFFERED]
 
@@ -102,6 +114,7 @@ class EpisodesCsvCallback(Callback):
         last = self._last_iteration.get(trial.trial_id)
         if last is None:  # First result of this trial in this driver session.
             self._restore_from_storage(trial, path)
+            conform_columns(path, EPISODE_COLUMNS)  # A file written before the `outcome` column.
             last = last_iteration(path) or 0
         if current <= last:
             drop_replayed(path, current)
@@ -124,7 +137,7 @@ class EpisodesCsvCallback(Callback):
             pass  # The trial reported no episode before its checkpoint.
 
     @staticmethod
-    def _append(path: Path, trial, iteration: int, result: Dict[str, Any], episodes: List) -> None:
+    def _append(path: Path, trial, iteration: int, result: Dict[str, Any], episodes: List[EpisodeRecord]) -> None:
         steps: Optional[float] = result.get("env_runners", {}).get("num_env_steps_sampled_lifetime")
         wall = result.get("time_total_s")
-        append_rows(path, EPISODE_COLUMNS, [[str(trial), iteration, steps, wall, episode_return, length] for episode_return, length in episodes])
+        append_rows(path, EPISODE_COLUMNS, [[str(trial), iteration, steps, wall, *episode] for episode in episodes])

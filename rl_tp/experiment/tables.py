@@ -6,7 +6,9 @@ them, and drops the rows of replayed iterations: a trial restored from a
 checkpoint older than its last row reports those iterations again, and their
 earlier rows go first (`drop_replayed`), so every iteration appears once. A
 rewrite is atomic (a temporary file, then `os.replace`): a reader, or a crash,
-sees the old file or the new one, never half of one.
+sees the old file or the new one, never half of one. A file written before a
+column was added (`outcome`) is rewritten under the current header before
+anything is appended to it (`conform_columns`).
 
 The analysis (`rl_tp.analysis.study`) reads these files by the names and
 columns defined here.
@@ -24,7 +26,12 @@ PROGRESS_FILE = "progress.csv"
 EPISODES_FILE = "episodes.csv"
 """Per episode: `EPISODE_COLUMNS` (written by `episodes.EpisodesCsvCallback`)."""
 ITERATION = "training_iteration"
-EPISODE_COLUMNS = ("trial", ITERATION, "env_steps", "wall_time_s", "episode_return", "episode_length")
+OUTCOME = "outcome"
+"""`win` / `loss` / `tie` (`rl_tp.experiment.outcomes`), empty for environments that report none.
+
+Added after the first studies were run: files written before it lack the
+column, and `conform_columns` brings one up to date before rows are appended."""
+EPISODE_COLUMNS = ("trial", ITERATION, "env_steps", "wall_time_s", "episode_return", "episode_length", OUTCOME)
 
 Header = Optional[List[str]]
 Rows = List[List[str]]
@@ -84,6 +91,19 @@ def last_iteration(path: Path) -> Optional[int]:
 def rows_before(rows: Rows, column: int, iteration: int) -> Rows:
     """The one replay filter: rows of iterations before `iteration` (rows without a readable iteration are kept)."""
     return [row for row in rows if (found := iteration_of(row, column)) is None or found < iteration]
+
+
+def conform_columns(path: Path, columns: Sequence[str]) -> None:
+    """Rewrite the file under `columns` if its header differs (written by an older version); else leave it alone.
+
+    Each value moves to its column by name; a column the old header lacks is
+    left empty in the old rows, one `columns` lacks is dropped. Appending the
+    current rows to an old file would put values under the wrong names.
+    """
+    header, rows = read_table(path)
+    if header is None or header == list(columns):
+        return
+    write_table(path, columns, [[dict(zip(header, row)).get(column, "") for column in columns] for row in rows])
 
 
 def drop_replayed(path: Path, iteration: int) -> Header:

@@ -28,8 +28,8 @@ def test_episodes_wait_for_a_result_that_carries_the_step_count(algo):
     episodes = later[EPISODES_KEY]
     # Every CartPole episode of both samples (returns equal lengths), each once: of the 600 steps,
     # all but the one episode still running (random CartPole episodes last well under 200 steps).
-    assert all(ret == length for ret, length in episodes)
-    assert 400 <= sum(length for _, length in episodes) <= 600
+    assert all(ret == length and outcome == "" for ret, length, outcome in episodes)  # CartPole says nobody won
+    assert 400 <= sum(episode.length for episode in episodes) <= 600
     nothing_new = {"env_runners": {"num_env_steps_sampled_lifetime": 600}}
     recorder.on_train_result(algorithm=algo, result=nothing_new)
     assert nothing_new[EPISODES_KEY] == []

@@ -158,7 +158,8 @@ def test_resume_reruns_nothing_that_had_finished(study):
 def test_episodes_csv_records_every_episode_once(study):
     for trial_dir in study["trial_dirs"]:
         episodes = read_csv(trial_dir / "episodes.csv")
-        assert list(episodes[0]) == ["trial", "training_iteration", "env_steps", "wall_time_s", "episode_return", "episode_length"]
+        assert list(episodes[0]) == ["trial", "training_iteration", "env_steps", "wall_time_s", "episode_return", "episode_length", "outcome"]
+        assert {row["outcome"] for row in episodes} == {""}  # CartPole reports no winner
         assert {row["trial"] for row in episodes} == {episodes[0]["trial"]} and trial_dir.name.startswith(episodes[0]["trial"])
         iterations = [int(row["training_iteration"]) for row in episodes]
         assert iterations == sorted(iterations), "a replayed iteration's episodes were written twice"

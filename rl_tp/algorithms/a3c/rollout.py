@@ -65,6 +65,7 @@ class Segment:
     t_started: int
     terminated: bool = False
     truncated: bool = False
+    final_info: Optional[dict] = None  # the env's info of the episode's last step, once it ended here
 
 
 class RolloutBuffer:
@@ -118,11 +119,16 @@ class RolloutBuffer:
             if state_outs is not None:
                 state_outs = tree.map_structure(lambda prev, now: np.concatenate([prev[None], now]), lookback.state_out, state_outs)
         extra = {} if state_outs is None else {Columns.STATE_OUT: state_outs}
+        # Per-step infos are not kept (they cost a dict per step); only an ended episode's last step gets
+        # its real info, which is where an env says how the episode ended (Mini Pommerman: who won).
+        infos = [{} for _ in range(len(observations))]
+        if segment.final_info is not None:
+            infos[-1] = segment.final_info
         return SingleAgentEpisode(
             id_=segment.episode.id_,
             observations=observations,
             observation_space=self.observation_space,
-            infos=[{} for _ in range(len(observations))],
+            infos=infos,
             actions=actions,
             action_space=self.action_space,
             rewards=rewards,
