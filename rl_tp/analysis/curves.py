@@ -34,16 +34,17 @@ class Curve:
     seeds: int
 
 
-def smoothed(trial_episodes: pd.DataFrame, window: int) -> pd.DataFrame:
-    """The trial's episodes (in order) with a `smoothed` column, the moving average of returns."""
+def smoothed(trial_episodes: pd.DataFrame, window: int, column: str = "episode_return") -> pd.DataFrame:
+    """The trial's episodes (in order) with a `smoothed` column, the moving average of `column` (returns, or a
+    0/1 column such as wins, whose moving average is a rate)."""
     frame = trial_episodes.sort_values("episode").copy()
-    frame["smoothed"] = moving_average(frame["episode_return"].to_numpy(), window)
+    frame["smoothed"] = moving_average(frame[column].to_numpy(), window)
     return frame
 
 
-def trial_curve(trial_episodes: pd.DataFrame, window: int, axis: Axis) -> Curve:
-    """One trial's moving-average curve against env steps or episodes."""
-    frame = smoothed(trial_episodes, window)
+def trial_curve(trial_episodes: pd.DataFrame, window: int, axis: Axis, column: str = "episode_return") -> Curve:
+    """One trial's moving-average curve of `column` against env steps or episodes."""
+    frame = smoothed(trial_episodes, window, column)
     if axis == "env_steps":
         frame = frame.dropna(subset=["env_steps"]).groupby("env_steps", sort=True).last().reset_index()
     x, y = frame[axis].to_numpy(dtype=float), frame["smoothed"].to_numpy(dtype=float)
@@ -68,6 +69,6 @@ def mean_over_seeds(curves: List[Curve], axis: Axis, points: int = GRID_POINTS) 
     return Curve(grid, stacked.mean(axis=0), stacked.std(axis=0, ddof=1), len(curves))
 
 
-def group_curve(episodes: pd.DataFrame, window: int, axis: Axis) -> Curve:
-    """The seed-mean curve of a group of trials (one setting and coefficient)."""
-    return mean_over_seeds([trial_curve(t, window, axis) for _, t in episodes.groupby("trial")], axis)
+def group_curve(episodes: pd.DataFrame, window: int, axis: Axis, column: str = "episode_return") -> Curve:
+    """The seed-mean curve of `column` for a group of trials (one setting and coefficient)."""
+    return mean_over_seeds([trial_curve(t, window, axis, column) for _, t in episodes.groupby("trial")], axis)

@@ -23,10 +23,13 @@ import pandas as pd
 from matplotlib import colormaps
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 
 from rl_tp.analysis.calibration import Calibration
 from rl_tp.analysis.curves import Axis, Curve, group_curve, mean_over_seeds
+from rl_tp.analysis.outcomes import games, group_rate_curve
 from rl_tp.analysis.study import Study
+from rl_tp.experiment.outcomes import LOSS, TIE, WIN
 
 BASELINE_COLOR = "#1f77b4"  # blue: A3C
 TP_COLOR = "#d62728"  # red: A3C-TP
@@ -152,6 +155,48 @@ def sensitivity_figure(study: Study, window: int, final_returns: pd.DataFrame) -
         for ax in axes[row]:
             ax.grid(alpha=0.3)
     figure.suptitle("λ_TP sensitivity", fontsize=10)
+    return figure
+
+
+OUTCOME_LINESTYLES = {LOSS: "--", TIE: ":"}
+"""The win rate is each coefficient's band; its loss and tie rates are thinner lines in the same colour."""
+
+
+def _win_rate_panel(ax: Axes, study: Study, setting: str, window: int, axis: Axis) -> None:
+    played = games(study.episodes[study.episodes["setting"] == setting])
+    coeffs = sorted(played["tp_coeff"].unique())
+    tp_coeffs = [c for c in coeffs if c != 0]
+    algorithm = study.trials.loc[study.trials["setting"] == setting, "algorithm"].iloc[0]
+    for coeff in coeffs:
+        group = played[played["tp_coeff"] == coeff]
+        color = coefficient_color(coeff, tp_coeffs)
+        width = BASELINE_LINEWIDTH if coeff == 0 else 1.6  # As in the learning curves: both stay visible.
+        _band(ax, group_rate_curve(group, window, axis, WIN), color, coefficient_label(algorithm, coeff, tp_coeffs), width)
+        for outcome, style in OUTCOME_LINESTYLES.items():
+            curve = group_rate_curve(group, window, axis, outcome)
+            ax.plot(curve.x, curve.y, color=color, linestyle=style, linewidth=1.0)
+    handles, _ = ax.get_legend_handles_labels()
+    handles += [Line2D([], [], color="grey", linestyle=style, linewidth=1.0, label=f"{outcome} rate")
+                for outcome, style in OUTCOME_LINESTYLES.items()]
+    ax.legend(handles=handles, fontsize=8, loc="best")
+    ax.set(title=setting, xlabel=AXIS_LABELS[axis], ylabel=f"share of games ({window}-game moving average)", ylim=(-0.02, 1.02))
+    ax.title.set_fontsize(9)
+    ax.grid(alpha=0.3)
+
+
+def win_rate_figure(study: Study, window: int) -> Figure:
+    """Per setting whose episodes have outcomes: win rate against env steps (top) and games played (bottom).
+
+    One band (mean +- std over seeds) per TP coefficient for the win rate, its
+    loss (dashed) and tie (dotted) rates as lines in the same colour.
+    """
+    settings = sorted(games(study.episodes)["setting"].unique())
+    figure = _new_figure(2, max(1, len(settings)))
+    axes = _axes(figure)
+    for column, setting in enumerate(settings):
+        for row, axis in enumerate(("env_steps", "episode")):
+            _win_rate_panel(axes[row, column], study, setting, window, axis)
+    figure.suptitle("Win rate\nband: win rate, mean ± std over seeds; dashed: loss rate; dotted: tie rate", fontsize=9)
     return figure
 
 

@@ -3,7 +3,8 @@
 The notebook calls the same functions one figure at a time; this module only
 strings them together and decides which figures a study calls for (the
 sensitivity figure needs a lambda_TP sweep, the aggregate one five or more
-environments, the calibration panel a TP checkpoint).
+environments, the calibration panel a TP checkpoint, the win-rate figure and
+table episodes that record who won).
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from rl_tp.analysis.aggregate import MIN_ENVIRONMENTS, aggregate_figure, normali
 from rl_tp.analysis.calibration import CALIBRATION_EPISODES, Calibration, calibrate
 from rl_tp.analysis.curves import DEFAULT_WINDOW
 from rl_tp.analysis.errors import AnalysisError
+from rl_tp.analysis.outcomes import has_outcomes, study_win_rates
 from rl_tp.analysis.rollout import play, restore
 from rl_tp.analysis.study import Study
 from rl_tp.analysis.summary import summarize, trial_scores, write_summary
@@ -28,6 +30,7 @@ LEARNING_CURVES_PNG = "learning_curves.png"
 SENSITIVITY_PNG = "lambda_sensitivity.png"
 DIAGNOSTICS_PNG = "tp_diagnostics.png"
 AGGREGATE_PNG = "aggregate.png"
+WIN_RATE_PNG = "win_rate.png"
 
 
 @dataclass
@@ -62,7 +65,10 @@ def write_report(
     resamples: int = stats.BOOTSTRAP_RESAMPLES,
     seed: int = 0,
 ) -> Report:
-    """Write the figures the study calls for, `summary.md` and `summary.csv` into `out`."""
+    """Write the figures the study calls for, `summary.md` and `summary.csv` into `out`.
+
+    The win rate uses the same `window`, in games (the paper: 5,000 for Pommerman).
+    """
     if study.episodes.empty:
         raise AnalysisError(study.path, "no trial has reported an episode yet (nothing to analyse)")
     out.mkdir(parents=True, exist_ok=True)
@@ -78,5 +84,9 @@ def write_report(
     files.append(figures.save(figures.tp_diagnostics_figure(study, calibration), out / DIAGNOSTICS_PNG))
     if len(normalised_scores(scores)[1]) >= MIN_ENVIRONMENTS:
         files.append(figures.save(aggregate_figure(scores, seed=seed), out / AGGREGATE_PNG))
-    files += write_summary(table, out, window, resamples, study.problems)
+    win_rates = None
+    if has_outcomes(study.episodes):
+        files.append(figures.save(figures.win_rate_figure(study, window), out / WIN_RATE_PNG))
+        win_rates = study_win_rates(study, window, resamples, seed)
+    files += write_summary(table, out, window, resamples, study.problems, win_rates)
     return Report(out, files, table, notes)

@@ -3,14 +3,15 @@
 Choices (also in the README): the moving average is trailing, over the last
 `window` episodes (fewer at the start, as a running mean); confidence
 intervals are percentile bootstraps over seeds (scipy's `bootstrap`,
-10,000 resamples, independent resampling of each arm for differences);
-TP-vs-baseline tests are Welch's t-test (unequal variances). With fewer than
-`MIN_SEEDS` seeds in an arm none of these mean anything, and the summary says so.
+10,000 resamples, independent resampling of each arm for differences and for
+the probability of improvement); TP-vs-baseline tests are Welch's t-test
+(unequal variances). With fewer than `MIN_SEEDS` seeds in an arm none of
+these mean anything, and the summary says so.
 """
 
 from __future__ import annotations
 
-from typing import Optional, Sequence, Tuple
+from typing import Callable, Dict, Optional, Sequence, Tuple
 
 import numpy as np
 import pandas as pd
@@ -82,6 +83,34 @@ def bootstrap_interval(
     return float(result.confidence_interval.low), float(result.confidence_interval.high)
 
 
+TwoSampleStatistic = Callable[..., np.ndarray]
+"""`f(a, b, axis=-1)`: one value per resample of the two arms (scipy's vectorised bootstrap calls it so)."""
+
+
+def _two_sample_interval(
+    statistic: TwoSampleStatistic,
+    treatment: Sequence[float],
+    control: Sequence[float],
+    resamples: int,
+    confidence: float,
+    rng: Optional[np.random.Generator],
+) -> Tuple[float, float]:
+    """Percentile-bootstrap interval of statistic(treatment, control), arms resampled independently.
+
+    NaNs for fewer than 2 values in an arm; the point itself when neither arm varies (nothing to resample).
+    """
+    a, b = _finite(treatment), _finite(control)
+    if a.size < 2 or b.size < 2:
+        return float("nan"), float("nan")
+    if np.all(a == a[0]) and np.all(b == b[0]):
+        point = float(statistic(a, b))
+        return point, point
+    result = scipy_stats.bootstrap(
+        (a, b), statistic, n_resamples=resamples, confidence_level=confidence, method="percentile", random_state=rng
+    )
+    return float(result.confidence_interval.low), float(result.confidence_interval.high)
+
+
 def _mean_difference(a: np.ndarray, b: np.ndarray, axis: int = -1) -> np.ndarray:
     return np.mean(a, axis=axis) - np.mean(b, axis=axis)
 
@@ -94,15 +123,37 @@ def difference_interval(
     rng: Optional[np.random.Generator] = None,
 ) -> Tuple[float, float]:
     """Percentile-bootstrap interval of mean(treatment) - mean(control), arms resampled independently."""
+    return _two_sample_interval(_mean_difference, treatment, control, resamples, confidence, rng)
+
+
+def _improvement(a: np.ndarray, b: np.ndarray, axis: int = -1) -> np.ndarray:
+    """P(X > Y) + P(X = Y) / 2 over all pairs of an `a` value X and a `b` value Y (along `axis`)."""
+    pairs = np.moveaxis(a, axis, -1)[..., :, None] - np.moveaxis(b, axis, -1)[..., None, :]
+    return np.mean((pairs > 0) + 0.5 * (pairs == 0), axis=(-2, -1))
+
+
+def probability_of_improvement(treatment: Sequence[float], control: Sequence[float]) -> float:
+    """P(X > Y), ties counted half, for X a treatment seed's score and Y a control seed's; NaN if an arm is empty.
+
+    The probability of improvement of Agarwal et al. (2021, rliable): the
+    Mann-Whitney U statistic over n*m. It asks how often TP beats the baseline,
+    not by how much, so one outlying seed cannot carry it; 0.5 is no difference.
+    """
     a, b = _finite(treatment), _finite(control)
-    if a.size < 2 or b.size < 2:
-        return float("nan"), float("nan")
-    if np.all(a == a[0]) and np.all(b == b[0]):
-        return float(a[0] - b[0]), float(a[0] - b[0])
-    result = scipy_stats.bootstrap(
-        (a, b), _mean_difference, n_resamples=resamples, confidence_level=confidence, method="percentile", random_state=rng
-    )
-    return float(result.confidence_interval.low), float(result.confidence_interval.high)
+    if a.size == 0 or b.size == 0:
+        return float("nan")
+    return float(_improvement(a, b))
+
+
+def improvement_interval(
+    treatment: Sequence[float],
+    control: Sequence[float],
+    resamples: int = BOOTSTRAP_RESAMPLES,
+    confidence: float = CONFIDENCE,
+    rng: Optional[np.random.Generator] = None,
+) -> Tuple[float, float]:
+    """Percentile-bootstrap interval of `probability_of_improvement`, arms resampled independently."""
+    return _two_sample_interval(_improvement, treatment, control, resamples, confidence, rng)
 
 
 def welch_p_value(treatment: Sequence[float], control: Sequence[float]) -> float:
@@ -111,3 +162,31 @@ def welch_p_value(treatment: Sequence[float], control: Sequence[float]) -> float
     if a.size < 2 or b.size < 2 or (np.var(a) == 0 and np.var(b) == 0):
         return float("nan")
     return float(scipy_stats.ttest_ind(a, b, equal_var=False).pvalue)
+
+
+def estimates(
+    values: Sequence[float],
+    control: Optional[Sequence[float]] = None,
+    resamples: int = BOOTSTRAP_RESAMPLES,
+    rng: Optional[np.random.Generator] = None,
+) -> Dict[str, float]:
+    """One arm's score over seeds, and its comparison with `control` (the baseline's scores) when given.
+
+    Keys: `mean`, `std` (ddof 1), `ci_low`/`ci_high` (bootstrap of the mean),
+    `diff` (mean minus the control's), `diff_ci_low`/`diff_ci_high` and `p_value`
+    (Welch); without a control the comparison is NaN. Non-finite scores (a seed
+    that never reached a threshold) are left out. The bootstrap draws from
+    `rng` in this order, so a seeded generator gives the same table every time.
+    """
+    data = np.asarray(values, dtype=float)
+    finite = _finite(data)
+    out = {
+        "mean": float(finite.mean()) if finite.size else float("nan"),
+        "std": float(finite.std(ddof=1)) if finite.size > 1 else float("nan"),
+    }
+    out["ci_low"], out["ci_high"] = bootstrap_interval(data, resamples, rng=rng)
+    base = None if control is None else _finite(control)
+    out["diff"] = out["mean"] - float(base.mean()) if base is not None and base.size else float("nan")
+    out["diff_ci_low"], out["diff_ci_high"] = (float("nan"),) * 2 if base is None else difference_interval(data, base, resamples, rng=rng)
+    out["p_value"] = float("nan") if base is None else welch_p_value(data, base)
+    return out

@@ -27,13 +27,16 @@ from typing import Any, Dict, List, Optional, Tuple, Union
 import pandas as pd
 
 from rl_tp.analysis.errors import AnalysisError
+from rl_tp.experiment.outcomes import OUTCOMES
 from rl_tp.experiment.tables import EPISODE_COLUMNS as WRITTEN_EPISODE_COLUMNS
-from rl_tp.experiment.tables import EPISODES_FILE, PROGRESS_FILE
+from rl_tp.experiment.tables import EPISODES_FILE, OUTCOME, PROGRESS_FILE
 
 PARAMS_FILE = "params.json"
 RESULT_FILE = "result.json"
 
 IDENTITY_COLUMNS = ["trial", "algorithm", "environment", "setting", "tp_coeff", "seed"]
+GROUP_KEYS = ["setting", "environment", "algorithm", "tp_coeff"]
+"""One arm of a comparison: a setting (its environment and algorithm) and a TP coefficient; its trials are the seeds."""
 EPISODE_COLUMNS = IDENTITY_COLUMNS + ["episode"] + [column for column in WRITTEN_EPISODE_COLUMNS if column != "trial"]
 ITERATION_COLUMNS = IDENTITY_COLUMNS + ["training_iteration", "env_steps", "time_total_s", "episode_return_mean"]
 RESULT_KEYS = {
@@ -159,9 +162,11 @@ def _numeric(frame: pd.DataFrame, columns: List[str]) -> pd.DataFrame:
 
 
 def _trial_episodes(trial_dir: Path, problems: List[str]) -> pd.DataFrame:
+    """The trial's episodes; `outcome` is win/loss/tie or NaN (no outcome, or a file from before the column)."""
     raw = _read_csv(trial_dir / EPISODES_FILE, problems)
-    columns = [column for column in WRITTEN_EPISODE_COLUMNS if column != "trial"]
+    columns = [column for column in WRITTEN_EPISODE_COLUMNS if column not in ("trial", OUTCOME)]
     frame = _numeric(raw.copy(), columns)[columns] if len(raw) else pd.DataFrame(columns=columns)
+    frame[OUTCOME] = raw[OUTCOME].where(raw[OUTCOME].isin(OUTCOMES)).astype(object) if OUTCOME in raw else float("nan")
     frame = frame.dropna(subset=["training_iteration", "episode_return", "episode_length"])
     # Rows are appended in completion order within an iteration: keep it (stable sort).
     frame = frame.sort_values("training_iteration", kind="stable").reset_index(drop=True)

@@ -10,6 +10,8 @@ bootstrap interval; each TP coefficient is compared with the setting's
 baseline (coefficient 0) by the difference of means, its bootstrap interval
 and a Welch t-test p-value. The `verdict` column says in words what may be
 concluded, and says plainly when the seeds are too few for anything.
+A study whose episodes record who won (Mini Pommerman) also gets the win-rate
+table of `outcomes` (its columns in `summary.csv`, a section in `summary.md`).
 """
 
 from __future__ import annotations
@@ -20,9 +22,9 @@ from typing import Dict, List, Optional
 import numpy as np
 import pandas as pd
 
-from rl_tp.analysis import stats
+from rl_tp.analysis import outcomes, stats
 from rl_tp.analysis.curves import smoothed
-from rl_tp.analysis.study import Study
+from rl_tp.analysis.study import GROUP_KEYS, Study
 
 METRICS = {
     "final_return": "final return",
@@ -32,7 +34,6 @@ METRICS = {
 ALPHA = 0.05
 SUMMARY_CSV = "summary.csv"
 SUMMARY_MD = "summary.md"
-KEYS = ["setting", "environment", "algorithm", "tp_coeff"]
 
 
 def trial_scores(study: Study, window: int, threshold: Optional[float] = None) -> pd.DataFrame:
@@ -45,7 +46,7 @@ def trial_scores(study: Study, window: int, threshold: Optional[float] = None) -
         frame = smoothed(episodes, window)
         by_step = frame.dropna(subset=["env_steps"]).groupby("env_steps").last().reset_index()
         rows.append({
-            **{k: trial[k] for k in ["trial", *KEYS, "seed"]},
+            **{k: trial[k] for k in ["trial", *GROUP_KEYS, "seed"]},
             "episodes": len(frame),
             "final_return": stats.final_performance(frame["episode_return"]),
             "auc": stats.area_under_curve(by_step["env_steps"], by_step["smoothed"]),
@@ -91,23 +92,16 @@ def summarize(scores: pd.DataFrame, resamples: int = stats.BOOTSTRAP_RESAMPLES, 
     """
     rng = np.random.default_rng(seed)
     rows = []
-    for keys, group in scores.groupby(KEYS, sort=True):
+    for keys, group in scores.groupby(GROUP_KEYS, sort=True):
         setting = keys[0]
         baseline = scores[(scores["setting"] == setting) & (scores["tp_coeff"] == 0)]
-        row = dict(zip(KEYS, keys), seeds=len(group), threshold=float(group["threshold"].iloc[0]))
+        row = dict(zip(GROUP_KEYS, keys), seeds=len(group), threshold=float(group["threshold"].iloc[0]))
         row["reached_threshold"] = f"{int(group['steps_to_threshold'].notna().sum())}/{len(group)}"
+        is_tp = keys[3] != 0 and len(baseline) > 0
         for metric in METRICS:
-            values = group[metric].to_numpy(dtype=float)
-            finite = values[np.isfinite(values)]
-            row[f"{metric}_mean"] = float(finite.mean()) if finite.size else float("nan")
-            row[f"{metric}_std"] = float(finite.std(ddof=1)) if finite.size > 1 else float("nan")
-            row[f"{metric}_ci_low"], row[f"{metric}_ci_high"] = stats.bootstrap_interval(values, resamples, rng=rng)
-            control = baseline[metric].to_numpy(dtype=float)
-            is_tp = keys[3] != 0 and len(baseline) > 0
-            row[f"{metric}_diff"] = row[f"{metric}_mean"] - np.nanmean(control) if is_tp and np.isfinite(control).any() else float("nan")
-            low, high = stats.difference_interval(values, control, resamples, rng=rng) if is_tp else (float("nan"),) * 2
-            row[f"{metric}_diff_ci_low"], row[f"{metric}_diff_ci_high"] = low, high
-            row[f"{metric}_p_value"] = stats.welch_p_value(values, control) if is_tp else float("nan")
+            control = baseline[metric].to_numpy(dtype=float) if is_tp else None
+            estimates = stats.estimates(group[metric].to_numpy(dtype=float), control, resamples, rng)
+            row.update({f"{metric}_{name}": value for name, value in estimates.items()})
         row["verdict"] = _verdict(
             keys[3], len(group), len(baseline), row["final_return_diff"],
             row["final_return_diff_ci_low"], row["final_return_diff_ci_high"], row["final_return_p_value"],
@@ -140,8 +134,52 @@ def _markdown_table(header: List[str], rows: List[List[str]]) -> str:
     return "\n".join(lines)
 
 
-def summary_markdown(table: pd.DataFrame, window: int, resamples: int, problems: List[str]) -> str:
-    """`summary.md`: the table with estimates as `mean ± std [95% CI]`, the verdicts and the caveats."""
+def _improvement(row: pd.Series, metric: str) -> str:
+    if not np.isfinite(row[f"{metric}_p_improvement"]):
+        return "–"
+    return f"{_number(row[f'{metric}_p_improvement'])} [{_number(row[f'{metric}_p_improvement_ci_low'])}, {_number(row[f'{metric}_p_improvement_ci_high'])}]"
+
+
+def win_rate_markdown(win_rates: pd.DataFrame, window: int) -> List[str]:
+    """The `## Win rate` section of `summary.md` (`outcomes.summarize_outcomes`'s table), as lines."""
+    header = ["setting", "λ_TP", "seeds", "games", "final win rate", "final win / loss / tie", "win-rate AUC"]
+    header += [f"steps to {round(t * 100)}% wins" for t in outcomes.WIN_RATE_THRESHOLDS]
+    header += ["Δ final win rate vs baseline", "P(TP > baseline): final win rate", "P(TP > baseline): AUC"]
+    rows = []
+    for _, row in win_rates.iterrows():
+        split = " / ".join(_number(row[f"final_{outcome}_rate_mean"]) for outcome in outcomes.OUTCOMES)
+        steps = [_estimate(row, column) + f" (reached {row[column.replace('steps_to', 'reached')]})"
+                 for column in map(outcomes.steps_column, outcomes.WIN_RATE_THRESHOLDS)]
+        rows.append(
+            [row["setting"], f"{row['tp_coeff']:g}", str(row["win_rate_seeds"]), f"{int(row['games']):,}",
+             _estimate(row, "final_win_rate"), split, _estimate(row, "win_rate_auc"), *steps,
+             _difference(row, "final_win_rate"), _improvement(row, "final_win_rate"), _improvement(row, "win_rate_auc")]
+        )
+    thresholds = " and ".join(f"{round(t * 100)}%" for t in outcomes.WIN_RATE_THRESHOLDS)
+    return [
+        "## Win rate",
+        "",
+        "Games: the episodes whose environment says who won (Mini Pommerman: a win when the learner is among the final "
+        "step's `winners`, a loss when the opponent is, a tie when neither is: both died on the same step, or the "
+        "800-step limit). "
+        f"Win rate: the share of wins over the last {window} games (over all games so far before the {window}th). "
+        "Final: the share of wins / losses / ties over each trial's last 10% of games. "
+        "AUC: the win rate against env steps, divided by the step span. "
+        f"Steps to {thresholds}: env steps until the win rate over a full window of {window} games first reaches it "
+        "(mean over the seeds that reached it). "
+        "P(TP > baseline): the probability that a TP seed scores higher than a baseline seed, ties counted half "
+        "(0.5: no difference) [bootstrap interval, arms resampled independently].",
+        "",
+        _markdown_table(header, rows),
+    ]
+
+
+def summary_markdown(table: pd.DataFrame, window: int, resamples: int, problems: List[str],
+                     win_rates: Optional[pd.DataFrame] = None) -> str:
+    """`summary.md`: the table with estimates as `mean ± std [95% CI]`, the verdicts and the caveats.
+
+    With a non-empty `win_rates` (`outcomes.summarize_outcomes`) a `## Win rate` section follows the table.
+    """
     header = ["setting", "λ_TP", "seeds"] + [f"{label}" for label in METRICS.values()]
     header += [f"Δ {label} vs baseline" for label in METRICS.values()] + ["verdict"]
     rows = []
@@ -167,17 +205,25 @@ def summary_markdown(table: pd.DataFrame, window: int, resamples: int, problems:
         "",
         _markdown_table(header, rows),
     ]
+    if win_rates is not None and len(win_rates):
+        lines += [""] + win_rate_markdown(win_rates, window)
     if problems:
         lines += ["", "## Not read (a running study has some)", ""] + [f"- {p}" for p in problems]
     return "\n".join(lines) + "\n"
 
 
-def write_summary(table: pd.DataFrame, out: Path, window: int, resamples: int, problems: List[str]) -> List[Path]:
-    """Write `summary.csv` (every number) and `summary.md` (readable); return their paths."""
+def write_summary(table: pd.DataFrame, out: Path, window: int, resamples: int, problems: List[str],
+                  win_rates: Optional[pd.DataFrame] = None) -> List[Path]:
+    """Write `summary.csv` (every number) and `summary.md` (readable); return their paths.
+
+    A non-empty `win_rates` adds its columns to the rows of `summary.csv` (same
+    setting and coefficient) and its section to `summary.md`.
+    """
     out.mkdir(parents=True, exist_ok=True)
     csv_path, md_path = out / SUMMARY_CSV, out / SUMMARY_MD
-    table.to_csv(csv_path, index=False)
-    md_path.write_text(summary_markdown(table, window, resamples, problems))
+    with_win_rates = win_rates is not None and len(win_rates)
+    (table.merge(win_rates, on=GROUP_KEYS, how="left") if with_win_rates else table).to_csv(csv_path, index=False)
+    md_path.write_text(summary_markdown(table, window, resamples, problems, win_rates))
     return [csv_path, md_path]
 
 
@@ -217,5 +263,5 @@ def write_study_summary(study: Study, out: Path, window: int, resamples: int = s
     ends (into `STUDY/analysis/`), `rl-tp analyze` through `write_report`.
     """
     table = summarize(trial_scores(study, window, threshold), resamples, seed)
-    write_summary(table, out, window, resamples, study.problems)
+    write_summary(table, out, window, resamples, study.problems, outcomes.study_win_rates(study, window, resamples, seed))
     return table
