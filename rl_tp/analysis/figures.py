@@ -27,7 +27,7 @@ from matplotlib.lines import Line2D
 
 from rl_tp.analysis.calibration import Calibration
 from rl_tp.analysis.curves import Axis, Curve, group_curve, mean_over_seeds
-from rl_tp.analysis.outcomes import games, group_rate_curve
+from rl_tp.analysis.outcomes import games
 from rl_tp.analysis.study import Study
 from rl_tp.experiment.outcomes import LOSS, TIE, WIN
 
@@ -171,9 +171,9 @@ def _win_rate_panel(ax: Axes, study: Study, setting: str, window: int, axis: Axi
         group = played[played["tp_coeff"] == coeff]
         color = coefficient_color(coeff, tp_coeffs)
         width = BASELINE_LINEWIDTH if coeff == 0 else 1.6  # As in the learning curves: both stay visible.
-        _band(ax, group_rate_curve(group, window, axis, WIN), color, coefficient_label(algorithm, coeff, tp_coeffs), width)
+        _band(ax, group_curve(group, window, axis, WIN), color, coefficient_label(algorithm, coeff, tp_coeffs), width)
         for outcome, style in OUTCOME_LINESTYLES.items():
-            curve = group_rate_curve(group, window, axis, outcome)
+            curve = group_curve(group, window, axis, outcome)
             ax.plot(curve.x, curve.y, color=color, linestyle=style, linewidth=1.0)
     handles, _ = ax.get_legend_handles_labels()
     handles += [Line2D([], [], color="grey", linestyle=style, linewidth=1.0, label=f"{outcome} rate")

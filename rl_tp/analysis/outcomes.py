@@ -35,26 +35,26 @@ from rl_tp.experiment.outcomes import OUTCOMES, WIN
 from rl_tp.experiment.tables import OUTCOME
 
 WIN_RATE_THRESHOLDS = (0.5, 0.8)
-WIN_RATE_METRICS = {
-    "final_win_rate": "final win rate",
-    "final_loss_rate": "final loss rate",
-    "final_tie_rate": "final tie rate",
-    "win_rate_auc": "win-rate AUC",
-    "steps_to_win_rate_50": "steps to 50% wins",
-    "steps_to_win_rate_80": "steps to 80% wins",
-}
+WIN_RATE_METRICS = (
+    "final_win_rate", "final_loss_rate", "final_tie_rate", "win_rate_auc", "steps_to_win_rate_50", "steps_to_win_rate_80",
+)
 IMPROVEMENT_METRICS = ("final_win_rate", "win_rate_auc")
 """Scores where higher is better for certain, so "TP beats the baseline" has one meaning."""
 
 
 def steps_column(threshold: float) -> str:
-    """`steps_to_win_rate_50` for 0.5: the score's column name (`reached_win_rate_50` in the summary)."""
+    """`steps_to_win_rate_50` for 0.5: the per-trial score's column name."""
     return f"steps_to_win_rate_{round(threshold * 100)}"
+
+
+def reached_column(threshold: float) -> str:
+    """`reached_win_rate_50` for 0.5: the summary's column saying how many seeds got there ("2/3")."""
+    return f"reached_win_rate_{round(threshold * 100)}"
 
 
 def has_outcomes(episodes: pd.DataFrame) -> bool:
     """Whether any episode of the table (a study's, or a trial's) has an outcome."""
-    return OUTCOME in episodes and bool(episodes[OUTCOME].isin(OUTCOMES).any())
+    return bool(episodes[OUTCOME].isin(OUTCOMES).any())
 
 
 def games(episodes: pd.DataFrame) -> pd.DataFrame:
@@ -62,7 +62,7 @@ def games(episodes: pd.DataFrame) -> pd.DataFrame:
 
     Episode numbers and env steps are kept as they are, so curves line up with the return curves.
     """
-    frame = episodes[episodes[OUTCOME].isin(OUTCOMES)].copy() if OUTCOME in episodes else episodes.iloc[:0].copy()
+    frame = episodes[episodes[OUTCOME].isin(OUTCOMES)].copy()
     for outcome in OUTCOMES:
         frame[outcome] = (frame[OUTCOME] == outcome).astype(float)
     return frame
@@ -135,8 +135,7 @@ def summarize_outcomes(scores: pd.DataFrame, resamples: int = stats.BOOTSTRAP_RE
         is_tp = keys[3] != 0 and len(baseline) > 0
         row = dict(zip(GROUP_KEYS, keys), win_rate_seeds=len(group), games=int(group["games"].sum()))
         for threshold in WIN_RATE_THRESHOLDS:
-            column = steps_column(threshold)
-            row[column.replace("steps_to", "reached")] = f"{int(group[column].notna().sum())}/{len(group)}"
+            row[reached_column(threshold)] = f"{int(group[steps_column(threshold)].notna().sum())}/{len(group)}"
         for metric in WIN_RATE_METRICS:
             values = group[metric].to_numpy(dtype=float)
             control = baseline[metric].to_numpy(dtype=float) if is_tp else None

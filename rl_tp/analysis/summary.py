@@ -148,8 +148,8 @@ def win_rate_markdown(win_rates: pd.DataFrame, window: int) -> List[str]:
     rows = []
     for _, row in win_rates.iterrows():
         split = " / ".join(_number(row[f"final_{outcome}_rate_mean"]) for outcome in outcomes.OUTCOMES)
-        steps = [_estimate(row, column) + f" (reached {row[column.replace('steps_to', 'reached')]})"
-                 for column in map(outcomes.steps_column, outcomes.WIN_RATE_THRESHOLDS)]
+        steps = [_estimate(row, outcomes.steps_column(t)) + f" (reached {row[outcomes.reached_column(t)]})"
+                 for t in outcomes.WIN_RATE_THRESHOLDS]
         rows.append(
             [row["setting"], f"{row['tp_coeff']:g}", str(row["win_rate_seeds"]), f"{int(row['games']):,}",
              _estimate(row, "final_win_rate"), split, _estimate(row, "win_rate_auc"), *steps,
@@ -162,7 +162,7 @@ def win_rate_markdown(win_rates: pd.DataFrame, window: int) -> List[str]:
         "Games: the episodes whose environment says who won (Mini Pommerman: a win when the learner is among the final "
         "step's `winners`, a loss when the opponent is, a tie when neither is: both died on the same step, or the "
         "800-step limit). "
-        f"Win rate: the share of wins over the last {window} games (over all games so far before the {window}th). "
+        f"Win rate: the share of wins over the last {window} games (of all games so far, until {window} are played). "
         "Final: the share of wins / losses / ties over each trial's last 10% of games. "
         "AUC: the win rate against env steps, divided by the step span. "
         f"Steps to {thresholds}: env steps until the win rate over a full window of {window} games first reaches it "
