@@ -27,13 +27,15 @@ import logging
 import re
 from typing import Dict, List, Pattern
 
+from rl_tp._seams.ray_core import CHECKPOINT_LOGGER, DEPRECATION_LOGGER, Printer, wrap_worker_print_handler
+
 HARMLESS: Dict[str, List[Pattern]] = {
     "ray.rllib.algorithms.algorithm_config": [re.compile(r"^You are running \S+ on the new API stack")],
-    "ray._common.deprecation": [re.compile(r"RLModule\(config=\[RLModuleConfig")],
+    DEPRECATION_LOGGER: [re.compile(r"RLModule\(config=\[RLModuleConfig")],
     "ray.tune.utils.util": [re.compile(r"^Install gputil for GPU system monitoring")],
     "ray.tune.trainable.trainable": [re.compile(r"^Trainable\.setup took ")],
     "ray.tune.experiment.trial": [re.compile(r"^Stopping criterion 'env_runners/[^']+' not found in result dict")],
-    "ray.train._internal.storage": [re.compile(r"^Checkpoint successfully created at: ")],
+    CHECKPOINT_LOGGER: [re.compile(r"^Checkpoint successfully created at: ")],
 }
 """Logger name -> the messages of it that are dropped."""
 
@@ -100,27 +102,20 @@ def keep_line(line: str) -> bool:
 def quiet_worker_lines() -> bool:
     """Drop `WORKER_LINES` from the worker output Ray forwards to this driver; False if Ray's hook is not there.
 
-    Ray has no public filter for forwarded lines, so the driver's print handler
-    (`ray_print_logs`) is wrapped: every other line is printed exactly as Ray would.
+    Ray has no public filter for forwarded lines, so the driver's printer is
+    wrapped (`rl_tp._seams.ray_core`): every other line is printed exactly as Ray would.
     """
-    try:
-        from ray._private.ray_logging import global_worker_stdstream_dispatcher as dispatcher
-    except ImportError:
-        return False
-    wrapped = []
-    with dispatcher._lock:
-        for index, (name, handler) in enumerate(dispatcher.handlers):
-            if name == "ray_print_logs" and not getattr(handler, "_rl_tp_quiet", False):
-                def quiet(data, _print=handler):
-                    lines = data.get("lines")
-                    if lines:
-                        kept = [line for line in lines if keep_line(line)]
-                        if not kept:
-                            return None
-                        data = {**data, "lines": kept}
-                    return _print(data)
 
-                quiet._rl_tp_quiet = True
-                dispatcher.handlers[index] = (name, quiet)
-                wrapped.append(name)
-    return bool(wrapped)
+    def quiet(print_batch: Printer) -> Printer:
+        def print_kept(data):
+            lines = data.get("lines")
+            if lines:
+                kept = [line for line in lines if keep_line(line)]
+                if not kept:
+                    return None
+                data = {**data, "lines": kept}
+            return print_batch(data)
+
+        return print_kept
+
+    return wrap_worker_print_handler(quiet)

@@ -14,14 +14,9 @@ from typing import List, Optional
 
 import ray
 
+from rl_tp._seams.ray_core import token_auth_enabled
+
 LOOPBACK = "127.0.0.1"
-
-
-def token_auth_enabled() -> bool:
-    """Whether this Ray session requires the auth token (Ray keeps the check in a private module)."""
-    from ray._private.authentication.authentication_utils import is_token_auth_enabled
-
-    return is_token_auth_enabled()
 
 
 def start_local_ray(dashboard_host: str = LOOPBACK, num_cpus: Optional[int] = None) -> str:
