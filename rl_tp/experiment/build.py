@@ -72,9 +72,11 @@ def build_algorithm_config(trial: Dict[str, Any]) -> AlgorithmConfig:
 class StudyTrainableMixin:
     """Lets an RLlib `Algorithm` class accept a study trial's settings dict as config.
 
-    Tune passes the trial's identity inside the config dict; RLlib's config
-    object drops it, so it is kept here, before `setup()` runs, for
+    Tune passes the trial's identity inside the config dict, where Tune's
+    `Trainable` would read it; the settings dict is turned into RLlib's config
+    object first, which drops it, so it is kept here, before `setup()` runs, for
     `trial_name` (which names the trial's TP tracker actor) and `trial_id`.
+    Otherwise they are Tune's own.
     """
 
     def __init__(self, config: Any = None, **kwargs: Any) -> None:
@@ -83,18 +85,15 @@ class StudyTrainableMixin:
             config = build_algorithm_config(config)
         super().__init__(config=config, **kwargs)
 
-    def _identity(self):
-        return getattr(self, "_study_trial_info", None) or self._trial_info
-
     @property
     def trial_name(self) -> str:
-        info = self._identity()
-        return info.trial_name if info else "default"
+        info = getattr(self, "_study_trial_info", None)
+        return info.trial_name if info else super().trial_name
 
     @property
     def trial_id(self) -> str:
-        info = self._identity()
-        return info.trial_id if info else "default"
+        info = getattr(self, "_study_trial_info", None)
+        return info.trial_id if info else super().trial_id
 
     @classmethod
     def default_resource_request(cls, config: Any):

@@ -1,12 +1,10 @@
-"""Tune's `progress.csv` logger, fixed for resumed trials and for columns that appear late.
+"""Tune's `progress.csv`, written right for resumed trials and for columns that appear late.
 
 Ray 2.61's `CSVLoggerCallback` continues a resumed trial's file without a
 header, but takes the column order from the resumed session's first result;
 when that differs from the original header (RLlib's result keys come in a
 different order after a restore) the new rows land under the wrong columns.
-This subclass reads the header the file already has and keeps writing under
-it. It touches the parent's private per-trial tables, which is why the Ray
-version is pinned.
+This logger reads the header the file already has and keeps writing under it.
 
 A trial that restarts from a checkpoint older than its last logged row (the
 driver or the trial's node died after a result was logged but before its
@@ -20,6 +18,12 @@ machine, an asynchronous algorithm's first call): without a fix every
 trial. When a result brings keys the header lacks, the file is rewritten once
 with the wider header, earlier rows left empty in the new columns.
 
+The logger implements Tune's public `LoggerCallback` hooks itself and keeps its
+own per-trial files; it subclasses `CSVLoggerCallback` only so that Tune, which
+adds a default CSV logger unless one of that type is given, adds no second
+writer of the same file. Fetching a resumed trial's earlier file from the
+run's storage is Tune's private helper (`rl_tp._seams.tune`).
+
 Reading, the replay filter and the atomic rewrite are `rl_tp.experiment.tables`,
 shared with `episodes.csv`.
 """
@@ -27,13 +31,29 @@ shared with `episodes.csv`.
 from __future__ import annotations
 
 import csv
+import dataclasses
 from pathlib import Path
-from typing import Dict, List
+from typing import TYPE_CHECKING, Any, Callable, Dict, List, Optional, TextIO
 
 from ray.tune.logger import CSVLoggerCallback
 from ray.tune.utils import flatten_dict
 
+from rl_tp._seams.tune import restore_trial_file
 from rl_tp.experiment import tables
+
+if TYPE_CHECKING:
+    from ray.tune.experiment.trial import Trial
+
+
+@dataclasses.dataclass
+class _TrialFile:
+    """One trial's open `progress.csv`."""
+
+    handle: TextIO
+    writer: Optional[csv.DictWriter]
+    """None until the header is known (the file's own, or the first result's keys)."""
+    continuing: bool
+    """The file already held something when it was opened (or rewritten): no header is written."""
 
 
 class ResumableCSVLoggerCallback(CSVLoggerCallback):
@@ -41,49 +61,68 @@ class ResumableCSVLoggerCallback(CSVLoggerCallback):
 
     def __init__(self) -> None:
         super().__init__()
-        self._last_logged: Dict = {}
+        self._files: Dict[Trial, _TrialFile] = {}  # While the trial runs.
+        self._last_logged: Dict[Trial, int] = {}  # The last iteration written in this driver session.
 
-    def log_trial_result(self, iteration: int, trial, result: Dict) -> None:
-        if trial not in self._trial_files:
-            self._setup_trial(trial)
+    def log_trial_result(self, iteration: int, trial: Trial, result: Dict[str, Any]) -> None:
         path = Path(trial.local_path, tables.PROGRESS_FILE)
+        out = self._files.get(trial) or self._open(trial, path)
         current = result.get(tables.ITERATION)
         last = self._last_logged.get(trial)
-        if last is None and self._trial_continue.get(trial):  # Continuing a file an earlier session wrote.
+        if last is None and out.continuing:  # Continuing a file an earlier session wrote.
             last = tables.last_iteration(path)
         if current is not None and last is not None and int(current) <= last and tables.read_table(path)[0]:
             # Restarted from an older checkpoint: the replayed iterations' rows go first.
-            self._reopen_after(trial, path, lambda: tables.drop_replayed(path, int(current)))
-        if self._trial_csv.get(trial) is None and self._trial_continue.get(trial):
+            out = self._rewrite(trial, path, lambda: tables.drop_replayed(path, int(current)))
+        if out.writer is None and out.continuing:
             header, _ = tables.read_table(path)
             if header:
-                self._trial_csv[trial] = csv.DictWriter(self._trial_files[trial], header, restval="")
-        self._widen_header(trial, path, result)
-        super().log_trial_result(iteration, trial, result)
+                out.writer = csv.DictWriter(out.handle, header, restval="")
+        flat = flatten_dict({key: value for key, value in result.items() if key != "config"}, delimiter="/")
+        if out.writer is None:
+            out.writer = csv.DictWriter(out.handle, list(flat), restval="")
+            if not out.continuing:
+                out.writer.writeheader()
+        else:
+            out = self._widen_header(trial, path, out, flat)
+        columns = set(out.writer.fieldnames)
+        out.writer.writerow({key: value for key, value in flat.items() if key in columns})
+        out.handle.flush()
         if current is not None:
             self._last_logged[trial] = int(current)
 
-    def _widen_header(self, trial, path: Path, result: Dict) -> None:
-        """Rewrite the file with the new keys of `result` appended to its header."""
-        writer = self._trial_csv.get(trial)
-        if writer is None:  # No row yet: the parent takes the header from this result.
-            return
-        flat = flatten_dict({key: value for key, value in result.items() if key != "config"}, delimiter="/")
-        new_keys = [key for key in flat if key not in writer.fieldnames]
-        if new_keys:
-            self._trial_files[trial].flush()
-            header = list(writer.fieldnames) + new_keys
+    def log_trial_end(self, trial: Trial, failed: bool = False) -> None:
+        out = self._files.pop(trial, None)
+        if out is not None:
+            out.handle.close()
 
-            def widen() -> List[str]:
-                tables.write_table(path, header, tables.read_table(path)[1])
-                return header
+    def _open(self, trial: Trial, path: Path) -> _TrialFile:
+        """Open the trial's file for appending, first fetching a resumed trial's earlier rows from the storage."""
+        trial.init_local_path()
+        restore_trial_file(self, trial, tables.PROGRESS_FILE)
+        out = _TrialFile(path.open("at"), None, path.exists() and path.stat().st_size > 0)
+        self._files[trial] = out
+        return out
 
-            self._reopen_after(trial, path, widen)
+    def _widen_header(self, trial: Trial, path: Path, out: _TrialFile, flat: Dict[str, Any]) -> _TrialFile:
+        """Rewrite the file with the new keys of `flat` appended to its header."""
+        new_keys = [key for key in flat if key not in out.writer.fieldnames]
+        if not new_keys:
+            return out
+        out.handle.flush()
+        header = list(out.writer.fieldnames) + new_keys
 
-    def _reopen_after(self, trial, path: Path, rewrite) -> None:
-        """Close the trial's file, let `rewrite()` replace it (it returns the header), and keep appending under that header."""
-        self._trial_files[trial].close()
+        def widen() -> List[str]:
+            tables.write_table(path, header, tables.read_table(path)[1])
+            return header
+
+        return self._rewrite(trial, path, widen)
+
+    def _rewrite(self, trial: Trial, path: Path, rewrite: Callable[[], List[str]]) -> _TrialFile:
+        """Close the trial's file, let `rewrite()` replace it (returning the header), then append under that header."""
+        self._files[trial].handle.close()
         header = rewrite()
-        self._trial_files[trial] = path.open("at")
-        self._trial_continue[trial] = True
-        self._trial_csv[trial] = csv.DictWriter(self._trial_files[trial], header, restval="")
+        handle = path.open("at")
+        out = _TrialFile(handle, csv.DictWriter(handle, header, restval=""), continuing=True)
+        self._files[trial] = out
+        return out
