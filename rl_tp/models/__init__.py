@@ -16,6 +16,7 @@ from ray.rllib.algorithms.algorithm_config import AlgorithmConfig
 from ray.rllib.core.rl_module.default_model_config import DefaultModelConfig
 from ray.rllib.core.rl_module.rl_module import RLModuleSpec
 
+from rl_tp._seams.rllib import user_model_config
 from rl_tp.models.atari import PaperAtariCatalog
 from rl_tp.models.bipedal import PaperBipedalCatalog
 from rl_tp.models.catalog import PaperNetworkCatalog
@@ -53,19 +54,16 @@ def apply_network_preset(config: AlgorithmConfig, name: str) -> AlgorithmConfig:
     if catalog_class is None:
         return config
 
-    user_spec = config._rl_module_spec
-    if user_spec is not None and not isinstance(user_spec, RLModuleSpec):
-        raise ValueError(f"Network presets configure a single-agent RLModuleSpec, got {type(user_spec).__name__}")
-    spec_model_config = user_spec._get_model_config() if user_spec is not None else {}
-    for model_config in (_as_dict(config._model_config), spec_model_config):
+    # The spec the algorithm would build: the user's (module class, model config) over its default.
+    spec = config.rl_module_spec
+    if not isinstance(spec, RLModuleSpec):
+        raise ValueError(f"Network presets configure a single-agent RLModuleSpec, got {type(spec).__name__}")
+    spec_model_config = _as_dict(spec.model_config or {})
+    for model_config in (user_model_config(config), spec_model_config):
         if model_config.get("vf_share_layers") is False:
             raise ValueError(f"Network preset {name!r} is a shared trunk, but model_config sets vf_share_layers=False")
 
     config = config.copy(copy_frozen=False)
-    spec = config._rl_module_spec or RLModuleSpec()
-    # Name the module class explicitly so that a later `with_terminal_prediction`
-    # extends this spec (and keeps its catalog) rather than replacing it.
-    spec.module_class = spec.module_class or config.get_default_rl_module_spec().module_class
     spec.catalog_class = catalog_class
     # In the spec, the preset's settings win over (and survive) later `config.rl_module(model_config=...)` calls.
     spec.model_config = {**spec_model_config, **PRESET_MODEL_CONFIG}

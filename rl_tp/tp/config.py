@@ -9,7 +9,6 @@ learner classes). All TP options travel in `learner_config_dict` under
 
 from __future__ import annotations
 
-import dataclasses
 from typing import Any, Dict, List, Tuple, Type
 
 from ray.rllib.algorithms.algorithm_config import AlgorithmConfig
@@ -20,6 +19,7 @@ from ray.rllib.callbacks.callbacks import RLlibCallback
 from ray.rllib.core.rl_module.rl_module import RLModuleSpec
 from ray.rllib.utils import force_list
 
+from rl_tp._seams.rllib import user_learner_connector, user_model_config
 from rl_tp.tp.callbacks import TerminalPredictionCallback
 from rl_tp.tp.learner import TPAPPOTorchLearner, TPIMPALATorchLearner, TPPPOTorchLearner, with_tp_loss
 from rl_tp.tp.module import TPAPPOTorchRLModule, TPPPOTorchRLModule, with_tp_head
@@ -82,22 +82,26 @@ def with_terminal_prediction(config: AlgorithmConfig, tp_coeff: Any = DEFAULT_TP
     settings = tp_options(tp_coeff, **options)
     config = config.copy(copy_frozen=False)
 
-    model_config = config._model_config
-    model_config = dataclasses.asdict(model_config) if dataclasses.is_dataclass(model_config) else dict(model_config)
+    model_config = user_model_config(config)
     if model_config.get("vf_share_layers") is False:
         raise ValueError("Terminal Prediction needs the shared trunk, but model_config sets vf_share_layers=False")
     config.rl_module(model_config={**model_config, "vf_share_layers": True})
 
-    spec = config._rl_module_spec
-    if isinstance(spec, RLModuleSpec):  # Keep the user's spec (catalog, model config) and extend its module.
-        spec.module_class = with_tp_head(spec.module_class) if spec.module_class else tp_module_class
+    # The spec the algorithm would build: the user's (catalog, model config, module class) over its default.
+    spec = config.rl_module_spec
+    if isinstance(spec, RLModuleSpec):
+        default_module = config.get_default_rl_module_spec().module_class
+        spec.module_class = tp_module_class if spec.module_class is default_module else with_tp_head(spec.module_class)
     else:
-        config.rl_module(rl_module_spec=RLModuleSpec(module_class=tp_module_class))
+        spec = RLModuleSpec(module_class=tp_module_class)
+    config.rl_module(rl_module_spec=spec)
 
-    learner_class = with_tp_loss(config._learner_class) if config._learner_class else tp_learner_class
+    # A learner class of the user's own is extended; the algorithm's default one is replaced by its TP version.
+    learner_class = config.learner_class
+    learner_class = tp_learner_class if learner_class is config.get_default_learner_class() else with_tp_loss(learner_class)
     config.learners(
         learner_class=learner_class,
-        learner_connector=TPLearnerConnectorFactory(config._learner_connector),
+        learner_connector=TPLearnerConnectorFactory(user_learner_connector(config)),
         learner_config_dict={**config.learner_config_dict, **settings},
     )
 

@@ -19,6 +19,7 @@ from ray.rllib.algorithms.impala.torch.impala_torch_learner import IMPALATorchLe
 from ray.rllib.algorithms.ppo.torch.ppo_torch_learner import PPOTorchLearner
 from ray.rllib.core.columns import Columns
 
+from rl_tp._seams.rllib import learner_connector
 from rl_tp.tp.columns import TP_MASK, TP_PREDICTIONS, TP_TARGETS
 from rl_tp.tp.loss import TPStatistics, tp_loss
 from rl_tp.tp.targets import AddTerminalPredictionTargets
@@ -43,7 +44,7 @@ class TerminalPredictionLearnerMixin:
             piece.clip = bool(self.config.learner_config_dict.get("tp_clip", True))
 
     def _tp_connector_pieces(self):
-        pipeline = self._learner_connector
+        pipeline = learner_connector(self)
         return [p for p in (pipeline.connectors if pipeline is not None else []) if isinstance(p, AddTerminalPredictionTargets)]
 
     def attach_tp_tracker(self, handle, owns_tracker: bool = False) -> None:

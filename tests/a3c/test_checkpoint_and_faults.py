@@ -10,6 +10,7 @@ from ray import tune
 from ray.rllib.algorithms.algorithm import Algorithm
 
 import rl_tp
+from rl_tp._seams.rllib import env_runner_actor
 from rl_tp.algorithms import A3C
 from rl_tp.tp.learner import TRACKER_STATE_KEY
 
@@ -69,7 +70,7 @@ def test_worker_crash_is_survived_and_the_restarted_worker_gets_current_weights(
     try:
         algo.train()
         crash_version = _central(algo).weights_version
-        ray.kill(algo.env_runner_group._worker_manager.actors()[1], no_restart=False)
+        ray.kill(env_runner_actor(algo.env_runner_group, 1), no_restart=False)
         # Training goes on with worker 2 while Ray restarts worker 1 (which takes seconds).
         after, results = [], []
         while not after and len(results) < 15:

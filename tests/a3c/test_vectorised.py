@@ -15,6 +15,7 @@ from ray.rllib.core.columns import Columns
 from ray.rllib.utils.postprocessing.zero_padding import unpad_data_if_necessary
 
 import rl_tp
+from rl_tp._seams.rllib import learner_connector
 from rl_tp.algorithms import A3CConfig
 from rl_tp.algorithms.a3c.env_runner import A3CEnvRunner
 from rl_tp.algorithms.a3c.returns import n_step_returns, value_targets
@@ -161,7 +162,7 @@ def test_recurrent_returns_bootstrap_on_each_chunks_own_slot():
     rewards = [np.asarray(c.get_rewards(), np.float32) for c in chunks]
     terminated = [c.is_terminated for c in chunks]
     learner = worker.gradient_learner
-    batch = learner._learner_connector(rl_module=learner.module, batch={}, episodes=chunks, shared_data={}, metrics=learner.metrics)
+    batch = learner_connector(learner)(rl_module=learner.module, batch={}, episodes=chunks, shared_data={}, metrics=learner.metrics)
     module_batch = batch[DEFAULT_MODULE_ID]
     values = worker.module.compute_values(module_batch)  # [rows, max_seq_len], zero-padded per chunk
     targets = value_targets(module_batch, values).detach().numpy()

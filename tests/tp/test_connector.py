@@ -14,6 +14,7 @@ from ray.rllib.core.columns import Columns
 from ray.rllib.env.single_agent_env_runner import SingleAgentEnvRunner
 
 from rl_tp import with_terminal_prediction
+from rl_tp._seams.rllib import learner_connector
 from rl_tp.tp.columns import TP_MASK, TP_TARGETS
 from tests.tp.helpers import StepCounterEnv
 
@@ -53,7 +54,7 @@ def test_targets_equal_true_step_index_over_n(config_class, lstm):
     learner = config.build_learner(env=StepCounterEnv({"length": EPISODE_LENGTH}))
     (piece,) = learner._tp_connector_pieces()
     piece.mean_length_source = lambda: N
-    batch = learner._learner_connector(
+    batch = learner_connector(learner)(
         rl_module=learner.module, batch={}, episodes=copy.deepcopy(chunks), shared_data={}, metrics=learner.metrics
     )["default_policy"]
 
@@ -72,7 +73,7 @@ def test_no_n_yet_masks_all_targets():
     config = _config(PPOConfig, lstm=False)
     chunks = _sample_chunks(config, num_samples=2)
     learner = config.build_learner(env=StepCounterEnv({"length": EPISODE_LENGTH}))
-    batch = learner._learner_connector(
+    batch = learner_connector(learner)(
         rl_module=learner.module, batch={}, episodes=chunks, shared_data={}, metrics=learner.metrics
     )["default_policy"]
     assert not np.asarray(batch[TP_MASK]).any()

@@ -12,6 +12,7 @@ from ray.rllib.core.columns import Columns
 from ray.rllib.env.single_agent_env_runner import SingleAgentEnvRunner
 
 from rl_tp import with_terminal_prediction
+from rl_tp._seams.rllib import learner_connector
 from rl_tp.tp.columns import TP_MASK, TP_PREDICTIONS, TP_TARGETS
 from rl_tp.tp.loss import TPStatistics, tp_loss
 from tests.tp.helpers import StepCounterEnv
@@ -43,7 +44,7 @@ def _episodes(config):
 def _batch_and_loss(learner, episodes, mean_length=9.0):
     for piece in getattr(learner, "_tp_connector_pieces", lambda: [])():
         piece.mean_length_source = lambda: mean_length
-    batch = learner._learner_connector(
+    batch = learner_connector(learner)(
         rl_module=learner.module, batch={}, episodes=copy.deepcopy(episodes), shared_data={}, metrics=learner.metrics
     )[MODULE_ID]
     module = learner.module[MODULE_ID]

@@ -34,6 +34,7 @@ from ray.rllib.utils.metrics import (
 )
 from ray.rllib.utils.numpy import convert_to_numpy
 
+from rl_tp._seams.rllib import count_restored_env_runners, env_runner_actor, mark_env_runner_unhealthy
 from rl_tp.algorithms.a3c.config import A3CConfig
 
 UPDATES_KEY = "a3c"
@@ -99,7 +100,7 @@ class A3C(Algorithm):
         except RayError:
             if not (self.config.restart_failed_env_runners or self.config.ignore_env_runner_failures):
                 raise
-            self._worker_manager().set_actor_state(worker_index, healthy=False)
+            mark_env_runner_unhealthy(self.env_runner_group, worker_index)
             return None
 
     def _apply(self, result: Dict[str, Any]) -> None:
@@ -140,16 +141,11 @@ class A3C(Algorithm):
         if self._weights_ref_version != version:
             self._weights_ref = ray.put(convert_to_numpy(self._central_learner.module.get_state()))
             self._weights_ref_version = version
-        actor = self._worker_manager().actors()[worker_index]
+        # The worker's own actor handle, so the driver can wait on whichever worker finishes
+        # first (`rl_tp._seams.rllib.env_runner_actor` says why not the group's async requests).
+        actor = env_runner_actor(self.env_runner_group, worker_index)
         ref = actor.sample_and_compute_gradients.remote(weights=self._weights_ref, weights_version=version)
         self._requests[ref] = worker_index
-
-    def _worker_manager(self):
-        # The EnvRunnerGroup's FaultTolerantActorManager: its actor handles let the
-        # driver wait on whichever worker finishes first (the group's async fetch
-        # waits for all requests or the timeout), and its health flags drive
-        # RLlib's restart-and-restore of crashed workers.
-        return self.env_runner_group._worker_manager
 
     def restore_env_runners(self, env_runner_group: EnvRunnerGroup) -> List[int]:
         """Bring back crashed workers; they get the current weights with their next request."""
@@ -157,7 +153,7 @@ class A3C(Algorithm):
             return super().restore_env_runners(env_runner_group)
         restored = env_runner_group.probe_unhealthy_env_runners()
         if restored:
-            self._counters["total_num_restored_workers"] += len(restored)
+            count_restored_env_runners(self, len(restored))
             # Results still pending from the crashed actors can never arrive.
             self._requests = {ref: w for ref, w in self._requests.items() if w not in restored}
         return restored

@@ -14,6 +14,7 @@ from ray.rllib.algorithms.algorithm_config import AlgorithmConfig, NotProvided
 from ray.rllib.connectors.learner import AddOneTsToEpisodesAndTruncate
 from ray.rllib.core.rl_module.rl_module import RLModuleSpec
 
+from rl_tp._seams.rllib import config_error, user_env_runner_connectors
 from rl_tp.algorithms.a3c.env_runner import A3CEnvRunner
 from rl_tp.algorithms.a3c.returns import AddNStepReturns
 
@@ -111,28 +112,29 @@ class A3CConfig(AlgorithmConfig):
     def validate(self) -> None:
         super().validate()
         if self.optimizer not in OPTIMIZERS:
-            self._value_error(f"A3C optimizer must be one of {OPTIMIZERS}, got {self.optimizer!r}")
+            config_error(self, f"A3C optimizer must be one of {OPTIMIZERS}, got {self.optimizer!r}")
         if self.in_evaluation:
             return  # Evaluation EnvRunners only sample; the worker checks below do not apply.
         if self.num_env_runners < 1:
-            self._value_error("A3C needs at least one remote EnvRunner (num_env_runners >= 1): workers compute the gradients")
+            config_error(self, "A3C needs at least one remote EnvRunner (num_env_runners >= 1): workers compute the gradients")
         if self.num_learners != 0:
-            self._value_error("A3C's central learner runs on the driver: set num_learners=0")
+            config_error(self, "A3C's central learner runs on the driver: set num_learners=0")
         if not isinstance(self.num_envs_per_env_runner, int) or self.num_envs_per_env_runner < 1:
-            self._value_error(f"num_envs_per_env_runner (K) must be an integer >= 1, got {self.num_envs_per_env_runner!r}")
-        if self._env_to_module_connector is not None or self._module_to_env_connector is not None:
-            self._value_error(
+            config_error(self, f"num_envs_per_env_runner (K) must be an integer >= 1, got {self.num_envs_per_env_runner!r}")
+        if any(factory is not None for factory in user_env_runner_connectors(self)):
+            config_error(
+                self,
                 "A3C's lean sampler feeds observations straight to the module and actions straight to the env: "
                 "it runs no env-to-module or module-to-env connector; preprocess in the env (gymnasium wrappers)"
             )
         if self.batch_mode != "truncate_episodes":
-            self._value_error("A3C rollouts are t_max-step fragments: batch_mode must be 'truncate_episodes'")
+            config_error(self, "A3C rollouts are t_max-step fragments: batch_mode must be 'truncate_episodes'")
         if not isinstance(self.rollout_fragment_length, int) or self.rollout_fragment_length < 1:
-            self._value_error(f"t_max (rollout_fragment_length) must be an integer >= 1, got {self.rollout_fragment_length!r}")
+            config_error(self, f"t_max (rollout_fragment_length) must be an integer >= 1, got {self.rollout_fragment_length!r}")
         if not issubclass(self.env_runner_cls or object, A3CEnvRunner):
-            self._value_error("A3C needs an A3CEnvRunner (sub)class as env_runner_cls: workers compute gradients")
+            config_error(self, "A3C needs an A3CEnvRunner (sub)class as env_runner_cls: workers compute gradients")
         if self.wait_timeout_s <= 0:
-            self._value_error("wait_timeout_s must be > 0 (0 would busy-spin the driver)")
+            config_error(self, "wait_timeout_s must be > 0 (0 would busy-spin the driver)")
 
     def get_default_learner_class(self):
         from rl_tp.algorithms.a3c.learner import A3CTorchLearner
@@ -145,9 +147,14 @@ class A3CConfig(AlgorithmConfig):
         return RLModuleSpec(module_class=DefaultPPOTorchRLModule)
 
     @property
-    def _model_config_auto_includes(self):
-        # A shared trunk for policy and value (the paper's network), which TP also needs.
-        return super()._model_config_auto_includes | {"vf_share_layers": True}
+    def model_config(self):
+        """RLlib's model config, with A3C's default under the user's settings: a shared trunk for policy and value.
+
+        The paper's network, which TP also needs. (RLlib's own configs put such
+        defaults in the private `_model_config_auto_includes`; this is the same
+        merge on the public property, which is what RLlib reads.)
+        """
+        return {"vf_share_layers": True} | super().model_config
 
     def build_learner_connector(self, input_observation_space, input_action_space, device=None):
         pipeline = super().build_learner_connector(input_observation_space, input_action_space, device)

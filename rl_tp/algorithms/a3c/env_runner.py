@@ -39,6 +39,18 @@ from ray.rllib.env.single_agent_episode import SingleAgentEpisode
 from ray.rllib.utils.annotations import override
 from ray.rllib.utils.spaces.space_utils import clip_action, unsquash_action
 
+from rl_tp._seams.rllib import (
+    callback_objects,
+    count_sampled,
+    env_runner_seed,
+    env_step_function,
+    exploration_forward,
+    log_episode_metrics,
+    request_initial_reset,
+    reset_envs,
+    set_weights_seq_no,
+    weights_seq_no,
+)
 from rl_tp.algorithms.a3c.rollout import OngoingEpisode, RolloutBuffer, Segment
 from rl_tp.tp.callbacks import env_runner_tracker
 
@@ -62,6 +74,9 @@ class A3CEnvRunner(SingleAgentEnvRunner):
         self.gradient_learner = self.config.learner_class(config=self.config, module_spec=module_spec)
         self.gradient_learner.build()
         self.module = self.gradient_learner.module[DEFAULT_MODULE_ID]
+        # `forward_exploration` minus its per-call eval()/train() walk over every submodule (11% of
+        # a K=1 worker's time in the profile): `_try_rollout` puts the module in eval mode once.
+        self._explore = exploration_forward(self.module)
         self._action_dist_cls = self.module.get_exploration_action_dist_cls()
         self._initial_state = (
             tree.map_structure(lambda s: s.detach().cpu().numpy(), self.module.get_initial_state())
@@ -78,7 +93,7 @@ class A3CEnvRunner(SingleAgentEnvRunner):
     def set_module_weights(self, weights: Dict[str, Any], weights_version: int) -> None:
         """Load the central learner's weights (all modules, numpy) and remember their version."""
         self.gradient_learner.module.set_state(weights)
-        self._weights_seq_no = weights_version
+        set_weights_seq_no(self, weights_version)
 
     def sample_and_compute_gradients(
         self, weights: Optional[Dict[str, Any]] = None, weights_version: int = 0
@@ -102,7 +117,7 @@ class A3CEnvRunner(SingleAgentEnvRunner):
         return {
             "gradients": gradients,
             "worker_index": self.worker_index,
-            "weights_version": self._weights_seq_no,
+            "weights_version": weights_seq_no(self),
             "env_steps": env_steps,
             "episode_chunks": chunks,
             "sample_s": sampled - start,
@@ -132,7 +147,7 @@ class A3CEnvRunner(SingleAgentEnvRunner):
         return super().sample(**kwargs)
 
     def _reset_all_envs(self) -> None:
-        observations, _ = self._try_env_reset(seed=self._seed if self._seed_next_reset else None)
+        observations, _ = reset_envs(self, env_runner_seed(self) if self._seed_next_reset else None)
         self._seed_next_reset = False
         self._observations = observations
         self._episodes = [OngoingEpisode() for _ in range(self.num_envs)]
@@ -140,7 +155,8 @@ class A3CEnvRunner(SingleAgentEnvRunner):
         self._state = None if self._initial_state is None else self._batched_initial_state(self.num_envs)
 
     def _try_rollout(self) -> Optional[Tuple[List[SingleAgentEpisode], int]]:
-        self._needs_initial_reset = True  # RLlib's own sampler shares these envs: it must reset before its next use.
+        request_initial_reset(self)  # RLlib's own sampler shares these envs: it must reset before its next use.
+        env_step = env_step_function(self)
         t_max, num_envs = self.config.t_max, self.num_envs
         # As RLlib's sampler: lockstep until the K envs took >= t_max * K env steps between them
         # (autoreset steps do not count), so a K=1 rollout is exactly t_max steps. Every env takes a
@@ -160,7 +176,7 @@ class A3CEnvRunner(SingleAgentEnvRunner):
         while env_steps < target_steps:
             t, rows = rows, rows + 1
             actions, state_out = self._act(self._observations, self._state)
-            results = self._try_env_step(self._actions_for_env(actions))
+            results = env_step(self._actions_for_env(actions))
             if results == ENV_STEP_FAILURE:
                 self._observations = None
                 return None
@@ -207,15 +223,15 @@ class A3CEnvRunner(SingleAgentEnvRunner):
             episode = segment.episode
             # The callbacks get their own copy: the learner connector renames and elongates its chunks.
             self._episode_end_callback(segment.env_index, buffer.chunk(segment), episode)
-            self._log_episode_metrics(episode.t, episode.episode_return, time.perf_counter() - episode.start_time)
+            log_episode_metrics(self, episode.t, episode.episode_return, time.perf_counter() - episode.start_time)
         for segment in ongoing:
             if segment.end > segment.start:
                 segment.episode.earlier_chunks.append(buffer.chunk(segment))
                 segment.episode.last_step = buffer.last_step(segment.env_index, segment.end - 1)
-        self._increase_sampled_metrics(env_steps, len(finished))
+        count_sampled(self, env_steps, len(finished))
         make_callback(
             "on_sample_end",
-            callbacks_objects=self._callbacks,
+            callbacks_objects=callback_objects(self),
             callbacks_functions=self.config.callbacks_on_sample_end,
             kwargs=dict(env_runner=self, metrics_logger=self.metrics, samples=chunks),
         )
@@ -224,7 +240,7 @@ class A3CEnvRunner(SingleAgentEnvRunner):
     def _episode_end_callback(self, env_index: int, last_chunk: SingleAgentEpisode, episode: OngoingEpisode) -> None:
         make_callback(
             "on_episode_end",
-            callbacks_objects=self._callbacks,
+            callbacks_objects=callback_objects(self),
             callbacks_functions=self.config.callbacks_on_episode_end,
             kwargs=dict(
                 episode=last_chunk,
@@ -246,9 +262,7 @@ class A3CEnvRunner(SingleAgentEnvRunner):
         if state is not None:
             batch = {Columns.OBS: obs.unsqueeze(1), Columns.STATE_IN: tree.map_structure(torch.from_numpy, state)}
         with torch.no_grad():
-            # `forward_exploration` minus its per-call eval()/train() walk over every submodule (11% of
-            # a K=1 worker's time in the profile): the module is put in eval mode once per rollout.
-            out = self.module._forward_exploration(batch)
+            out = self._explore(batch)
         logits = out[Columns.ACTION_DIST_INPUTS]
         if state is not None:
             logits = logits[:, 0]

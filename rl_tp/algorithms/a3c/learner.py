@@ -20,6 +20,7 @@ from ray.rllib.core.learner.learner import Learner
 from ray.rllib.core.learner.torch.torch_learner import TorchLearner
 from ray.rllib.utils.typing import EpisodeType, ModuleID
 
+from rl_tp._seams.rllib import learner_connector, set_weights_seq_no, weights_seq_no
 from rl_tp.algorithms.a3c.returns import value_targets
 from rl_tp.tp.learner import TerminalPredictionLearnerMixin
 
@@ -55,7 +56,7 @@ class A3CTorchLearner(TorchLearner):
     """`L = policy + vf_loss_coeff * value - entropy_coeff * entropy` on one worker's rollout."""
 
     def configure_optimizers_for_module(self, module_id: ModuleID, config=None) -> None:
-        params = self.get_parameters(self._module[module_id])
+        params = self.get_parameters(self.module[module_id])
         if config.optimizer == "rmsprop_shared":
             # Lives on the central learner only, so its statistics are shared by all workers.
             optimizer = torch.optim.RMSprop(params, alpha=config.rmsprop_alpha, eps=config.rmsprop_epsilon)
@@ -84,7 +85,7 @@ class A3CTorchLearner(TorchLearner):
         The loss terms go to this learner's metrics. The episodes are consumed:
         the learner connector elongates them in place.
         """
-        batch = self._learner_connector(rl_module=self.module, batch={}, episodes=episodes, shared_data={}, metrics=self.metrics)
+        batch = learner_connector(self)(rl_module=self.module, batch={}, episodes=episodes, shared_data={}, metrics=self.metrics)
         fwd_out = self.module.forward_train(batch)
         loss_per_module = self.compute_losses(fwd_out=fwd_out, batch=batch)
         for module_id, loss in loss_per_module.items():
@@ -100,17 +101,17 @@ class A3CTorchLearner(TorchLearner):
 
     def apply_named_gradients(self, named_gradients: NamedGradients) -> int:
         """Central side: one optimizer step with one worker's gradients; returns the new weights version."""
-        for optimizer in self._optimizer_parameters:
-            optimizer.zero_grad(set_to_none=True)
-        self.apply_gradients(
-            {
-                param: torch.tensor(named_gradients[name], device=self._device)
-                for name, param in self.named_parameters()
-                if name in named_gradients
-            }
-        )
-        self._weights_seq_no += 1
-        return self._weights_seq_no
+        gradients = {}
+        for name, param in self.named_parameters():
+            # As `zero_grad(set_to_none=True)` on every optimizer: a parameter the worker sent
+            # no gradient for is not stepped with a stale one.
+            param.grad = None
+            if name in named_gradients:
+                gradients[param] = torch.tensor(named_gradients[name], device=self.device)
+        self.apply_gradients(gradients)
+        version = weights_seq_no(self) + 1
+        set_weights_seq_no(self, version)  # RLlib's own count of updates, checkpointed with the learner.
+        return version
 
     def named_parameters(self) -> List[Tuple[str, torch.nn.Parameter]]:
         """`(module_id/param_name, param)` for every parameter of every module."""
@@ -123,7 +124,7 @@ class A3CTorchLearner(TorchLearner):
     @property
     def weights_version(self) -> int:
         """How many updates these weights have received (checkpointed with the learner)."""
-        return self._weights_seq_no
+        return weights_seq_no(self)
 
 
 class TPA3CTorchLearner(TerminalPredictionLearnerMixin, A3CTorchLearner):
