@@ -9,11 +9,19 @@ It is not part of CI (it takes tens of minutes); `--quick` (CartPole, 2 seeds,
 a few thousand steps) is, to check the output.
 
     python benchmarks/learning.py [--seeds 5] [--storage-path DIR]
+
+`--study FILE` instead runs one frozen study file as it is (the Mini Pommerman
+evidence: `--study tune_configs/pommerman_static_6x6.yaml`; `--resume`
+continues an interrupted run, `--analyse-only` re-reads a finished one) and
+reports it by win rate (`rl_tp.analysis.outcomes`): per arm a JSON line, and
+per seed the win-rate curve, final win rate, AUC and env steps to the target
+rate in `benchmarks/results/learning_<study>.json`.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import subprocess
 import sys
@@ -25,6 +33,8 @@ from typing import NamedTuple
 import yaml
 from benchlib import emit, versions
 
+from rl_tp.analysis import outcomes
+from rl_tp.analysis.curves import smoothed
 from rl_tp.analysis.study import load_study
 from rl_tp.analysis.summary import summarize, trial_scores
 
@@ -52,6 +62,12 @@ TASKS = {
 }
 WINDOW = 20
 LEARNING_RATE = 1e-3  # The paper's 1e-4 is tuned for Atari-length runs.
+REPO = Path(__file__).resolve().parents[1]
+RESULTS_DIR = REPO / "benchmarks" / "results"
+WIN_RATE_WINDOW = 500
+"""Games in the win-rate moving average (the paper's 5,000 is for runs of millions of games)."""
+TARGET_WIN_RATE = 0.6
+CURVE_POINTS = 100
 
 
 def study_file(name: str, task: Task, seeds: int, env_steps: int, directory: Path) -> Path:
@@ -76,13 +92,82 @@ def _fmt(value, pattern: str) -> str:
     return "-" if value is None else pattern.format(value)
 
 
+def _seed_record(trial_games, score: dict, window: int, target: float) -> dict:
+    """One seed's figures and its win-rate curve, thinned to about CURVE_POINTS points."""
+    curve = smoothed(trial_games, window, outcomes.WIN).iloc[window - 1:]
+    step = max(1, len(curve) // CURVE_POINTS)
+    points = curve.iloc[::step]
+    reached = outcomes.steps_to_win_rate(trial_games, window, target)
+
+    def number(value):
+        return float(value) if value is not None and math.isfinite(float(value)) else None
+
+    return {
+        "tp_coeff": float(score["tp_coeff"]), "seed": int(score["seed"]), "games": int(score["games"]),
+        "final_win_rate": number(score["final_win_rate"]), "final_loss_rate": number(score["final_loss_rate"]),
+        "final_tie_rate": number(score["final_tie_rate"]), "win_rate_auc": number(score["win_rate_auc"]),
+        f"steps_to_win_rate_{round(target * 100)}": number(reached),
+        "max_win_rate": number(curve["smoothed"].max()) if len(curve) else None,
+        "curve": {"env_steps": points["env_steps"].tolist(), "episode": points["episode"].tolist(),
+                  "win_rate": [round(float(v), 4) for v in points["smoothed"]]},
+    }  # fmt: skip
+
+
+def frozen_study(args: argparse.Namespace) -> None:
+    """Run (or resume, or only re-read) a frozen study file and report it by win rate."""
+    study_file = args.study.resolve()
+    name = yaml.safe_load(study_file.read_text()).get("name") or study_file.stem
+    storage = (args.storage_path or REPO / "results").resolve()
+    if not args.analyse_only:
+        command = [sys.executable, "-m", "rl_tp.tune", str(study_file), "--storage-path", str(storage)]
+        if subprocess.run(command + (["--resume"] if args.resume else [])).returncode != 0:
+            sys.exit(f"learning.py: the study {study_file} did not finish; continue it with --resume")
+    study = load_study(storage / name)
+    scores = outcomes.trial_outcome_scores(study, args.window)
+    if scores.empty:
+        sys.exit(f"learning.py: {storage / name} has no episodes with a win/loss/tie outcome to report")
+    package_versions = versions(["ray", "torch"])
+    target = round(args.target * 100)
+    seeds = []
+    for _, score in scores.iterrows():
+        trial_games = outcomes.games(study.episodes[study.episodes["trial"] == score["trial"]]).sort_values("episode")
+        seeds.append(_seed_record(trial_games, score, args.window, args.target))
+    arms = []
+    for _, row in outcomes.summarize_outcomes(scores).iterrows():
+        mine = [s for s in seeds if s["tp_coeff"] == float(row["tp_coeff"])]
+        config = {"study": name, "study_file": str(study_file.relative_to(REPO)) if study_file.is_relative_to(REPO) else str(study_file),
+                  "tp_coeff": float(row["tp_coeff"]), "seeds": len(mine), "window_games": args.window,
+                  f"reached_win_rate_{target}": f"{sum(s[f'steps_to_win_rate_{target}'] is not None for s in mine)}/{len(mine)}"}
+        figures = {key: (float(row[key]) if math.isfinite(float(row[key])) else None) for key in row.index
+                   if key.startswith(tuple(outcomes.WIN_RATE_METRICS))}
+        arms.append(emit("learning_win_rate", config, figures, package_versions))
+    args.results_dir.mkdir(parents=True, exist_ok=True)
+    out = args.results_dir / f"learning_{name}.json"
+    out.write_text(json.dumps({"study": name, "window_games": args.window, "target_win_rate": args.target,
+                               "arms": arms, "seeds": seeds}, indent=1))
+    print(f"\n{'tp':>4} {'seed':>4} {'games':>6} {'final win':>9} {'max win':>8} {f'steps to {args.target:.0%}':>14} {'AUC':>6}")
+    for s in seeds:
+        reached = s[f"steps_to_win_rate_{target}"]
+        print(f"{s['tp_coeff']:>4} {s['seed']:>4} {s['games']:>6} {s['final_win_rate']:>9.2f} {s['max_win_rate'] or 0:>8.2f} "
+              f"{_fmt(reached, '{:,.0f}'):>14} {s['win_rate_auc']:>6.3f}")
+    print(f"per-seed curves and figures: {out}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="CartPole, 2 seeds, a few thousand steps")
     parser.add_argument("--tasks", nargs="+", default=list(TASKS), choices=list(TASKS))
     parser.add_argument("--seeds", type=int, default=5)
-    parser.add_argument("--storage-path", type=Path, default=None, help="keep the studies here (default: a temp dir)")
+    parser.add_argument("--storage-path", type=Path, default=None, help="keep the studies here (default: a temp dir; with --study: ./results)")
+    parser.add_argument("--study", type=Path, default=None, help="run this frozen study file and report it by win rate")
+    parser.add_argument("--resume", action="store_true", help="with --study: continue its interrupted run")
+    parser.add_argument("--analyse-only", action="store_true", help="with --study: only re-read its finished folder")
+    parser.add_argument("--window", type=int, default=WIN_RATE_WINDOW, help="games in the win-rate moving average")
+    parser.add_argument("--target", type=float, default=TARGET_WIN_RATE, help="win rate whose first crossing is reported")
+    parser.add_argument("--results-dir", type=Path, default=RESULTS_DIR, help="with --study: where learning_<study>.json goes")
     args = parser.parse_args()
+    if args.study is not None:
+        return frozen_study(args)
     tasks, seeds = (["cartpole"], 2) if args.quick else (args.tasks, args.seeds)
     package_versions = versions(["ray", "torch"])
     storage = args.storage_path or Path(tempfile.mkdtemp(prefix="rl_tp_learning_"))

@@ -15,6 +15,7 @@ EXPECTED_TRIALS = {
     "atari_lambda_sensitivity.yaml": 2 * 4 * 3,  # 2 games x 4 coefficients x 3 seeds
     "bipedalwalker.yaml": 2 * 3,
     "pommerman_static.yaml": 2 * 3,
+    "pommerman_static_6x6.yaml": 2 * 5,  # the workstation study: 2 coefficients x 5 evaluation seeds
     "pommerman_rule_based.yaml": 2 * 3,
     "impala_atari.yaml": 6 * 2 * 3,
 }

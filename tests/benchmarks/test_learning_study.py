@@ -1,0 +1,94 @@
+"""`benchmarks/learning.py --study FILE --analyse-only`: a study's win rates per arm and per seed, as JSON."""
+
+import csv
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from rl_tp.experiment.tables import EPISODE_COLUMNS
+
+SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "learning.py"
+GAMES = {  # (tp_coeff, seed) -> the trial's games in order: Win, Loss, Tie.
+    (0.0, 0): "LLLLWWWWWW",
+    (0.0, 1): "LLLLLLLLWW",
+    (0.5, 0): "LLWWWWWWWW",
+    (0.5, 1): "LLLLWWWWWW",
+}
+RETURNS = {"W": 1.0, "L": -1.0, "T": 0.0}
+NAMES = {"W": "win", "L": "loss", "T": "tie"}
+STEPS_PER_GAME = 100
+
+
+def write_study(storage: Path, name: str) -> Path:
+    """A finished Mini Pommerman study in the runner's layout: params.json, episodes.csv (one game per iteration)."""
+    for index, ((coeff, seed), games) in enumerate(GAMES.items()):
+        trial = f"A3C_rl_tp-MiniPommerman-v0_abcde_{index:05d}_{index}_seed={seed},coeff={coeff:.4f}"
+        trial_dir = storage / name / trial
+        trial_dir.mkdir(parents=True)
+        params = {"algorithm": "A3C", "env": {"id": "rl_tp/MiniPommerman-v0", "config": {"opponent": "static"}},
+                  "network": "paper_pommerman", "seed": seed, "tp": {"coeff": coeff}}  # fmt: skip
+        (trial_dir / "params.json").write_text(json.dumps(params))
+        with (trial_dir / "episodes.csv").open("w", newline="") as handle:
+            writer = csv.writer(handle)
+            writer.writerow(EPISODE_COLUMNS)
+            for i, game in enumerate(games, start=1):
+                writer.writerow([trial[:27], i, i * STEPS_PER_GAME, float(i), RETURNS[game], 50, NAMES[game]])
+    study_file = storage / f"{name}.yaml"
+    study_file.write_text(f"name: {name}\n")
+    return study_file
+
+
+def test_a_finished_study_is_reported_by_win_rate_per_arm_and_per_seed(tmp_path):
+    study_file = write_study(tmp_path / "results", "tiny_pommerman")
+    out = subprocess.run(
+        [sys.executable, str(SCRIPT), "--study", str(study_file), "--analyse-only", "--storage-path", str(tmp_path / "results"),
+         "--window", "4", "--target", "0.5", "--results-dir", str(tmp_path / "json")],
+        capture_output=True, text=True, timeout=300, check=True,
+    ).stdout  # fmt: skip
+    arms = [json.loads(line) for line in out.splitlines() if line.startswith("{")]
+    assert [a["config"]["tp_coeff"] for a in arms] == [0.0, 0.5]
+    baseline, tp = arms
+    # A full 4-game window first holds >= 2 wins at game 6 (seed 0: LLWW) and at game 10 (seed 1: LLWW).
+    assert baseline["config"]["reached_win_rate_50"] == "2/2" and tp["config"]["reached_win_rate_50"] == "2/2"
+    # Final win rate: the share of wins over the last 10% of games, here the last game: a win in every trial.
+    assert baseline["figures"]["final_win_rate_mean"] == pytest.approx(1.0)
+    # TP wins earlier, so its mean win-rate AUC is higher. P(TP seed > baseline seed) over the 4 pairs:
+    # 3 pairs won, and TP seed 1 ties baseline seed 0 (the same games), a tie counting half: 3.5 / 4.
+    assert tp["figures"]["win_rate_auc_diff"] > 0
+    assert tp["figures"]["win_rate_auc_p_improvement"] == pytest.approx(0.875)
+    assert baseline["figures"]["win_rate_auc_diff"] is None  # The baseline is the reference.
+
+    record = json.loads((tmp_path / "json" / "learning_tiny_pommerman.json").read_text())
+    assert record["window_games"] == 4 and record["target_win_rate"] == 0.5
+    seeds = {(s["tp_coeff"], s["seed"]): s for s in record["seeds"]}
+    assert set(seeds) == set(GAMES)
+    assert seeds[(0.0, 0)]["steps_to_win_rate_50"] == 6 * STEPS_PER_GAME
+    assert seeds[(0.0, 1)]["steps_to_win_rate_50"] == 10 * STEPS_PER_GAME
+    assert seeds[(0.5, 0)]["steps_to_win_rate_50"] == 4 * STEPS_PER_GAME
+    for (coeff, seed), s in seeds.items():
+        assert s["games"] == len(GAMES[(coeff, seed)])
+        curve = s["curve"]
+        # The curve starts at the first full window and ends at the last game.
+        assert curve["episode"][0] == 4 and curve["episode"][-1] == len(GAMES[(coeff, seed)])
+        assert len(curve["env_steps"]) == len(curve["win_rate"]) == len(curve["episode"])
+        assert curve["win_rate"][-1] == pytest.approx(GAMES[(coeff, seed)][-4:].count("W") / 4)
+    assert "per-seed curves" in out
+
+
+def test_a_study_without_outcomes_is_refused_in_one_line(tmp_path):
+    study_file = write_study(tmp_path / "results", "no_outcomes")
+    for episodes in (tmp_path / "results" / "no_outcomes").glob("*/episodes.csv"):
+        rows = list(csv.reader(episodes.open()))
+        with episodes.open("w", newline="") as handle:
+            csv.writer(handle).writerows(row[:-1] for row in rows)  # Drop the outcome column (e.g. CartPole).
+    run = subprocess.run(
+        [sys.executable, str(SCRIPT), "--study", str(study_file), "--analyse-only", "--storage-path", str(tmp_path / "results"),
+         "--results-dir", str(tmp_path / "json")],
+        capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert run.returncode != 0
+    assert run.stderr.strip().splitlines() == [f"learning.py: {tmp_path / 'results' / 'no_outcomes'} has no episodes with a win/loss/tie outcome to report"]
+    assert not (tmp_path / "json").exists()
