@@ -4,7 +4,9 @@ The checkpoint's *learner* module is restored (`learner_group/learner/rl_module/
 <module>`), not the EnvRunner's: EnvRunners hold inference-only copies, which
 RLlib builds without the TP head (`get_non_inference_attributes`). Restoring
 the module alone needs no Ray cluster. The environment and its config come
-from the algorithm config stored in the checkpoint. Actions come from
+from the study runner's `params.json` of the checkpoint's trial (plain JSON,
+readable whatever version of the code wrote it), else from the algorithm
+config pickled in the checkpoint. Actions come from
 `forward_inference` (greedy: the action distribution made deterministic) or
 `forward_exploration` (sampled); the TP prediction from `forward_train` on the
 same observation and recurrent state. Stateful (LSTM) modules carry
@@ -16,6 +18,7 @@ execute arbitrary code.
 
 from __future__ import annotations
 
+import json
 import logging
 import os
 import pickle
@@ -30,6 +33,7 @@ from ray.rllib.core.columns import Columns
 from ray.rllib.core.rl_module.rl_module import RLModule
 
 from rl_tp.analysis.errors import AnalysisError
+from rl_tp.analysis.study import PARAMS_FILE
 from rl_tp.tp.columns import TP_PREDICTIONS
 
 CHECKPOINT_MARKER = "rllib_checkpoint.json"
@@ -50,7 +54,11 @@ class Agent:
 
 @dataclass
 class EpisodeRollout:
-    """One played episode: return, length, the TP prediction at each step, the last info, frames if recorded."""
+    """One played episode: return, length, the TP prediction at each step, the last info, frames if recorded.
+
+    `frames`, when recorded, holds `length + 1` images: the one each step acts
+    on and the final one (the game's end: who was blown up, where the pole fell).
+    """
 
     episode_return: float
     length: int
@@ -71,6 +79,24 @@ def _algorithm_config(checkpoint: Path) -> Dict[str, Any]:
     return {**config, "algorithm_name": getattr(algo_class, "__name__", "?")}
 
 
+def _trial_settings(checkpoint: Path) -> Optional[Dict[str, Any]]:
+    """Algorithm, env id and env config from the runner's `params.json` beside the checkpoint, if it is one of a study's.
+
+    Preferred to `class_and_ctor_args.pkl`: Ray pickles the trial's algorithm
+    class by value, with the project's methods referred to by name, so a
+    checkpoint written before a method was renamed no longer unpickles; the
+    study's own record of the trial still reads.
+    """
+    try:
+        params = json.loads((checkpoint.parent / PARAMS_FILE).read_text())
+    except (OSError, ValueError):
+        return None
+    env = params.get("env") if isinstance(params, dict) else None
+    if not (isinstance(env, dict) and isinstance(env.get("id"), str) and isinstance(params.get("algorithm"), str)):
+        return None  # Not the runner's layout (e.g. a plain `tune.Tuner` run's params.json).
+    return {"algorithm_name": params["algorithm"], "env": env["id"], "env_config": env.get("config") or {}}
+
+
 def restore(checkpoint: Union[str, Path], module_id: str = DEFAULT_MODULE) -> Agent:
     """Restore the learner module and environment of an RLlib (new API stack) algorithm checkpoint."""
     # Absolute: RLlib passes the path to pyarrow, which refuses relative ones ("URI has empty scheme").
@@ -82,7 +108,7 @@ def restore(checkpoint: Union[str, Path], module_id: str = DEFAULT_MODULE) -> Ag
     module_dir = path / MODULES_DIR / module_id
     if not module_dir.is_dir():
         raise AnalysisError(path, f"holds no learner module '{module_id}' under {MODULES_DIR}")
-    config = _algorithm_config(path)
+    config = _trial_settings(path) or _algorithm_config(path)
     import rl_tp  # noqa: F401  (registers the project's environments)
 
     rllib_logger = logging.getLogger("ray.rllib")
@@ -166,14 +192,24 @@ def play_episode(agent: Agent, env: gym.Env, explore: bool, seed: Optional[int],
         total += float(reward)
         steps += 1
         done = terminated or truncated
+    if record and (frame := _frame(env, observation)) is not None:
+        frames.append(frame)
     return EpisodeRollout(total, steps, np.asarray(predictions), dict(info), frames)
 
 
 def play(agent: Agent, episodes: int, explore: bool = False, seed: int = 0, record_first: bool = False) -> List[EpisodeRollout]:
-    """Play `episodes` episodes (seeded `seed`, `seed+1`, ...); record frames of the first if asked."""
+    """Play `episodes` episodes (seeded `seed`, `seed+1`, ...); record frames of the first if asked.
+
+    Torch runs on one thread meanwhile: a batch of one observation gains
+    nothing from more, and on a busy machine its thread pool's spinning made
+    a step 20 to 300 times slower (1.3 ms vs 350 ms on two shared cores).
+    """
     env = make_env(agent, render=record_first)
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
     try:
         torch.manual_seed(seed)
         return [play_episode(agent, env, explore, seed + i, record_first and i == 0) for i in range(episodes)]
     finally:
+        torch.set_num_threads(threads)
         env.close()
