@@ -9,7 +9,7 @@ from PIL import Image
 from rl_tp import evaluate
 from rl_tp.analysis import AnalysisError
 from rl_tp.analysis.calibration import calibrate
-from rl_tp.analysis.gif import FRAME_MS
+from rl_tp.analysis.gif import END_MS, FRAME_MS
 from rl_tp.analysis.rollout import play, restore
 
 
@@ -73,7 +73,7 @@ def test_evaluate_prints_statistics_and_writes_a_gif(checkpoint, tmp_path, capsy
     for index in range(image.n_frames):  # Pillow merges identical consecutive frames, adding their durations.
         image.seek(index)
         durations.append(image.info["duration"])
-    assert sum(durations) == lengths[0] * FRAME_MS
+    assert sum(durations) == lengths[0] * FRAME_MS + END_MS  # each step's frame, and the final one held
 
 
 def test_evaluate_refuses_a_folder_that_is_not_a_checkpoint(tmp_path, capsys):

@@ -28,6 +28,8 @@ _COLOURS = {
 # Codes drawn as a disc on the floor colour: bombs, power-ups, agents.
 _DISCS = {BOMB: (20, 20, 20), EXTRA_BOMB: (40, 160, 40), INCR_RANGE: (220, 200, 0),
           KICK: (160, 60, 200), AGENT0: (40, 90, 230), AGENT0 + 1: (220, 40, 40)}
+AGENT_COLOUR_NAMES = ("blue", "red")
+"""Agent 0's and agent 1's disc colours in words, for captions that say which one is the learner."""
 
 
 def render_ansi(state: PommermanState) -> str:
