@@ -3,11 +3,13 @@
 Restores the checkpoint of any of the project's algorithms (A3C, PPO,
 IMPALA, APPO; with or without TP): a `checkpoint_NNNNNN` folder, a trial
 folder (its latest checkpoint) or a study folder (the latest checkpoint of
-any of its trials). Plays `--episodes` episodes on the environment it was
-trained on, greedily (`--greedy`, default) or sampling (`--explore`), prints
-mean +- std return, episode lengths and, for Pommerman, win/loss/tie rates,
-and with `--gif PATH` writes the first episode as a GIF with the TP
-prediction drawn as a bar beside it.
+any of its trials). Plays `--episodes` episodes per setting on the
+environment it was trained on: each `--mode` (greedy, sampled) and, on Mini
+Pommerman, against each `--opponent` (default: the one it trained against).
+Prints mean +- std return, episode lengths and, for Pommerman, win/loss/tie
+rates per setting, writes them as JSON (`--out`, default beside the
+checkpoint), and with `--gif PATH` writes the first game as a GIF with the
+TP prediction drawn as a bar beside it.
 
 Loading a checkpoint unpickles it: only evaluate checkpoints you trust.
 Bad input is one line, `error: PATH: problem`, and exit status 2.
@@ -29,12 +31,12 @@ CHECKPOINT_MARKER = "rllib_checkpoint.json"
 def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
     parser = OneLineParser(prog=prog, description="Play a checkpoint's policy and show its TP head.")
     parser.add_argument("checkpoint", type=Path, help="a checkpoint folder (<trial>/checkpoint_000004), a trial folder or a study folder (its latest checkpoint)")
-    parser.add_argument("--episodes", type=int, default=5, help="episodes to play (default 5)")
-    mode = parser.add_mutually_exclusive_group()
-    mode.add_argument("--explore", dest="explore", action="store_true", help="sample actions from the policy")
-    mode.add_argument("--greedy", dest="explore", action="store_false", help="take the most likely action (default)")
-    parser.add_argument("--gif", type=Path, help="write the first episode as a GIF here")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the first episode (default 0; then +1 per episode)")
+    parser.add_argument("--episodes", type=int, help="episodes (games) per setting (default 200 on Mini Pommerman, 5 elsewhere)")
+    parser.add_argument("--mode", nargs="+", default=["greedy"], metavar="MODE", help="greedy: the most likely action (default); sampled: drawn from the policy; both: --mode greedy sampled")
+    parser.add_argument("--opponent", nargs="+", default=[], metavar="NAME", help="Mini Pommerman only: play against these opponents (static, random, rule_based; default: the one it trained against)")
+    parser.add_argument("--out", type=Path, help="write the results as JSON here (default: evaluation_<checkpoint>.json beside the checkpoint)")
+    parser.add_argument("--gif", type=Path, help="write the first game (first opponent, first mode) as a GIF here")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the first episode (default 0; then +1 per episode, the same seeds in every setting)")
     return parser
 
 
@@ -61,13 +63,13 @@ def resolve_checkpoint(path: Path) -> Path:
 
 def main(argv: Optional[List[str]] = None, prog: str = PROG) -> int:
     args = build_parser(prog).parse_args(argv)
-    if args.episodes < 1:
+    if args.episodes is not None and args.episodes < 1:
         print(f"error: --episodes: must be >= 1, got {args.episodes}", file=sys.stderr)
         return BAD_INPUT
 
     def run() -> int:
-        from rl_tp.analysis.evaluation import evaluation_lines
-        from rl_tp.analysis.rollout import play, restore
+        from rl_tp.analysis.evaluation import default_record_path, evaluate, evaluation_lines, setting_header, write_record
+        from rl_tp.analysis.rollout import restore
 
         given = absolute(args.checkpoint)
         checkpoint = resolve_checkpoint(given)
@@ -78,15 +80,17 @@ def main(argv: Optional[List[str]] = None, prog: str = PROG) -> int:
         agent = restore(checkpoint)
         if checkpoint != given:
             print(f"checkpoint: {checkpoint}")
-        rollouts = play(agent, args.episodes, explore=args.explore, seed=args.seed, record_first=args.gif is not None)
-        print(f"{agent.algorithm} on {agent.env_id} ({'explore' if args.explore else 'greedy'}), "
-              f"TP head: {'yes' if agent.has_tp_head else 'no'}")
-        for line in evaluation_lines(rollouts):
-            print(line)
+        evaluations = evaluate(agent, args.opponent, args.mode, args.episodes, seed=args.seed, record_first=args.gif is not None)
+        for index, evaluation in enumerate(evaluations):
+            print(("\n" if index else "") + setting_header(agent, evaluation))
+            for line in evaluation_lines(evaluation.rollouts):
+                print(line)
+        out = absolute(args.out) if args.out is not None else default_record_path(checkpoint)
+        print(f"\nwrote {write_record(out, checkpoint, agent, evaluations, args.seed)}")
         if args.gif is not None:
             from rl_tp.analysis.gif import write_gif
 
-            print(f"wrote {write_gif(rollouts[0], absolute(args.gif))}")
+            print(f"wrote {write_gif(evaluations[0].rollouts[0], absolute(args.gif))}")
         return OK
 
     return guarded(run)

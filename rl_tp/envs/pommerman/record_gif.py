@@ -2,6 +2,8 @@
 
 ``python -m rl_tp.envs.pommerman.record_gif --out docs/pommerman_rule_based.gif --seed 10``
 plays a rule-based agent (agent 0, blue) against the rule-based opponent (agent 1, red).
+Scripted agents only: a trained agent's game, with its TP prediction as a bar, is
+``rl-tp evaluate CHECKPOINT --gif PATH`` (docs/pommerman.md, "Watch a trained agent").
 """
 
 from __future__ import annotations
