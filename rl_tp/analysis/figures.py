@@ -11,7 +11,7 @@ column) per setting, i.e. per environment in a study that sweeps only that.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Dict, List, Optional
+from typing import Callable, Dict, Iterator, List, Optional, Tuple
 
 from rl_tp._extras import require
 
@@ -84,19 +84,25 @@ def _faint_episodes(ax: Axes, episodes: pd.DataFrame, axis: Axis, color: str) ->
         ax.scatter(thinned[axis], thinned["episode_return"], s=3, color=color, alpha=0.12, linewidths=0)
 
 
-def _setting_panel(ax: Axes, study: Study, setting: str, window: int, axis: Axis) -> None:
-    episodes = study.episodes[study.episodes["setting"] == setting]
+def _coefficient_groups(study: Study, setting: str, episodes: pd.DataFrame) -> Iterator[Tuple[pd.DataFrame, str, str, float]]:
+    """Per TP coefficient of `episodes` (one setting's): its episodes, colour, legend label and line width.
+
+    The baseline is drawn wider, underneath: with one seed, TP and baseline play identical
+    episodes until TP's targets become valid, and both lines must stay visible.
+    """
     coeffs = sorted(episodes["tp_coeff"].unique())
     tp_coeffs = [c for c in coeffs if c != 0]
     algorithm = study.trials.loc[study.trials["setting"] == setting, "algorithm"].iloc[0]
     for coeff in coeffs:
-        group = episodes[episodes["tp_coeff"] == coeff]
-        color = coefficient_color(coeff, tp_coeffs)
-        _faint_episodes(ax, group, axis, color)
-        # The baseline is drawn wider, underneath: with one seed, TP and baseline play identical
-        # episodes until TP's targets become valid, and both lines must stay visible.
         width = BASELINE_LINEWIDTH if coeff == 0 else 1.6
-        _band(ax, group_curve(group, window, axis), color, coefficient_label(algorithm, coeff, tp_coeffs), width)
+        yield episodes[episodes["tp_coeff"] == coeff], coefficient_color(coeff, tp_coeffs), coefficient_label(algorithm, coeff, tp_coeffs), width
+
+
+def _setting_panel(ax: Axes, study: Study, setting: str, window: int, axis: Axis) -> None:
+    episodes = study.episodes[study.episodes["setting"] == setting]
+    for group, color, label, width in _coefficient_groups(study, setting, episodes):
+        _faint_episodes(ax, group, axis, color)
+        _band(ax, group_curve(group, window, axis), color, label, width)
     ax.set_title(setting, fontsize=9)
     ax.set_xlabel(AXIS_LABELS[axis])
     ax.set_ylabel(f"return ({window}-episode moving average)")
@@ -109,16 +115,24 @@ def _settings_with_episodes(study: Study) -> List[str]:
     return sorted(study.episodes["setting"].unique())
 
 
-def learning_curves_figure(study: Study, window: int) -> Figure:
-    """Top row against env steps, bottom row against episodes; mean +- std over seeds, raw episodes faint."""
-    settings = _settings_with_episodes(study)
+Panel = Callable[[Axes, Study, str, int, Axis], None]
+
+
+def _settings_by_axis_figure(study: Study, settings: List[str], window: int, panel: Panel, title: str) -> Figure:
+    """One column per setting: `panel` against env steps (top row) and against episodes (bottom row)."""
     figure = _new_figure(2, max(1, len(settings)))
     axes = _axes(figure)
     for column, setting in enumerate(settings):
         for row, axis in enumerate(("env_steps", "episode")):
-            _setting_panel(axes[row, column], study, setting, window, axis)
-    figure.suptitle("Learning curves\nband: mean ± std over seeds; dots: single episodes", fontsize=9)
+            panel(axes[row, column], study, setting, window, axis)
+    figure.suptitle(title, fontsize=9)
     return figure
+
+
+def learning_curves_figure(study: Study, window: int) -> Figure:
+    """Top row against env steps, bottom row against episodes; mean +- std over seeds, raw episodes faint."""
+    return _settings_by_axis_figure(study, _settings_with_episodes(study), window, _setting_panel,
+                                    "Learning curves\nband: mean ± std over seeds; dots: single episodes")
 
 
 def swept_settings(study: Study) -> List[str]:
@@ -164,14 +178,8 @@ OUTCOME_LINESTYLES = {LOSS: "--", TIE: ":"}
 
 def _win_rate_panel(ax: Axes, study: Study, setting: str, window: int, axis: Axis) -> None:
     played = games(study.episodes[study.episodes["setting"] == setting])
-    coeffs = sorted(played["tp_coeff"].unique())
-    tp_coeffs = [c for c in coeffs if c != 0]
-    algorithm = study.trials.loc[study.trials["setting"] == setting, "algorithm"].iloc[0]
-    for coeff in coeffs:
-        group = played[played["tp_coeff"] == coeff]
-        color = coefficient_color(coeff, tp_coeffs)
-        width = BASELINE_LINEWIDTH if coeff == 0 else 1.6  # As in the learning curves: both stay visible.
-        _band(ax, group_curve(group, window, axis, WIN), color, coefficient_label(algorithm, coeff, tp_coeffs), width)
+    for group, color, label, width in _coefficient_groups(study, setting, played):
+        _band(ax, group_curve(group, window, axis, WIN), color, label, width)
         for outcome, style in OUTCOME_LINESTYLES.items():
             curve = group_curve(group, window, axis, outcome)
             ax.plot(curve.x, curve.y, color=color, linestyle=style, linewidth=1.0)
@@ -191,13 +199,8 @@ def win_rate_figure(study: Study, window: int) -> Figure:
     loss (dashed) and tie (dotted) rates as lines in the same colour.
     """
     settings = sorted(games(study.episodes)["setting"].unique())
-    figure = _new_figure(2, max(1, len(settings)))
-    axes = _axes(figure)
-    for column, setting in enumerate(settings):
-        for row, axis in enumerate(("env_steps", "episode")):
-            _win_rate_panel(axes[row, column], study, setting, window, axis)
-    figure.suptitle("Win rate\nband: win rate, mean ± std over seeds; dashed: loss rate; dotted: tie rate", fontsize=9)
-    return figure
+    return _settings_by_axis_figure(study, settings, window, _win_rate_panel,
+                                    "Win rate\nband: win rate, mean ± std over seeds; dashed: loss rate; dotted: tie rate")
 
 
 def _metric_curves(iterations: pd.DataFrame, metric: str) -> Curve:
