@@ -37,8 +37,11 @@ install: $(STAMP)
 run: $(STAMP)
 	$(RL_TP) tune tune_configs/quickstart.yaml --name quickstart-$$(date +%Y%m%d-%H%M%S)
 
+# Two pytest-xdist workers; tests that share a fixture stay on one worker (tests/conftest.py).
+# PYTEST_ARGS= (empty) runs the suite serially, PYTEST_ARGS='-n 2 --dist loadgroup -x' stops at the first failure.
+PYTEST_ARGS ?= -n 2 --dist loadgroup
 test: $(VENV)/.extra-all
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q $(PYTEST_ARGS)
 
 # make analyze STUDY=results/quickstart-<date>: figures and summary into STUDY/analysis/.
 analyze: $(VENV)/.extra-analysis

@@ -10,6 +10,18 @@ from tests.study_files import run_cli
 REPO = Path(__file__).resolve().parents[1]
 
 
+def pytest_collection_modifyitems(config, items) -> None:
+    """Keep what shares a fixture on one pytest-xdist worker (`make test` runs `-n 2 --dist loadgroup`).
+
+    A module's tests share module-scoped fixtures (a Ray session, a study run once), so each
+    module is one group; every test that uses the session-wide quickstart study joins one group,
+    so that study runs once, not once per worker. Without xdist the marks change nothing.
+    """
+    for item in items:
+        group = "quickstart_study" if "quickstart_study" in item.fixturenames else item.nodeid.split("::")[0]
+        item.add_marker(pytest.mark.xdist_group(group))
+
+
 @pytest.fixture(scope="module")
 def ray_session():
     """A real 2-CPU Ray session, as on the CI machine."""

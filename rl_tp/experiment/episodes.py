@@ -88,14 +88,25 @@ class EpisodeRecorder(RLlibCallback):
         setattr(algorithm, PENDING_ATTR, episodes if steps is None else [])
         result[EPISODES_KEY] = [] if steps is None else episodes
         result[NODE_KEY] = ray.get_runtime_context().get_node_id()  # Which cluster node ran the trial.
+        result[THROUGHPUT_KEY] = self._throughput(algorithm, result, steps)
+
+    @staticmethod
+    def _throughput(algorithm, result: dict, steps) -> float:
+        """Env steps per second of wall time since the previous result with a step count.
+
+        The first result after a (re)start has no previous one: it reports its own iteration's
+        steps over the iteration's time. NaN where neither is known.
+        """
         now = time.time()
         previous = getattr(algorithm, "_rl_tp_throughput_mark", None)
-        # NaN until there are two step counts to measure between (after every (re)start).
-        result[THROUGHPUT_KEY] = float("nan")
-        if steps is not None and previous is not None and now > previous[0]:
-            result[THROUGHPUT_KEY] = (steps - previous[1]) / (now - previous[0])
-        if steps is not None:
-            algorithm._rl_tp_throughput_mark = (now, steps)
+        if steps is None:
+            return float("nan")
+        algorithm._rl_tp_throughput_mark = (now, steps)
+        if previous is not None and now > previous[0]:
+            return (steps - previous[1]) / (now - previous[0])
+        sampled = result.get("env_runners", {}).get("num_env_steps_sampled")
+        seconds = result.get("time_this_iter_s")
+        return sampled / seconds if sampled and seconds else float("nan")
 
 
 class EpisodesCsvCallback(Callback):

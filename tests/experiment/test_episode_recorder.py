@@ -1,9 +1,9 @@
-"""`EpisodeRecorder` on a real A3C: episodes that arrive before any step count wait for one."""
+"""`EpisodeRecorder` on a real A3C: episodes wait for a step count; the first throughput after a start."""
 
 import pytest
 
 from rl_tp.algorithms import A3CConfig
-from rl_tp.experiment.episodes import EPISODES_KEY, EpisodeRecorder
+from rl_tp.experiment.episodes import EPISODES_KEY, THROUGHPUT_KEY, EpisodeRecorder
 
 
 @pytest.fixture
@@ -33,3 +33,18 @@ def test_episodes_wait_for_a_result_that_carries_the_step_count(algo):
     nothing_new = {"env_runners": {"num_env_steps_sampled_lifetime": 600}}
     recorder.on_train_result(algorithm=algo, result=nothing_new)
     assert nothing_new[EPISODES_KEY] == []
+
+
+def test_throughput_of_the_first_result_after_a_start_is_its_own_iteration(algo):
+    recorder = EpisodeRecorder()
+    no_count = {"env_runners": {}}
+    recorder.on_train_result(algorithm=algo, result=no_count)
+    assert no_count[THROUGHPUT_KEY] != no_count[THROUGHPUT_KEY]  # NaN: nothing to measure yet
+    # A resumed trial's first result: lifetime steps restored from the checkpoint, no earlier mark.
+    first = {"env_runners": {"num_env_steps_sampled_lifetime": 10_000, "num_env_steps_sampled": 400}, "time_this_iter_s": 2.0}
+    recorder.on_train_result(algorithm=algo, result=first)
+    assert first[THROUGHPUT_KEY] == pytest.approx(200.0)
+    # Later results measure between step counts (here: 500 more steps, in a positive time).
+    later = {"env_runners": {"num_env_steps_sampled_lifetime": 10_500, "num_env_steps_sampled": 500}, "time_this_iter_s": 1.0}
+    recorder.on_train_result(algorithm=algo, result=later)
+    assert later[THROUGHPUT_KEY] > 0 and later[THROUGHPUT_KEY] != pytest.approx(500.0)

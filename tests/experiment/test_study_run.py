@@ -24,10 +24,9 @@ from tests.waiting import Deadline, wait_until
 
 REPO = Path(__file__).resolve().parents[2]
 RAY_CLI = Path(sys.executable).parent / "ray"
-# Long enough that the TP trials still run when the node's metrics agent first exports their
-# gauges (~40 s after the start here; a gauge disappears once its trial stops updating it), and
-# that the baseline trials still run at the interrupt that follows the first finished trial.
-ITERATIONS = 60
+# Long enough that the baseline trials still run at the interrupt that follows the first finished
+# trial (~15 s of training per trial here). The metrics agent's gauges are looked for until then.
+ITERATIONS = 25
 TRIALS = 4
 
 STUDY = tiny_study(
@@ -94,13 +93,23 @@ def study(tmp_path_factory):
             lambda: if_any(dashboard_actor_names(facts["url"]), lambda name: name.startswith("tp_tracker_")),
             deadline, "a tp_tracker_ actor in the dashboard's actor list", interval_s=1, process=cli.process,
         )
-        # Not required, and bounded: if the metrics agent is slow to listen, only the gauge test fails
-        # (with what was seen), and the interrupt below still finds unfinished trials.
-        facts["gauges"] = wait_until(
-            lambda: if_any(tp_gauge_lines(facts["url"]), lambda line: "ray_rl_tp_tp_loss{" in line),
-            min(deadline.remaining(), SECONDS_FOR_GAUGES), "a ray_rl_tp_tp_loss gauge on the node's metrics endpoint",
-            interval_s=1, process=cli.process, required=False,
-        ) or []
+        # Not required, and bounded: the gauges are looked for only until the first trial finishes
+        # (a slow metrics agent fails only the gauge test, with what was seen), so that the
+        # interrupt below still finds unfinished trials however long the agent takes to listen.
+        seen_gauges: list = []
+
+        def gauges_or_a_finished_trial():
+            if finished_trials(study_dir):
+                return True
+            seen_gauges[:] = tp_gauge_lines(facts["url"])
+            return any("ray_rl_tp_tp_loss{" in line for line in seen_gauges)
+
+        wait_until(
+            gauges_or_a_finished_trial, min(deadline.remaining(), SECONDS_FOR_GAUGES),
+            "a ray_rl_tp_tp_loss gauge on the node's metrics endpoint", interval_s=0.5, process=cli.process,
+            required=False,
+        )
+        facts["gauges"] = seen_gauges
         wait_until(lambda: finished_trials(study_dir), deadline, "a finished trial", interval_s=0.3, process=cli.process)
         facts["finished_before_interrupt"] = finished_progress(study_dir)
         cli.process.send_signal(signal.SIGINT)

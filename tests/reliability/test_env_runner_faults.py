@@ -79,8 +79,9 @@ def check_survived(algo, before, initial_weights, results, in_flight_steps):
     # no more than were sampled, up to the rollouts in flight when the last iteration ended
     # (an episode is recorded when it ends, its steps are counted when its rollout arrives).
     episodes = [e for r in results for e in r[EPISODES_KEY]]
-    assert episodes and all(1 <= length <= 500 and ret == length for ret, length in episodes)
-    assert sum(length for _, length in episodes) <= steps[-1] + in_flight_steps
+    assert episodes and all(1 <= e.length <= 500 and e.episode_return == e.length for e in episodes)
+    assert all(e.outcome == "" for e in episodes), "CartPole reports no winner"
+    assert sum(e.length for e in episodes) <= steps[-1] + in_flight_steps
 
 
 def test_a3c_worker_process_dies_and_rejoins_with_current_weights(ray_session):
