@@ -6,7 +6,7 @@ PY := $(VENV)/bin/python
 RL_TP := $(VENV)/bin/rl-tp
 STAMP := $(VENV)/.installed
 
-.PHONY: install run test analyze notebook bench clean
+.PHONY: install run lint test analyze notebook bench clean
 
 ifneq ($(filter analyze notebook,$(MAKECMDGOALS)),)
 ifeq ($(STUDY),)
@@ -37,10 +37,19 @@ install: $(STAMP)
 run: $(STAMP)
 	$(RL_TP) tune tune_configs/quickstart.yaml --name quickstart-$$(date +%Y%m%d-%H%M%S)
 
+# ruff (configured in pyproject.toml): the linter, then a check that the code is formatted
+# (`$(VENV)/bin/ruff format rl_tp tests benchmarks` formats it). `make test` runs it first.
+LINT_PATHS := rl_tp tests benchmarks
+lint: $(VENV)/.extra-test
+	$(VENV)/bin/ruff check $(LINT_PATHS)
+	$(VENV)/bin/ruff format --check $(LINT_PATHS)
+
 # Two pytest-xdist workers; tests that share a fixture stay on one worker (tests/conftest.py).
 # PYTEST_ARGS= (empty) runs the suite serially, PYTEST_ARGS='-n 2 --dist loadgroup -x' stops at the first failure.
 PYTEST_ARGS ?= -n 2 --dist loadgroup
 test: $(VENV)/.extra-all
+	$(VENV)/bin/ruff check $(LINT_PATHS)
+	$(VENV)/bin/ruff format --check $(LINT_PATHS)
 	$(PY) -m pytest -q $(PYTEST_ARGS)
 
 # make analyze STUDY=results/quickstart-<date>: figures and summary into STUDY/analysis/.

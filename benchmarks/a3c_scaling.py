@@ -52,7 +52,13 @@ def main() -> None:
     try:
         for workers in worker_counts:
             figures = measure(workers, seconds, iterations)
-            config = {"env": "CartPole-v1", "workers": workers, "t_max": 20, "seconds_per_iteration": seconds, "iterations": iterations}
+            config = {
+                "env": "CartPole-v1",
+                "workers": workers,
+                "t_max": 20,
+                "seconds_per_iteration": seconds,
+                "iterations": iterations,
+            }
             rows.append((workers, figures))
             emit("a3c_scaling", config, figures, package_versions)
     finally:
@@ -60,7 +66,10 @@ def main() -> None:
     print()
     print(f"{'workers':>7} {'env steps/s':>12} {'updates/s':>10} {'sample s':>9} {'grad s':>8}")
     for workers, f in rows:
-        print(f"{workers:>7} {f['env_steps_per_s']:>12,.0f} {f['updates_per_s']:>10.1f} {f['worker_sample_s']:>9.4f} {f['worker_gradient_s']:>8.4f}")
+        print(
+            f"{workers:>7} {f['env_steps_per_s']:>12,.0f} {f['updates_per_s']:>10.1f} "
+            f"{f['worker_sample_s']:>9.4f} {f['worker_gradient_s']:>8.4f}"
+        )
 
 
 if __name__ == "__main__":

@@ -13,11 +13,11 @@ import json
 import os
 import platform
 import statistics
+from collections.abc import Callable, Iterable, Sequence
 from importlib import metadata
-from typing import Callable, Dict, Iterable, List, Sequence
 
 
-def machine() -> Dict[str, object]:
+def machine() -> dict[str, object]:
     """CPU model and core count of this machine."""
     cpu = platform.processor() or platform.machine()
     try:
@@ -28,7 +28,7 @@ def machine() -> Dict[str, object]:
     return {"cpu": cpu, "cores": os.cpu_count()}
 
 
-def versions(packages: Iterable[str]) -> Dict[str, str]:
+def versions(packages: Iterable[str]) -> dict[str, str]:
     """Python and the given installed packages' versions."""
     found = {"python": platform.python_version()}
     for name in packages:
@@ -36,21 +36,31 @@ def versions(packages: Iterable[str]) -> Dict[str, str]:
     return found
 
 
-def emit(benchmark: str, config: Dict, figures: Dict, package_versions: Dict[str, str]) -> Dict:
+def emit(benchmark: str, config: dict, figures: dict, package_versions: dict[str, str]) -> dict:
     """Print one measurement as a JSON line and return it."""
-    record = {"benchmark": benchmark, "config": config, "figures": figures, "machine": machine(), "versions": package_versions}
+    record = {
+        "benchmark": benchmark,
+        "config": config,
+        "figures": figures,
+        "machine": machine(),
+        "versions": package_versions,
+    }
     print(json.dumps(record), flush=True)
     return record
 
 
-def interleaved_medians(variants: Sequence[str], measure: Callable[[str], Dict[str, float]], repeats: int) -> Dict[str, Dict[str, float]]:
+def interleaved_medians(
+    variants: Sequence[str], measure: Callable[[str], dict[str, float]], repeats: int
+) -> dict[str, dict[str, float]]:
     """Run `measure(variant)` for each variant in turn, `repeats` times; median of each figure."""
-    samples: Dict[str, List[Dict[str, float]]] = {v: [] for v in variants}
+    samples: dict[str, list[dict[str, float]]] = {v: [] for v in variants}
     for _ in range(repeats):
         for variant in variants:
             samples[variant].append(measure(variant))
     # A figure some repeat did not report (an optional timer) is left out rather than guessed.
     return {
-        variant: {key: statistics.median(run[key] for run in runs) for key in set.intersection(*(set(run) for run in runs))}
+        variant: {
+            key: statistics.median(run[key] for run in runs) for key in set.intersection(*(set(run) for run in runs))
+        }
         for variant, runs in samples.items()
     }

@@ -94,7 +94,7 @@ def _fmt(value, pattern: str) -> str:
 
 def _seed_record(trial_games, score: dict, window: int, target: float) -> dict:
     """One seed's figures and its win-rate curve, thinned to about CURVE_POINTS points."""
-    curve = smoothed(trial_games, window, outcomes.WIN).iloc[window - 1:]
+    curve = smoothed(trial_games, window, outcomes.WIN).iloc[window - 1 :]
     step = max(1, len(curve) // CURVE_POINTS)
     points = curve.iloc[::step]
     reached = outcomes.steps_to_win_rate(trial_games, window, target)
@@ -135,21 +135,41 @@ def frozen_study(args: argparse.Namespace) -> None:
     arms = []
     for _, row in outcomes.summarize_outcomes(scores).iterrows():
         mine = [s for s in seeds if s["tp_coeff"] == float(row["tp_coeff"])]
-        config = {"study": name, "study_file": str(study_file.relative_to(REPO)) if study_file.is_relative_to(REPO) else str(study_file),
-                  "tp_coeff": float(row["tp_coeff"]), "seeds": len(mine), "window_games": args.window,
-                  f"reached_win_rate_{target}": f"{sum(s[f'steps_to_win_rate_{target}'] is not None for s in mine)}/{len(mine)}"}
-        figures = {key: (float(row[key]) if math.isfinite(float(row[key])) else None) for key in row.index
-                   if key.startswith(tuple(outcomes.WIN_RATE_METRICS))}
+        config = {
+            "study": name,
+            "study_file": str(study_file.relative_to(REPO)) if study_file.is_relative_to(REPO) else str(study_file),
+            "tp_coeff": float(row["tp_coeff"]),
+            "seeds": len(mine),
+            "window_games": args.window,
+            f"reached_win_rate_{target}": (
+                f"{sum(s[f'steps_to_win_rate_{target}'] is not None for s in mine)}/{len(mine)}"
+            ),
+        }
+        figures = {
+            key: (float(row[key]) if math.isfinite(float(row[key])) else None)
+            for key in row.index
+            if key.startswith(tuple(outcomes.WIN_RATE_METRICS))
+        }
         arms.append(emit("learning_win_rate", config, figures, package_versions))
     args.results_dir.mkdir(parents=True, exist_ok=True)
     out = args.results_dir / f"learning_{name}.json"
-    out.write_text(json.dumps({"study": name, "window_games": args.window, "target_win_rate": args.target,
-                               "arms": arms, "seeds": seeds}, indent=1))
-    print(f"\n{'tp':>4} {'seed':>4} {'games':>6} {'final win':>9} {'max win':>8} {f'steps to {args.target:.0%}':>14} {'AUC':>6}")
+    out.write_text(
+        json.dumps(
+            {"study": name, "window_games": args.window, "target_win_rate": args.target, "arms": arms, "seeds": seeds},
+            indent=1,
+        )
+    )
+    print(
+        f"\n{'tp':>4} {'seed':>4} {'games':>6} {'final win':>9} {'max win':>8} "
+        f"{f'steps to {args.target:.0%}':>14} {'AUC':>6}"
+    )
     for s in seeds:
         reached = s[f"steps_to_win_rate_{target}"]
-        print(f"{s['tp_coeff']:>4} {s['seed']:>4} {s['games']:>6} {s['final_win_rate']:>9.2f} {s['max_win_rate'] or 0:>8.2f} "
-              f"{_fmt(reached, '{:,.0f}'):>14} {s['win_rate_auc']:>6.3f}")
+        print(
+            f"{s['tp_coeff']:>4} {s['seed']:>4} {s['games']:>6} {s['final_win_rate']:>9.2f} "
+            f"{s['max_win_rate'] or 0:>8.2f} "
+            f"{_fmt(reached, '{:,.0f}'):>14} {s['win_rate_auc']:>6.3f}"
+        )
     print(f"per-seed curves and figures: {out}")
 
 
@@ -158,13 +178,22 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="CartPole, 2 seeds, a few thousand steps")
     parser.add_argument("--tasks", nargs="+", default=list(TASKS), choices=list(TASKS))
     parser.add_argument("--seeds", type=int, default=5)
-    parser.add_argument("--storage-path", type=Path, default=None, help="keep the studies here (default: a temp dir; with --study: ./results)")
+    parser.add_argument(
+        "--storage-path",
+        type=Path,
+        default=None,
+        help="keep the studies here (default: a temp dir; with --study: ./results)",
+    )
     parser.add_argument("--study", type=Path, default=None, help="run this frozen study file and report it by win rate")
     parser.add_argument("--resume", action="store_true", help="with --study: continue its interrupted run")
     parser.add_argument("--analyse-only", action="store_true", help="with --study: only re-read its finished folder")
     parser.add_argument("--window", type=int, default=WIN_RATE_WINDOW, help="games in the win-rate moving average")
-    parser.add_argument("--target", type=float, default=TARGET_WIN_RATE, help="win rate whose first crossing is reported")
-    parser.add_argument("--results-dir", type=Path, default=RESULTS_DIR, help="with --study: where learning_<study>.json goes")
+    parser.add_argument(
+        "--target", type=float, default=TARGET_WIN_RATE, help="win rate whose first crossing is reported"
+    )
+    parser.add_argument(
+        "--results-dir", type=Path, default=RESULTS_DIR, help="with --study: where learning_<study>.json goes"
+    )
     args = parser.parse_args()
     if args.study is not None:
         return frozen_study(args)
@@ -186,21 +215,40 @@ def main() -> None:
             figures = {  # Non-finite (e.g. a threshold never reached) is reported as null.
                 key: float(row[key]) if math.isfinite(float(row[key])) else None
                 for key in (
-                    "steps_to_threshold_mean", "steps_to_threshold_ci_low", "steps_to_threshold_ci_high",
-                    "auc_mean", "auc_ci_low", "auc_ci_high", "final_return_mean",
-                    "auc_diff", "auc_diff_ci_low", "auc_diff_ci_high", "auc_p_value",
+                    "steps_to_threshold_mean",
+                    "steps_to_threshold_ci_low",
+                    "steps_to_threshold_ci_high",
+                    "auc_mean",
+                    "auc_ci_low",
+                    "auc_ci_high",
+                    "final_return_mean",
+                    "auc_diff",
+                    "auc_diff_ci_low",
+                    "auc_diff_ci_high",
+                    "auc_p_value",
                 )
             }
-            config = {"task": task, "algorithm": "A3C", "tp_coeff": float(row["tp_coeff"]), "seeds": int(row["seeds"]),
-                      "env_steps_per_trial": env_steps, "threshold": TASKS[task].threshold, "window": WINDOW,
-                      "reached_threshold": row["reached_threshold"], "verdict": row["verdict"]}
+            config = {
+                "task": task,
+                "algorithm": "A3C",
+                "tp_coeff": float(row["tp_coeff"]),
+                "seeds": int(row["seeds"]),
+                "env_steps_per_trial": env_steps,
+                "threshold": TASKS[task].threshold,
+                "window": WINDOW,
+                "reached_threshold": row["reached_threshold"],
+                "verdict": row["verdict"],
+            }
             rows.append((config, figures))
             emit("learning_efficiency", config, figures, package_versions)
     print()
     print(f"{'task':<22} {'tp':>4} {'seeds':>5} {'reached':>7} {'steps to threshold':>20} {'AUC':>10}  verdict")
     for config, f in rows:
-        print(f"{config['task']:<22} {config['tp_coeff']:>4} {config['seeds']:>5} {config['reached_threshold']:>7} "
-              f"{_fmt(f['steps_to_threshold_mean'], '{:,.0f}'):>20} {_fmt(f['auc_mean'], '{:.1f}'):>10}  {config['verdict']}")
+        print(
+            f"{config['task']:<22} {config['tp_coeff']:>4} {config['seeds']:>5} {config['reached_threshold']:>7} "
+            f"{_fmt(f['steps_to_threshold_mean'], '{:,.0f}'):>20} {_fmt(f['auc_mean'], '{:.1f}'):>10}  "
+            f"{config['verdict']}"
+        )
 
 
 if __name__ == "__main__":

@@ -55,7 +55,9 @@ def main() -> None:
     rows = []
     for opponent in ("static", "random", "rule_based"):
         figure = statistics.median(steps_per_second(opponent, steps, seed=r) for r in range(repeats))
-        rows.append(("env_step", {"opponent": opponent, "steps": steps, "repeats": repeats}, {"steps_per_s": round(figure, 1)}))
+        rows.append(
+            ("env_step", {"opponent": opponent, "steps": steps, "repeats": repeats}, {"steps_per_s": round(figure, 1)})
+        )
     figure = statistics.median(reset_ms(resets, seed=r) for r in range(repeats))
     rows.append(("env_reset", {"resets": resets, "repeats": repeats}, {"reset_ms": round(figure, 4)}))
     for name, config, figures in rows:
@@ -64,8 +66,12 @@ def main() -> None:
     print(f"{'benchmark':<12} {'config':<22} figure")
     for name, config, figures in rows:
         label = config.get("opponent", "")
-        (key, value), = figures.items()
-        print(f"{name:<12} {label:<22} {value:>12,.1f} {key}" if key == "steps_per_s" else f"{name:<12} {label:<22} {value:>12.3f} {key}")
+        ((key, value),) = figures.items()
+        print(
+            f"{name:<12} {label:<22} {value:>12,.1f} {key}"
+            if key == "steps_per_s"
+            else f"{name:<12} {label:<22} {value:>12.3f} {key}"
+        )
 
 
 if __name__ == "__main__":

@@ -13,7 +13,6 @@
 from __future__ import annotations
 
 import time
-from typing import Dict
 
 import gymnasium as gym
 import numpy as np
@@ -36,17 +35,19 @@ def _timed_rate(step, items_per_call: int, seconds: float = REPEATS_S) -> float:
     return calls * items_per_call / (time.perf_counter() - start)
 
 
-def compute_ceiling(module, observation_space: gym.Space, num_envs: int, num_cores: int) -> Dict[str, float]:
+def compute_ceiling(module, observation_space: gym.Space, num_envs: int, num_cores: int) -> dict[str, float]:
     """Env steps/s an A3C worker could reach if acting and learning were all it did (plain PyTorch, 1 thread)."""
     torch.set_num_threads(1)
     stateful = module.is_stateful()
 
-    def batch_of(rows: int, time_steps: int) -> Dict:
+    def batch_of(rows: int, time_steps: int) -> dict:
         obs = torch.as_tensor(np.stack([observation_space.sample() for _ in range(rows * time_steps)])).float()
         batch = {Columns.OBS: obs}
         if stateful:
             batch[Columns.OBS] = obs.reshape((rows, time_steps) + obs.shape[1:])
-            batch[Columns.STATE_IN] = tree.map_structure(lambda s: s.unsqueeze(0).repeat_interleave(rows, 0), module.get_initial_state())
+            batch[Columns.STATE_IN] = tree.map_structure(
+                lambda s: s.unsqueeze(0).repeat_interleave(rows, 0), module.get_initial_state()
+            )
         return batch
 
     act_batch = batch_of(num_envs, 1)
@@ -60,7 +61,10 @@ def compute_ceiling(module, observation_space: gym.Space, num_envs: int, num_cor
 
     def learn():
         out = module.forward_train(learn_batch)
-        loss = out[Columns.ACTION_DIST_INPUTS].mean() + module.compute_values(learn_batch, embeddings=out[Columns.EMBEDDINGS]).mean()
+        loss = (
+            out[Columns.ACTION_DIST_INPUTS].mean()
+            + module.compute_values(learn_batch, embeddings=out[Columns.EMBEDDINGS]).mean()
+        )
         optimizer.zero_grad()
         loss.backward()
         optimizer.step()
@@ -75,11 +79,12 @@ def compute_ceiling(module, observation_space: gym.Space, num_envs: int, num_cor
     }
 
 
-def sb3_a2c(env_id: str, env_config: Dict, preset: str, num_envs: int, seconds: float) -> Dict[str, float]:
+def sb3_a2c(env_id: str, env_config: dict, preset: str, num_envs: int, seconds: float) -> dict[str, float]:
     """Env steps/s of SB3's A2C with `num_envs` envs and one torch thread (RMSprop, n_steps = t_max)."""
-    import rl_tp  # noqa: F401  (registers the env ids)
     from stable_baselines3 import A2C
     from stable_baselines3.common.env_util import make_vec_env
+
+    import rl_tp  # noqa: F401  (registers the env ids)
 
     torch.set_num_threads(1)
     env = make_vec_env(env_id, n_envs=num_envs, env_kwargs=env_config, seed=0)
@@ -97,7 +102,7 @@ def _sb3_policy(preset: str) -> str:
     return "MlpPolicy" if preset == "default" else "CnnPolicy"
 
 
-def _sb3_policy_kwargs(preset: str) -> Dict:
+def _sb3_policy_kwargs(preset: str) -> dict:
     if preset == "default":
         return {"net_arch": [256, 256]}  # RLlib's default fcnet_hiddens.
     if preset == "paper_pommerman":
@@ -119,7 +124,11 @@ def _paper_pommerman_extractor():
             for out_channels in POMMERMAN_CONV_CHANNELS:
                 layers += [torch.nn.Conv2d(channels, out_channels, 3, padding=1), torch.nn.ReLU()]
                 channels = out_channels
-            layers += [torch.nn.Flatten(), torch.nn.Linear(channels * height * width, POMMERMAN_DENSE_DIM), torch.nn.ReLU()]
+            layers += [
+                torch.nn.Flatten(),
+                torch.nn.Linear(channels * height * width, POMMERMAN_DENSE_DIM),
+                torch.nn.ReLU(),
+            ]
             self.net = torch.nn.Sequential(*layers)
 
         def forward(self, observations: torch.Tensor) -> torch.Tensor:

@@ -33,16 +33,15 @@ import resource
 import subprocess
 import sys
 import time
-from typing import Dict, List
 
 import gymnasium as gym
 import ray
 import references
 from benchlib import emit, interleaved_medians, versions
-from ray.rllib.core import DEFAULT_MODULE_ID
 from ray.rllib.algorithms.appo import APPOConfig
 from ray.rllib.algorithms.impala import IMPALAConfig
 from ray.rllib.algorithms.ppo import PPOConfig
+from ray.rllib.core import DEFAULT_MODULE_ID
 
 import rl_tp
 from rl_tp.algorithms import A3CConfig
@@ -100,7 +99,9 @@ def cpu_seconds() -> float:
     return usage.ru_utime + usage.ru_stime
 
 
-def measure_training(algorithm: str, environment: str, tp_on: bool, iterations: int, iteration_s: float) -> Dict[str, float]:
+def measure_training(
+    algorithm: str, environment: str, tp_on: bool, iterations: int, iteration_s: float
+) -> dict[str, float]:
     algo = build_config(algorithm, environment, tp_on, iteration_s).build_algo()
     runners = algo.env_runner_group
     try:
@@ -112,7 +113,9 @@ def measure_training(algorithm: str, environment: str, tp_on: bool, iterations: 
             result = algo.train()
         wall = time.perf_counter() - start
         learner_cpu = cpu_seconds() - learner_cpu_start
-        runner_cpu = sum(runners.foreach_env_runner(lambda _: cpu_seconds(), local_env_runner=False)) - runners_cpu_start
+        runner_cpu = (
+            sum(runners.foreach_env_runner(lambda _: cpu_seconds(), local_env_runner=False)) - runners_cpu_start
+        )
         figures = {
             "env_steps_per_s": (result["num_env_steps_sampled_lifetime"] - start_steps) / wall,
             # Where the time goes, in cores busy per second of wall time.
@@ -124,34 +127,40 @@ def measure_training(algorithm: str, environment: str, tp_on: bool, iterations: 
             for key in ("updates_per_s", "worker_sample_s", "worker_gradient_s"):
                 figures[f"a3c_{key}"] = float(result["a3c"][key])
         figures["learner_peak_rss_mb"] = peak_rss_mb()  # The learner lives in this process.
-        figures["env_runner_peak_rss_mb"] = max(runners.foreach_env_runner(lambda _: peak_rss_mb(), local_env_runner=False))
+        figures["env_runner_peak_rss_mb"] = max(
+            runners.foreach_env_runner(lambda _: peak_rss_mb(), local_env_runner=False)
+        )
         return figures
     finally:
         algo.stop()
 
 
-def measure_ceiling(environment: str, steps_per_runner: int) -> Dict[str, float]:
+def measure_ceiling(environment: str, steps_per_runner: int) -> dict[str, float]:
     """Env steps/s of the same EnvRunners with random actions: the most training could reach here."""
     algo = build_config("PPO", environment, tp_on=False, iteration_s=0).build_algo()
     try:
         group = algo.env_runner_group
         group.foreach_env_runner(lambda er: er.sample(num_timesteps=100, random_actions=True), local_env_runner=False)
         start = time.perf_counter()
-        group.foreach_env_runner(lambda er: er.sample(num_timesteps=steps_per_runner, random_actions=True), local_env_runner=False)
+        group.foreach_env_runner(
+            lambda er: er.sample(num_timesteps=steps_per_runner, random_actions=True), local_env_runner=False
+        )
         return {"env_steps_per_s": NUM_ENV_RUNNERS * steps_per_runner / (time.perf_counter() - start)}
     finally:
         algo.stop()
 
 
-def measure_compute_ceiling(environment: str, num_envs: int) -> Dict[str, float]:
+def measure_compute_ceiling(environment: str, num_envs: int) -> dict[str, float]:
     """The plain-PyTorch ceiling of the environment's network with `num_envs` envs per worker."""
     env_id, env_config, _ = ENVIRONMENTS[environment]
     env = gym.make(env_id, **env_config)
-    spec = build_config("A3C", environment, tp_on=True, iteration_s=0).get_rl_module_spec(spaces={DEFAULT_MODULE_ID: (env.observation_space, env.action_space)})
+    spec = build_config("A3C", environment, tp_on=True, iteration_s=0).get_rl_module_spec(
+        spaces={DEFAULT_MODULE_ID: (env.observation_space, env.action_space)}
+    )
     return references.compute_ceiling(spec.build(), env.observation_space, num_envs, NUM_ENV_RUNNERS)
 
 
-def run_measurement(task: Dict) -> Dict[str, float]:
+def run_measurement(task: dict) -> dict[str, float]:
     """Body of a child process: start Ray, run one measurement, return its figures."""
     if task["kind"] == "compute_ceiling":
         return measure_compute_ceiling(task["environment"], task["num_envs"])
@@ -162,12 +171,14 @@ def run_measurement(task: Dict) -> Dict[str, float]:
     try:
         if task["kind"] == "ceiling":
             return measure_ceiling(task["environment"], task["steps_per_runner"])
-        return measure_training(task["algorithm"], task["environment"], task["tp_on"], task["iterations"], task["iteration_s"])
+        return measure_training(
+            task["algorithm"], task["environment"], task["tp_on"], task["iterations"], task["iteration_s"]
+        )
     finally:
         ray.shutdown()
 
 
-def in_fresh_process(task: Dict) -> Dict[str, float]:
+def in_fresh_process(task: dict) -> dict[str, float]:
     """Run one measurement in a new Python process and return its figures (its last stdout line)."""
     command = [sys.executable, __file__, "--measurement", json.dumps(task)]
     try:
@@ -175,18 +186,28 @@ def in_fresh_process(task: Dict) -> Dict[str, float]:
     except subprocess.TimeoutExpired:
         sys.exit(f"throughput.py: measurement {json.dumps(task)} ran past 3600 s")
     if child.returncode != 0:
-        sys.exit(f"throughput.py: measurement {json.dumps(task)} failed (exit {child.returncode}): {child.stderr.strip().splitlines()[-1:]}")
+        sys.exit(
+            f"throughput.py: measurement {json.dumps(task)} failed (exit {child.returncode}): "
+            f"{child.stderr.strip().splitlines()[-1:]}"
+        )
     return json.loads(child.stdout.strip().splitlines()[-1])
 
 
-def reference_rates(environment: str, num_envs: int, quick: bool, package_versions: Dict[str, str]) -> Dict[str, float]:
+def reference_rates(environment: str, num_envs: int, quick: bool, package_versions: dict[str, str]) -> dict[str, float]:
     """The compute ceiling and (where SB3 can express the network) SB3's A2C with `num_envs` envs, each emitted."""
     rates = {}
     ceiling = in_fresh_process({"kind": "compute_ceiling", "environment": environment, "num_envs": num_envs})
-    emit("compute_ceiling", {"environment": environment, "envs_per_worker": num_envs, "workers": NUM_ENV_RUNNERS}, ceiling, package_versions)
+    emit(
+        "compute_ceiling",
+        {"environment": environment, "envs_per_worker": num_envs, "workers": NUM_ENV_RUNNERS},
+        ceiling,
+        package_versions,
+    )
     rates["compute_ceiling"] = ceiling["env_steps_per_s"]
     if ENVIRONMENTS[environment][2] in SB3_PRESETS:
-        sb3 = in_fresh_process({"kind": "sb3", "environment": environment, "num_envs": num_envs, "seconds": 3.0 if quick else 20.0})
+        sb3 = in_fresh_process(
+            {"kind": "sb3", "environment": environment, "num_envs": num_envs, "seconds": 3.0 if quick else 20.0}
+        )
         emit("sb3_a2c", {"environment": environment, "envs": num_envs, "torch_threads": 1}, sb3, package_versions)
         rates["sb3"] = sb3["env_steps_per_s"]
     return rates
@@ -211,21 +232,43 @@ def main() -> None:
     ceiling_steps = 2_000 if args.quick else 20_000
     package_versions = versions(["ray", "torch", "gymnasium", "ale-py", "numba", "stable_baselines3"])
 
-    rows: List[tuple] = []
+    rows: list[tuple] = []
     for environment in environments:
-        ceiling = in_fresh_process({"kind": "ceiling", "environment": environment, "steps_per_runner": ceiling_steps})["env_steps_per_s"]
-        emit("ceiling", {"environment": environment, "env_runners": NUM_ENV_RUNNERS, "steps_per_runner": ceiling_steps}, {"env_steps_per_s": ceiling}, package_versions)
-        references_by_k: Dict[int, Dict[str, float]] = {}
+        ceiling = in_fresh_process({"kind": "ceiling", "environment": environment, "steps_per_runner": ceiling_steps})[
+            "env_steps_per_s"
+        ]
+        emit(
+            "ceiling",
+            {"environment": environment, "env_runners": NUM_ENV_RUNNERS, "steps_per_runner": ceiling_steps},
+            {"env_steps_per_s": ceiling},
+            package_versions,
+        )
+        references_by_k: dict[int, dict[str, float]] = {}
         for algorithm in algorithms:
             num_envs = VARIANTS[algorithm][1]
             if num_envs not in references_by_k:
                 references_by_k[num_envs] = reference_rates(environment, num_envs, args.quick, package_versions)
             yardsticks = references_by_k[num_envs]
-            task = {"kind": "training", "algorithm": algorithm, "environment": environment, "iterations": iterations, "iteration_s": iteration_s}
-            medians = interleaved_medians(["off", "on"], lambda variant: in_fresh_process({**task, "tp_on": variant == "on"}), repeats)
+            task = {
+                "kind": "training",
+                "algorithm": algorithm,
+                "environment": environment,
+                "iterations": iterations,
+                "iteration_s": iteration_s,
+            }
+            medians = interleaved_medians(
+                ["off", "on"], lambda variant, task=task: in_fresh_process({**task, "tp_on": variant == "on"}), repeats
+            )
             off, on = medians["off"], medians["on"]
-            config = {"algorithm": algorithm, "environment": environment, "env_runners": NUM_ENV_RUNNERS, "envs_per_env_runner": num_envs,
-                      "repeats": repeats, "iterations": iterations, "iteration_s": iteration_s}
+            config = {
+                "algorithm": algorithm,
+                "environment": environment,
+                "env_runners": NUM_ENV_RUNNERS,
+                "envs_per_env_runner": num_envs,
+                "repeats": repeats,
+                "iterations": iterations,
+                "iteration_s": iteration_s,
+            }
             figures = {
                 "env_steps_per_s_tp_off": off["env_steps_per_s"],
                 "env_steps_per_s_tp_on": on["env_steps_per_s"],
@@ -243,18 +286,25 @@ def main() -> None:
             if "sb3" in yardsticks:
                 figures["ratio_to_sb3_a2c_tp_on"] = on["env_steps_per_s"] / yardsticks["sb3"]
             breakdown = ("learner_process_cpu_cores", "env_runners_cpu_cores", "idle_or_other_cores")
-            figures.update({f"time_{key}_tp_on": value for key, value in on.items() if key in breakdown or key.startswith("a3c_")})
+            figures.update(
+                {f"time_{key}_tp_on": value for key, value in on.items() if key in breakdown or key.startswith("a3c_")}
+            )
             rows.append((algorithm, environment, figures))
             emit("training_throughput", config, figures, package_versions)
 
     print()
-    print(f"{'variant':<8} {'environment':<22} {'TP off/s':>10} {'TP on/s':>10} {'on/off':>7} {'of compute':>10} {'vs SB3':>7} "
-          f"{'of env':>7} {'mem on/off':>10} {'cores: learner':>14} {'runners':>7} {'idle':>5}")
+    print(
+        f"{'variant':<8} {'environment':<22} {'TP off/s':>10} {'TP on/s':>10} {'on/off':>7} "
+        f"{'of compute':>10} {'vs SB3':>7} "
+        f"{'of env':>7} {'mem on/off':>10} {'cores: learner':>14} {'runners':>7} {'idle':>5}"
+    )
     for algorithm, environment, f in rows:
         sb3 = f"{f['ratio_to_sb3_a2c_tp_on']:>7.2f}" if "ratio_to_sb3_a2c_tp_on" in f else f"{'-':>7}"
         print(
-            f"{algorithm:<8} {environment:<22} {f['env_steps_per_s_tp_off']:>10,.0f} {f['env_steps_per_s_tp_on']:>10,.0f} "
-            f"{f['tp_overhead_ratio']:>7.3f} {f['fraction_of_compute_ceiling_tp_on']:>10.2f} {sb3} {f['fraction_of_ceiling_tp_on']:>7.2f} "
+            f"{algorithm:<8} {environment:<22} "
+            f"{f['env_steps_per_s_tp_off']:>10,.0f} {f['env_steps_per_s_tp_on']:>10,.0f} "
+            f"{f['tp_overhead_ratio']:>7.3f} {f['fraction_of_compute_ceiling_tp_on']:>10.2f} {sb3} "
+            f"{f['fraction_of_ceiling_tp_on']:>7.2f} "
             f"{f['learner_memory_ratio']:>10.3f} {f['time_learner_process_cpu_cores_tp_on']:>14.2f} "
             f"{f['time_env_runners_cpu_cores_tp_on']:>7.2f} {f['time_idle_or_other_cores_tp_on']:>5.2f}"
         )

@@ -9,9 +9,8 @@ so a missing package reads as one line naming the extra, not a traceback.
 from __future__ import annotations
 
 import importlib.util
-from typing import Dict, Tuple
 
-EXTRAS: Dict[str, Tuple[str, ...]] = {
+EXTRAS: dict[str, tuple[str, ...]] = {
     "atari": ("ale_py", "cv2"),
     "box2d": ("Box2D", "pygame"),
     "pommerman": ("numba", "PIL"),
@@ -39,7 +38,7 @@ class MissingExtra(ImportError):
         return f"error: {self}"
 
 
-def missing(extra: str) -> Tuple[str, ...]:
+def missing(extra: str) -> tuple[str, ...]:
     """The modules of `extra` that cannot be imported here."""
     return tuple(m for m in EXTRAS[extra] if importlib.util.find_spec(m) is None)
 

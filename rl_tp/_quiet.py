@@ -25,11 +25,11 @@ from __future__ import annotations
 
 import logging
 import re
-from typing import Dict, List, Pattern
+from re import Pattern
 
 from rl_tp._seams.ray_core import CHECKPOINT_LOGGER, DEPRECATION_LOGGER, Printer, wrap_worker_print_handler
 
-HARMLESS: Dict[str, List[Pattern]] = {
+HARMLESS: dict[str, list[Pattern]] = {
     "ray.rllib.algorithms.algorithm_config": [re.compile(r"^You are running \S+ on the new API stack")],
     DEPRECATION_LOGGER: [re.compile(r"RLModule\(config=\[RLModuleConfig")],
     "ray.tune.utils.util": [re.compile(r"^Install gputil for GPU system monitoring")],
@@ -39,8 +39,11 @@ HARMLESS: Dict[str, List[Pattern]] = {
 }
 """Logger name -> the messages of it that are dropped."""
 
-WORKER_LINES: List[Pattern] = [
-    re.compile(r"core_worker\.cc:\d+: Actor with class name: .* has constructor arguments in the object store and max_restarts > 0"),
+WORKER_LINES: list[Pattern] = [
+    re.compile(
+        r"core_worker\.cc:\d+: Actor with class name: .* has constructor arguments in the object store "
+        r"and max_restarts > 0"
+    ),
 ]
 """Lines that Ray workers print to stderr (forwarded to the driver) and the driver drops."""
 
@@ -49,7 +52,7 @@ TUNE_CONTROLLER = "ray.tune.execution.tune_controller"
 
 
 class _DropMessages(logging.Filter):
-    def __init__(self, patterns: List[Pattern]) -> None:
+    def __init__(self, patterns: list[Pattern]) -> None:
         super().__init__()
         self.patterns = patterns
 
@@ -73,7 +76,10 @@ class _OneLineTrialError(logging.Filter):
         if isinstance(record.msg, str) and record.msg.startswith(TRIAL_FAILED) and record.exc_info:
             error = record.exc_info[1] if isinstance(record.exc_info, tuple) else record.exc_info
             if isinstance(error, BaseException):
-                record.msg = f"{record.getMessage()}: {_last_line(error)} (the full traceback is in the trial folder's error.txt)"
+                record.msg = (
+                    f"{record.getMessage()}: {_last_line(error)} "
+                    "(the full traceback is in the trial folder's error.txt)"
+                )
                 record.args = ()
                 record.exc_info = None
                 record.exc_text = None

@@ -1,7 +1,6 @@
 """`python -m rl_tp.analyze STUDY_DIR`: the same as `rl-tp analyze STUDY_DIR` (see rl_tp/cli/analyze.py)."""
 
 import sys
-from typing import List, Optional
 
 from rl_tp.cli.analyze import build_parser as _build_parser
 from rl_tp.cli.analyze import main as _main
@@ -14,7 +13,7 @@ def build_parser():
     return _build_parser(PROG)
 
 
-def main(argv: Optional[List[str]] = None) -> int:
+def main(argv: list[str] | None = None) -> int:
     return _main(argv, prog=PROG)
 
 

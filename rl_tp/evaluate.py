@@ -1,7 +1,6 @@
 """`python -m rl_tp.evaluate CHECKPOINT`: the same as `rl-tp evaluate CHECKPOINT` (see rl_tp/cli/evaluate.py)."""
 
 import sys
-from typing import List, Optional
 
 from rl_tp.cli.common import BAD_INPUT as BAD_INPUT_EXIT
 from rl_tp.cli.evaluate import build_parser as _build_parser
@@ -14,7 +13,7 @@ def build_parser():
     return _build_parser(PROG)
 
 
-def main(argv: Optional[List[str]] = None) -> int:
+def main(argv: list[str] | None = None) -> int:
     return _main(argv, prog=PROG)
 
 

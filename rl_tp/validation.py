@@ -22,7 +22,8 @@ import dataclasses
 import difflib
 import numbers
 import re
-from typing import Any, Callable, Dict, Iterable, Optional, Sequence, Tuple, Union
+from collections.abc import Callable, Iterable, Sequence
+from typing import Any
 
 GRID = "grid_search"
 SAMPLED = ("choice", "uniform", "loguniform")
@@ -38,7 +39,15 @@ _SPEC = "rl_tp.option"
 class OptionError(ValueError):
     """An option holds a value its spec refuses (the Python API's error)."""
 
-    def __init__(self, key: str, message: str, allowed: Optional[str] = None, *, expected: Optional[str] = None, value: Any = _NOTHING) -> None:
+    def __init__(
+        self,
+        key: str,
+        message: str,
+        allowed: str | None = None,
+        *,
+        expected: str | None = None,
+        value: Any = _NOTHING,
+    ) -> None:
         self.key = key
         self.message = message
         self.allowed = allowed
@@ -60,15 +69,15 @@ class OptionError(ValueError):
 class Number:
     """A number (an integer with `integer=True`), optionally bounded."""
 
-    minimum: Optional[float] = None
+    minimum: float | None = None
     strict: bool = False
-    below: Optional[float] = None
+    below: float | None = None
     """Exclusive upper bound."""
     integer: bool = False
 
     continuous = property(lambda self: not self.integer)
 
-    def __call__(self, c: "Checker", value: Any, key: str) -> Any:
+    def __call__(self, c: Checker, value: Any, key: str) -> Any:
         return c.number(value, key, minimum=self.minimum, strict=self.strict, below=self.below, integer=self.integer)
 
 
@@ -76,7 +85,7 @@ class Number:
 class Boolean:
     continuous = False
 
-    def __call__(self, c: "Checker", value: Any, key: str) -> bool:
+    def __call__(self, c: Checker, value: Any, key: str) -> bool:
         return c.boolean(value, key)
 
 
@@ -84,10 +93,10 @@ class Boolean:
 class Text:
     """A non-empty string, one of `choices` if given (a tuple, or a function returning one, looked up when checked)."""
 
-    choices: Union[None, Sequence[str], Callable[[], Sequence[str]]] = None
+    choices: None | Sequence[str] | Callable[[], Sequence[str]] = None
     continuous = False
 
-    def __call__(self, c: "Checker", value: Any, key: str) -> str:
+    def __call__(self, c: Checker, value: Any, key: str) -> str:
         choices = self.choices() if callable(self.choices) else self.choices
         return c.string(value, key, choices)
 
@@ -99,18 +108,20 @@ class Section:
     spec: type
     continuous = False
 
-    def __call__(self, c: "Checker", value: Any, key: str) -> Any:
+    def __call__(self, c: Checker, value: Any, key: str) -> Any:
         return self.spec(**c.section(self.spec, c.mapping(value, key), key))
 
 
 @dataclasses.dataclass(frozen=True)
 class OptionSpec:
-    check: Callable[["Checker", Any, str], Any]
+    check: Callable[[Checker, Any, str], Any]
     sweep: bool
     nullable: bool
 
 
-def option(default: Any, check: Callable[["Checker", Any, str], Any], *, sweep: bool = False, nullable: bool = False) -> Any:
+def option(
+    default: Any, check: Callable[[Checker, Any, str], Any], *, sweep: bool = False, nullable: bool = False
+) -> Any:
     """A dataclass field with its check.
 
     `sweep`: the value may be a sweep (grid_search, choice, uniform, loguniform).
@@ -120,14 +131,14 @@ def option(default: Any, check: Callable[["Checker", Any, str], Any], *, sweep: 
     return dataclasses.field(default=default, metadata={_SPEC: OptionSpec(check, sweep, nullable)})
 
 
-def option_names(spec: type) -> Tuple[str, ...]:
+def option_names(spec: type) -> tuple[str, ...]:
     return tuple(f.name for f in dataclasses.fields(spec))
 
 
 # --- sweeps ----------------------------------------------------------------
 
 
-def sweep_kind(value: Any) -> Optional[str]:
+def sweep_kind(value: Any) -> str | None:
     """`grid_search`, `choice`, `uniform` or `loguniform` if `value` is a sweep mapping."""
     if isinstance(value, dict):
         return next((kind for kind in SWEEPS if kind in value), None)
@@ -186,12 +197,29 @@ class Checker:
     study_keys = False
     """Whether a field that cannot be swept says so ("applies to the whole study") when given a sweep."""
 
-    def fail(self, key: str, message: str, allowed: Optional[str] = None, *, expected: Optional[str] = None, value: Any = _NOTHING) -> Exception:
+    def fail(
+        self,
+        key: str,
+        message: str,
+        allowed: str | None = None,
+        *,
+        expected: str | None = None,
+        value: Any = _NOTHING,
+    ) -> Exception:
         return OptionError(key, message, allowed, expected=expected, value=value)
 
     # Groups of options.
 
-    def section(self, spec: type, data: Dict[str, Any], prefix: str, *, sep: str = ".", sweep: Optional[Iterable[str]] = None, forms: Sequence[str] = SWEEPS) -> Dict[str, Any]:
+    def section(
+        self,
+        spec: type,
+        data: dict[str, Any],
+        prefix: str,
+        *,
+        sep: str = ".",
+        sweep: Iterable[str] | None = None,
+        forms: Sequence[str] = SWEEPS,
+    ) -> dict[str, Any]:
         """Check `data` against the dataclass `spec`; return every field's checked value (defaults filled in).
 
         `sweep` narrows which fields may be swept (default: those declared `sweep=True`),
@@ -200,7 +228,7 @@ class Checker:
         fields = dataclasses.fields(spec)
         self.known_keys(data, prefix, [f.name for f in fields], sep=sep)
         sweepable = None if sweep is None else set(sweep)
-        result: Dict[str, Any] = {}
+        result: dict[str, Any] = {}
         for f in fields:
             rule: OptionSpec = f.metadata[_SPEC]
             key = f"{prefix}{sep}{f.name}" if prefix else f.name
@@ -217,14 +245,16 @@ class Checker:
                 result[f.name] = rule.check(self, self.not_swept(value, key), key)
         return result
 
-    def mapping(self, value: Any, key: str) -> Dict[str, Any]:
+    def mapping(self, value: Any, key: str) -> dict[str, Any]:
         if value is None:
             return {}
         if not isinstance(value, dict):
-            raise self.fail(key, f"must be a mapping, got {describe(value)}", "a mapping of keys to values", value=value)
+            raise self.fail(
+                key, f"must be a mapping, got {describe(value)}", "a mapping of keys to values", value=value
+            )
         return value
 
-    def known_keys(self, data: Dict[str, Any], prefix: str, allowed: Iterable[str], sep: str = ".") -> None:
+    def known_keys(self, data: dict[str, Any], prefix: str, allowed: Iterable[str], sep: str = ".") -> None:
         allowed = tuple(allowed)
         for key in data:
             if key not in allowed:
@@ -235,7 +265,9 @@ class Checker:
 
     # Sweeps.
 
-    def sweepable(self, value: Any, key: str, check: Callable, *, forms: Sequence[str] = SWEEPS, bounds: Optional[Callable] = None) -> Any:
+    def sweepable(
+        self, value: Any, key: str, check: Callable, *, forms: Sequence[str] = SWEEPS, bounds: Callable | None = None
+    ) -> Any:
         """Check a value that may be a sweep: every listed value (or both bounds) must pass `check`.
 
         `bounds` checks the bounds of uniform/loguniform instead of `check` (free-form values).
@@ -250,17 +282,36 @@ class Checker:
         sub = f"{key}.{kind}"
         if kind not in CONTINUOUS:
             if not isinstance(items, list) or not items:
-                raise self.fail(sub, f"{kind} must list at least one value", "a non-empty list, e.g. [0, 0.5]", value=items)
+                raise self.fail(
+                    sub, f"{kind} must list at least one value", "a non-empty list, e.g. [0, 0.5]", value=items
+                )
             return {kind: [self._check(check, item, f"{sub}[{i}]") for i, item in enumerate(items)]}
         if bounds is None and not getattr(check, "continuous", False):
-            raise self.fail(key, f"{kind} samples real numbers, which this key does not take", "grid_search or choice of its values")
+            raise self.fail(
+                key, f"{kind} samples real numbers, which this key does not take", "grid_search or choice of its values"
+            )
         if not isinstance(items, list) or len(items) != 2:
-            raise self.fail(sub, f"{kind} takes two bounds [low, high], got {describe(items)}", "[low, high], e.g. [1.0e-5, 1.0e-3]", value=items)
+            raise self.fail(
+                sub,
+                f"{kind} takes two bounds [low, high], got {describe(items)}",
+                "[low, high], e.g. [1.0e-5, 1.0e-3]",
+                value=items,
+            )
         low, high = (self._check(bounds or check, item, f"{sub}[{i}]") for i, item in enumerate(items))
         if kind == "loguniform" and low <= 0:
-            raise self.fail(f"{sub}[0]", f"loguniform needs bounds > 0, got {low!r}", "numbers > 0, e.g. [1.0e-5, 1.0e-3]", value=low)
+            raise self.fail(
+                f"{sub}[0]",
+                f"loguniform needs bounds > 0, got {low!r}",
+                "numbers > 0, e.g. [1.0e-5, 1.0e-3]",
+                value=low,
+            )
         if not low < high:
-            raise self.fail(sub, f"the low bound {low!r} is not below the high bound {high!r}", "[low, high] with low < high", value=items)
+            raise self.fail(
+                sub,
+                f"the low bound {low!r} is not below the high bound {high!r}",
+                "[low, high] with low < high",
+                value=items,
+            )
         return {kind: [low, high]}
 
     def free_form(self, value: Any, key: str) -> Any:
@@ -281,7 +332,16 @@ class Checker:
 
     # Values.
 
-    def number(self, value: Any, key: str, *, minimum: Optional[float] = None, strict: bool = False, below: Optional[float] = None, integer: bool = False) -> Any:
+    def number(
+        self,
+        value: Any,
+        key: str,
+        *,
+        minimum: float | None = None,
+        strict: bool = False,
+        below: float | None = None,
+        integer: bool = False,
+    ) -> Any:
         kind = "an integer" if integer else "a number"
         bound = ""
         if minimum is not None:
@@ -298,15 +358,22 @@ class Checker:
         value = int(value) if integer else float(value)
         if below is not None and value >= below:
             low = "" if minimum is None else f"[{minimum:g}, "
-            raise self.fail(key, f"must be below {below:g}, got {value!r}", f"{kind} in {low}{below:g})" if low else f"{kind} < {below:g}", value=value)
+            raise self.fail(
+                key,
+                f"must be below {below:g}, got {value!r}",
+                f"{kind} in {low}{below:g})" if low else f"{kind} < {below:g}",
+                value=value,
+            )
         return value
 
-    def string(self, value: Any, key: str, choices: Optional[Iterable[str]] = None) -> str:
+    def string(self, value: Any, key: str, choices: Iterable[str] | None = None) -> str:
         choices = tuple(choices) if choices is not None else None
         allowed = ", ".join(choices) if choices else "a string"
         expected = f"one of {allowed}" if choices else "a non-empty string"
         if not isinstance(value, str) or not value:
-            raise self.fail(key, f"must be a non-empty string, got {describe(value)}", allowed, expected=expected, value=value)
+            raise self.fail(
+                key, f"must be a non-empty string, got {describe(value)}", allowed, expected=expected, value=value
+            )
         if choices is not None and value not in choices:
             close = difflib.get_close_matches(value, choices, n=1)
             hint = f" (did you mean '{close[0]}'?)" if close else ""
@@ -315,5 +382,11 @@ class Checker:
 
     def boolean(self, value: Any, key: str) -> bool:
         if not isinstance(value, bool):
-            raise self.fail(key, f"must be true or false, got {describe(value)}", "true, false", expected="True or False", value=value)
+            raise self.fail(
+                key,
+                f"must be true or false, got {describe(value)}",
+                "true, false",
+                expected="True or False",
+                value=value,
+            )
         return value

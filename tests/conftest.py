@@ -43,9 +43,17 @@ def quickstart_study(tmp_path_factory):
     """
     storage = tmp_path_factory.mktemp("quickstart") / "results"
     run = run_cli(
-        "tune_configs/quickstart.yaml", "--storage-path", storage, "--name", "tiny",
-        "--set", f"stop.env_steps={QUICKSTART_ENV_STEPS}", "--set", "rllib.reporting.min_time_s_per_iteration=1",
-        "--set", "checkpoint.frequency=1",
+        "tune_configs/quickstart.yaml",
+        "--storage-path",
+        storage,
+        "--name",
+        "tiny",
+        "--set",
+        f"stop.env_steps={QUICKSTART_ENV_STEPS}",
+        "--set",
+        "rllib.reporting.min_time_s_per_iteration=1",
+        "--set",
+        "checkpoint.frequency=1",
         timeout=420,
     )
     return run, storage / "tiny"

@@ -14,7 +14,7 @@ import subprocess
 import sys
 import threading
 from pathlib import Path
-from typing import Any, Dict, List, Optional
+from typing import Any
 
 import yaml
 
@@ -30,7 +30,12 @@ def _flow(value: Any) -> str:
     """`value` as one line of YAML (a str is taken as YAML text already)."""
     if isinstance(value, str):
         return value
-    return yaml.safe_dump(value, default_flow_style=True, width=10_000, sort_keys=False).strip().removesuffix("...").strip()
+    return (
+        yaml.safe_dump(value, default_flow_style=True, width=10_000, sort_keys=False)
+        .strip()
+        .removesuffix("...")
+        .strip()
+    )
 
 
 def tiny_study(
@@ -38,13 +43,13 @@ def tiny_study(
     *,
     algorithm: str = "PPO",
     env_id: str = "CartPole-v1",
-    env_config: Optional[Dict] = None,
+    env_config: dict | None = None,
     coeff: Any = "{grid_search: [0.0, 0.5]}",
     seeds: Any = "[0, 1]",
-    stop: Optional[Dict] = None,
-    checkpoint: Optional[Dict] = None,
-    failures: Optional[Dict] = None,
-    rllib: Optional[Dict] = None,
+    stop: dict | None = None,
+    checkpoint: dict | None = None,
+    failures: dict | None = None,
+    rllib: dict | None = None,
     extra: str = "",
 ) -> str:
     """A study file's text: one trial per (coeff, seed), each on one CPU with no extra EnvRunner.
@@ -66,7 +71,7 @@ def tiny_study(
     return "\n".join(lines) + "\n" + extra
 
 
-def small_batches(batch: int = 256, minibatch: int = 128) -> Dict[str, Dict]:
+def small_batches(batch: int = 256, minibatch: int = 128) -> dict[str, dict]:
     """The `rllib:` block of a fast PPO trial: one small batch per iteration, one epoch."""
     return {"training": {"train_batch_size_per_learner": batch, "minibatch_size": minibatch, "num_epochs": 1}}
 
@@ -80,19 +85,21 @@ def write_study(folder: Path, text: str, name: str = "study.yaml") -> Path:
 # --- running the CLI ----------------------------------------------------------
 
 
-def cli_command(*argv: Any, module: str = "rl_tp.tune") -> List[str]:
+def cli_command(*argv: Any, module: str = "rl_tp.tune") -> list[str]:
     """`python -u -m MODULE ARGV...`"""
     return [sys.executable, "-u", "-m", module, *map(str, argv)]
 
 
-def with_repo_on_path(env: Optional[Dict[str, str]] = None) -> Dict[str, str]:
+def with_repo_on_path(env: dict[str, str] | None = None) -> dict[str, str]:
     """The environment with the repo root on PYTHONPATH (so Ray workers can import `tests`)."""
     env = dict(os.environ if env is None else env)
     env["PYTHONPATH"] = os.pathsep.join(p for p in (str(REPO), env.get("PYTHONPATH", "")) if p)
     return env
 
 
-def run_cli(*argv: Any, timeout: float = 300, module: str = "rl_tp.tune", env: Optional[Dict[str, str]] = None) -> subprocess.CompletedProcess:
+def run_cli(
+    *argv: Any, timeout: float = 300, module: str = "rl_tp.tune", env: dict[str, str] | None = None
+) -> subprocess.CompletedProcess:
     """Run the command to the end; a run past `timeout` fails the test with the output so far."""
     command = cli_command(*argv, module=module)
     try:
@@ -100,7 +107,9 @@ def run_cli(*argv: Any, timeout: float = 300, module: str = "rl_tp.tune", env: O
     except subprocess.TimeoutExpired as error:
         output = (error.stdout or b"") + (error.stderr or b"")
         output = output.decode(errors="replace") if isinstance(output, bytes) else output
-        raise AssertionError(f"`{' '.join(command)}` did not finish within {timeout:.0f} s; last output:\n{output[-3000:]}") from None
+        raise AssertionError(
+            f"`{' '.join(command)}` did not finish within {timeout:.0f} s; last output:\n{output[-3000:]}"
+        ) from None
 
 
 class CliProcess:
@@ -109,10 +118,12 @@ class CliProcess:
     Use as a context manager: on leaving, a process that is still running is killed.
     """
 
-    def __init__(self, *argv: Any, module: str = "rl_tp.tune", env: Optional[Dict[str, str]] = None) -> None:
+    def __init__(self, *argv: Any, module: str = "rl_tp.tune", env: dict[str, str] | None = None) -> None:
         self.command = cli_command(*argv, module=module)
-        self.process = subprocess.Popen(self.command, cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-        self.lines: List[str] = []
+        self.process = subprocess.Popen(
+            self.command, cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
+        )
+        self.lines: list[str] = []
         self._reader = threading.Thread(target=lambda: self.lines.extend(self.process.stdout), daemon=True)
         self._reader.start()
 

@@ -166,7 +166,9 @@ def test_rl_tp_help_lists_the_subcommands():
     run = _run(argv)
     assert run.returncode == 0, run.stderr
     for command in ("tune", "analyze", "evaluate", "bench"):
-        assert re.search(rf"^\s+{command}\b", run.stdout, re.M), f"`rl-tp --help` does not list {command}:\n{run.stdout}"
+        assert re.search(rf"^\s+{command}\b", run.stdout, re.M), (
+            f"`rl-tp --help` does not list {command}:\n{run.stdout}"
+        )
 
 
 @pytest.mark.parametrize("argv", [argv for _, argv in DRY_RUNS], ids=[name for name, _ in DRY_RUNS])

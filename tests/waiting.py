@@ -12,9 +12,10 @@ import subprocess
 import sys
 import time
 import urllib.error
-from typing import Any, Callable, Optional, Tuple, Type, Union
+from collections.abc import Callable
+from typing import Any
 
-TRANSIENT: Tuple[Type[BaseException], ...] = (
+TRANSIENT: tuple[type[BaseException], ...] = (
     ConnectionError,  # refused, reset, aborted
     urllib.error.URLError,  # wraps a refused connection; also HTTP errors while a server starts
     TimeoutError,  # socket.timeout is TimeoutError
@@ -24,7 +25,7 @@ TRANSIENT: Tuple[Type[BaseException], ...] = (
 """Errors that mean "not ready yet" for every wait."""
 
 
-def ray_transient() -> Tuple[Type[BaseException], ...]:
+def ray_transient() -> tuple[type[BaseException], ...]:
     """Ray's not-ready-yet errors (a `ray.get` timeout, an actor that is restarting)."""
     from ray.exceptions import ActorUnavailableError, GetTimeoutError
 
@@ -48,12 +49,12 @@ class WaitTimeout(AssertionError):
 
 def wait_until(
     predicate: Callable[[], Any],
-    deadline: Union[float, Deadline],
+    deadline: float | Deadline,
     what: str,
     *,
     interval_s: float = 0.2,
-    transient: Tuple[Type[BaseException], ...] = (),
-    process: Optional[subprocess.Popen] = None,
+    transient: tuple[type[BaseException], ...] = (),
+    process: subprocess.Popen | None = None,
     required: bool = True,
 ) -> Any:
     """Call `predicate` until it returns something truthy and return that.
@@ -66,7 +67,7 @@ def wait_until(
     budget = deadline if isinstance(deadline, Deadline) else Deadline(deadline)
     retry = TRANSIENT + tuple(transient)
     last_value: Any = None
-    last_error: Optional[BaseException] = None
+    last_error: BaseException | None = None
     while True:
         try:
             last_value = predicate()
@@ -87,7 +88,9 @@ def wait_until(
         time.sleep(min(interval_s, max(budget.remaining(), 0.01)))
 
 
-def wait_for_exit(process: subprocess.Popen, deadline_s: float, what: str, output: Callable[[], str] = lambda: "") -> int:
+def wait_for_exit(
+    process: subprocess.Popen, deadline_s: float, what: str, output: Callable[[], str] = lambda: ""
+) -> int:
     """The exit status of `process`; `WaitTimeout` (with the output's tail) if it runs past `deadline_s`."""
     try:
         return process.wait(timeout=deadline_s)

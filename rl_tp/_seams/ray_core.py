@@ -6,7 +6,8 @@ nothing from Ray; each function imports what it uses.
 
 from __future__ import annotations
 
-from typing import Any, Callable, Dict
+from collections.abc import Callable
+from typing import Any
 
 DEPRECATION_LOGGER = "ray._common.deprecation"
 """The logger of Ray's `Deprecated` notices (RLlib's catalogs trigger the `RLModule(config=...)` one).
@@ -20,7 +21,7 @@ CHECKPOINT_LOGGER = "ray.train._internal.storage"
 PRINT_HANDLER = "ray_print_logs"
 """The name under which the driver's handler that prints forwarded worker output is registered."""
 
-Printer = Callable[[Dict[str, Any]], Any]
+Printer = Callable[[dict[str, Any]], Any]
 """Prints one batch of forwarded worker output (`{"lines": [...], "pid": ..., ...}`)."""
 
 

@@ -12,7 +12,8 @@ per-step call goes through this module.
 from __future__ import annotations
 
 import dataclasses
-from typing import TYPE_CHECKING, Any, Callable, Dict, Optional, Tuple
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from ray.actor import ActorHandle
@@ -30,7 +31,7 @@ RESTORED_COUNTER = "total_num_restored_workers"
 # ---- AlgorithmConfig -------------------------------------------------------------------------
 
 
-def user_model_config(config: AlgorithmConfig) -> Dict[str, Any]:
+def user_model_config(config: AlgorithmConfig) -> dict[str, Any]:
     """The model config as the user set it (`rl_module(model_config=...)`), as a new dict.
 
     Public API: `AlgorithmConfig.model_config`, which also merges in the
@@ -42,7 +43,7 @@ def user_model_config(config: AlgorithmConfig) -> Dict[str, Any]:
     return dataclasses.asdict(model_config) if dataclasses.is_dataclass(model_config) else dict(model_config)
 
 
-def user_learner_connector(config: AlgorithmConfig) -> Optional[Callable]:
+def user_learner_connector(config: AlgorithmConfig) -> Callable | None:
     """The learner-connector factory the user passed to `learners(learner_connector=...)`, or None.
 
     Public API: none. `AlgorithmConfig.build_learner_connector()` builds the
@@ -52,7 +53,7 @@ def user_learner_connector(config: AlgorithmConfig) -> Optional[Callable]:
     return config._learner_connector
 
 
-def user_env_runner_connectors(config: AlgorithmConfig) -> Tuple[Optional[Callable], Optional[Callable]]:
+def user_env_runner_connectors(config: AlgorithmConfig) -> tuple[Callable | None, Callable | None]:
     """The env-to-module and module-to-env connector factories the user set (`env_runners(...)`), or None.
 
     Public API: none. `build_env_to_module_connector(env)` and
@@ -118,7 +119,7 @@ def env_step_function(env_runner: SingleAgentEnvRunner) -> Callable[[Any], Any]:
     return env_runner._try_env_step
 
 
-def reset_envs(env_runner: SingleAgentEnvRunner, seed: Optional[int]) -> Tuple[Any, Any]:
+def reset_envs(env_runner: SingleAgentEnvRunner, seed: int | None) -> tuple[Any, Any]:
     """`EnvRunner._try_env_reset`: reset the vector env with RLlib's fault handling; (observations, infos).
 
     Public API: none; `sample()` resets through it.
@@ -126,7 +127,7 @@ def reset_envs(env_runner: SingleAgentEnvRunner, seed: Optional[int]) -> Tuple[A
     return env_runner._try_env_reset(seed=seed)
 
 
-def env_runner_seed(env_runner: SingleAgentEnvRunner) -> Optional[int]:
+def env_runner_seed(env_runner: SingleAgentEnvRunner) -> int | None:
     """The seed RLlib derived for this EnvRunner's envs (`config.seed` + worker index), or None.
 
     Public API: none; `EnvRunner.__init__` computes it and `sample()` seeds the
@@ -173,7 +174,7 @@ def count_sampled(env_runner: SingleAgentEnvRunner, env_steps: int, episodes_don
 # ---- RLModule --------------------------------------------------------------------------------
 
 
-def exploration_forward(module: RLModule) -> Callable[[Dict[str, Any]], Dict[str, Any]]:
+def exploration_forward(module: RLModule) -> Callable[[dict[str, Any]], dict[str, Any]]:
     """`module._forward_exploration`, bound: the exploration forward pass without the mode switch.
 
     Public API: `RLModule.forward_exploration`, which on a Torch module also
@@ -215,4 +216,3 @@ def count_restored_env_runners(algorithm: Algorithm, restored: int) -> None:
     Public API: none (`Algorithm._counters`).
     """
     algorithm._counters[RESTORED_COUNTER] += restored
-

@@ -13,7 +13,6 @@ in every environment, so arms are cut to their smallest seed count.
 from __future__ import annotations
 
 import warnings
-from typing import Dict, List, Tuple
 
 from rl_tp._extras import require
 
@@ -23,8 +22,7 @@ import numpy as np  # noqa: E402
 import pandas as pd
 from matplotlib.figure import Figure
 from rliable import library as rly
-from rliable import metrics
-from rliable import plot_utils
+from rliable import metrics, plot_utils
 
 from rl_tp.analysis.figures import BASELINE_COLOR, DPI, coefficient_color, coefficient_label
 
@@ -33,7 +31,7 @@ AGGREGATE_RESAMPLES = 2000
 TAU_POINTS = 51
 
 
-def normalised_scores(scores: pd.DataFrame) -> Tuple[Dict[str, np.ndarray], List[str]]:
+def normalised_scores(scores: pd.DataFrame) -> tuple[dict[str, np.ndarray], list[str]]:
     """Arm label -> (runs x environments) matrix of min-max normalised final returns, and the environments.
 
     `scores` is `summary.trial_scores(...)`. Only environments every arm has data for are kept.
@@ -43,8 +41,12 @@ def normalised_scores(scores: pd.DataFrame) -> Tuple[Dict[str, np.ndarray], List
     span = (frame.groupby("environment")["final_return"].transform("max") - low).replace(0, 1.0)
     frame["normalised"] = (frame["final_return"] - low) / span
     tp_coeffs = sorted(c for c in frame["tp_coeff"].unique() if c != 0)
-    frame["arm"] = [coefficient_label(a, c, tp_coeffs) for a, c in zip(frame["algorithm"], frame["tp_coeff"])]
-    environments = sorted(set.intersection(*(set(g["environment"]) for _, g in frame.groupby("arm")))) if len(frame) else []
+    frame["arm"] = [
+        coefficient_label(a, c, tp_coeffs) for a, c in zip(frame["algorithm"], frame["tp_coeff"], strict=True)
+    ]
+    environments = (
+        sorted(set.intersection(*(set(g["environment"]) for _, g in frame.groupby("arm")))) if len(frame) else []
+    )
     matrices = {}
     for arm, group in frame[frame["environment"].isin(environments)].groupby("arm"):
         per_env = [group.loc[group["environment"] == env, "normalised"].to_numpy() for env in environments]
@@ -53,11 +55,13 @@ def normalised_scores(scores: pd.DataFrame) -> Tuple[Dict[str, np.ndarray], List
     return matrices, environments
 
 
-def _arm_colors(scores: pd.DataFrame, arms: List[str]) -> Dict[str, str]:
+def _arm_colors(scores: pd.DataFrame, arms: list[str]) -> dict[str, str]:
     tp_coeffs = sorted(c for c in scores["tp_coeff"].unique() if c != 0)
     colors = {}
     for algorithm, coeff in scores[["algorithm", "tp_coeff"]].drop_duplicates().itertuples(index=False):
-        colors[coefficient_label(algorithm, coeff, tp_coeffs)] = BASELINE_COLOR if coeff == 0 else coefficient_color(coeff, tp_coeffs)
+        colors[coefficient_label(algorithm, coeff, tp_coeffs)] = (
+            BASELINE_COLOR if coeff == 0 else coefficient_color(coeff, tp_coeffs)
+        )
     return {arm: colors[arm] for arm in arms}
 
 
@@ -75,7 +79,9 @@ def aggregate_figure(scores: pd.DataFrame, resamples: int = AGGREGATE_RESAMPLES,
     taus = np.linspace(0.0, 1.0, TAU_POINTS)
     with warnings.catch_warnings():  # rliable 1.2 still passes arch the deprecated `random_state`.
         warnings.filterwarnings("ignore", category=FutureWarning, module="arch")
-        points, intervals = rly.get_interval_estimates(matrices, iqm, reps=resamples, random_state=np.random.RandomState(seed))
+        points, intervals = rly.get_interval_estimates(
+            matrices, iqm, reps=resamples, random_state=np.random.RandomState(seed)
+        )
         np.random.seed(seed)
         profiles, profile_cis = rly.create_performance_profile(matrices, taus, reps=resamples)
 
@@ -85,11 +91,23 @@ def aggregate_figure(scores: pd.DataFrame, resamples: int = AGGREGATE_RESAMPLES,
         low, high = intervals[arm][:, 0]
         left.barh(row, high - low, left=low, height=0.5, color=colors[arm], alpha=0.6)
         left.vlines(points[arm][0], row - 0.25, row + 0.25, color="black")
-    left.set(yticks=range(len(arms)), yticklabels=arms, xlabel="IQM of normalised final return (95% stratified bootstrap CI)",
-             title=f"{len(environments)} environments, {min(m.shape[0] for m in matrices.values())} runs per arm in each")
-    plot_utils.plot_performance_profiles(profiles, taus, performance_profile_cis=profile_cis, colors=colors, ax=right,
-                                         xlabel="normalised final return τ", ylabel="fraction of runs with score > τ",
-                                         labelsize="medium", ticklabelsize="medium")
+    left.set(
+        yticks=range(len(arms)),
+        yticklabels=arms,
+        xlabel="IQM of normalised final return (95% stratified bootstrap CI)",
+        title=f"{len(environments)} environments, {min(m.shape[0] for m in matrices.values())} runs per arm in each",
+    )
+    plot_utils.plot_performance_profiles(
+        profiles,
+        taus,
+        performance_profile_cis=profile_cis,
+        colors=colors,
+        ax=right,
+        xlabel="normalised final return τ",
+        ylabel="fraction of runs with score > τ",
+        labelsize="medium",
+        ticklabelsize="medium",
+    )
     right.legend(right.get_lines()[: len(profiles)], list(profiles), fontsize=8)
     figure.suptitle("Aggregate over environments (rliable)", fontsize=10)
     return figure

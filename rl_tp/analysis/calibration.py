@@ -9,8 +9,8 @@ Steps are pooled over the rolled-out episodes into equal-width bins.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 

@@ -11,7 +11,7 @@ steps (linear interpolation), or over the episodes every seed has played.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import List, Literal
+from typing import Literal
 
 import numpy as np
 import pandas as pd
@@ -51,7 +51,7 @@ def trial_curve(trial_episodes: pd.DataFrame, window: int, axis: Axis, column: s
     return Curve(x, y, np.zeros_like(y), 1)
 
 
-def mean_over_seeds(curves: List[Curve], axis: Axis, points: int = GRID_POINTS) -> Curve:
+def mean_over_seeds(curves: list[Curve], axis: Axis, points: int = GRID_POINTS) -> Curve:
     """Mean and std of trial curves where every one of them has data (empty if they do not overlap)."""
     curves = [c for c in curves if c.x.size]
     if not curves:

@@ -8,13 +8,12 @@ read as one line naming the path, never as a traceback, so the CLIs catch
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Union
 
 
 class AnalysisError(Exception):
     """Input the analysis cannot use; `str()` is the one-line message."""
 
-    def __init__(self, path: Union[str, Path], problem: str) -> None:
+    def __init__(self, path: str | Path, problem: str) -> None:
         self.path = str(path)
         self.problem = problem
         super().__init__(f"{self.path}: {problem}")

@@ -16,9 +16,10 @@ from __future__ import annotations
 
 import dataclasses
 import json
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Dict, List, Optional, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -40,16 +41,16 @@ DEFAULT_EPISODES = 5
 class Evaluation:
     """One setting's games: the opponent (None off Mini Pommerman), the mode and the roll-outs."""
 
-    opponent: Optional[str]
+    opponent: str | None
     mode: str
-    rollouts: List[EpisodeRollout]
+    rollouts: list[EpisodeRollout]
 
 
 def default_episodes(agent: Agent) -> int:
     return DEFAULT_GAMES if agent.env_id == POMMERMAN_ENV_ID else DEFAULT_EPISODES
 
 
-def trained_opponent(agent: Agent) -> Optional[str]:
+def trained_opponent(agent: Agent) -> str | None:
     """The opponent the agent trained against (the env's default where its config names none); None off Pommerman."""
     if agent.env_id != POMMERMAN_ENV_ID:
         return None
@@ -61,9 +62,13 @@ def trained_opponent(agent: Agent) -> Optional[str]:
 
 
 def with_opponent(agent: Agent, opponent: str) -> Agent:
-    """The agent, unchanged but for the env config's `opponent`; a one-line error off Pommerman or for an unknown name."""
+    """The agent, unchanged but for the env config's `opponent`; a one-line error off Pommerman or for an
+    unknown name."""
     if agent.env_id != POMMERMAN_ENV_ID:
-        raise AnalysisError("--opponent", f"only Mini Pommerman ({POMMERMAN_ENV_ID}) has opponents; this checkpoint plays {agent.env_id}")
+        raise AnalysisError(
+            "--opponent",
+            f"only Mini Pommerman ({POMMERMAN_ENV_ID}) has opponents; this checkpoint plays {agent.env_id}",
+        )
     from rl_tp.envs.pommerman.agents import OPPONENTS
 
     if opponent not in OPPONENTS:
@@ -75,11 +80,12 @@ def evaluate(
     agent: Agent,
     opponents: Sequence[str] = (),
     modes: Sequence[str] = (GREEDY,),
-    episodes: Optional[int] = None,
+    episodes: int | None = None,
     seed: int = 0,
     record_first: bool = False,
-) -> List[Evaluation]:
-    """Play every (opponent, mode) setting over the same seeds (`seed`, `seed+1`, ...), recording the very first game if asked.
+) -> list[Evaluation]:
+    """Play every (opponent, mode) setting over the same seeds (`seed`, `seed+1`, ...), recording the very
+    first game if asked.
 
     No `opponents`: the one the agent trained against. No `episodes`:
     `default_episodes(agent)`. Every mode and opponent name is checked
@@ -88,37 +94,54 @@ def evaluate(
     unknown = [mode for mode in modes if mode not in MODES]
     if unknown:
         raise AnalysisError("--mode", f"unknown mode '{unknown[0]}'; allowed: {', '.join(MODES)}")
-    agents = [(name, with_opponent(agent, name)) for name in dict.fromkeys(opponents)] or [(trained_opponent(agent), agent)]
+    agents = [(name, with_opponent(agent, name)) for name in dict.fromkeys(opponents)] or [
+        (trained_opponent(agent), agent)
+    ]
     count = default_episodes(agent) if episodes is None else episodes
-    evaluations: List[Evaluation] = []
+    evaluations: list[Evaluation] = []
     for opponent, playing in agents:
         for mode in dict.fromkeys(modes):
-            rollouts = play(playing, count, explore=mode == SAMPLED, seed=seed, record_first=record_first and not evaluations)
+            rollouts = play(
+                playing, count, explore=mode == SAMPLED, seed=seed, record_first=record_first and not evaluations
+            )
             evaluations.append(Evaluation(opponent, mode, rollouts))
     return evaluations
 
 
-def statistics(rollouts: Sequence[EpisodeRollout]) -> Dict[str, Any]:
-    """Return and length statistics, and win / loss / tie rates where every episode is a finished Pommerman game (else None)."""
+def statistics(rollouts: Sequence[EpisodeRollout]) -> dict[str, Any]:
+    """Return and length statistics, and win / loss / tie rates where every episode is a finished
+    Pommerman game (else None)."""
     returns = np.array([r.episode_return for r in rollouts], dtype=float)
     lengths = np.array([r.length for r in rollouts], dtype=float)
-    stats: Dict[str, Any] = {"episodes": len(rollouts)}
+    stats: dict[str, Any] = {"episodes": len(rollouts)}
     for name, values in (("return", returns), ("length", lengths)):
-        stats.update({f"{name}_mean": float(values.mean()), f"{name}_std": float(values.std()),
-                      f"{name}_min": float(values.min()), f"{name}_max": float(values.max())})
-    outcomes = [pommerman_outcome(r.final_info) for r in rollouts] if all("learner_id" in r.final_info for r in rollouts) else None
+        stats.update(
+            {
+                f"{name}_mean": float(values.mean()),
+                f"{name}_std": float(values.std()),
+                f"{name}_min": float(values.min()),
+                f"{name}_max": float(values.max()),
+            }
+        )
+    outcomes = (
+        [pommerman_outcome(r.final_info) for r in rollouts]
+        if all("learner_id" in r.final_info for r in rollouts)
+        else None
+    )
     for name in OUTCOMES:
         stats[f"{name}_rate"] = outcomes.count(name) / len(outcomes) if outcomes else None
     return stats
 
 
-def evaluation_lines(rollouts: Sequence[EpisodeRollout]) -> List[str]:
+def evaluation_lines(rollouts: Sequence[EpisodeRollout]) -> list[str]:
     """Human-readable lines: return and length statistics, plus outcome rates for Pommerman."""
     s = statistics(rollouts)
     lines = [
         f"episodes: {s['episodes']}",
-        f"return: {s['return_mean']:.3f} ± {s['return_std']:.3f} (min {s['return_min']:.3f}, max {s['return_max']:.3f})",
-        f"episode length: {s['length_mean']:.1f} ± {s['length_std']:.1f} (min {s['length_min']:.0f}, max {s['length_max']:.0f})",
+        f"return: {s['return_mean']:.3f} ± {s['return_std']:.3f} "
+        f"(min {s['return_min']:.3f}, max {s['return_max']:.3f})",
+        f"episode length: {s['length_mean']:.1f} ± {s['length_std']:.1f} "
+        f"(min {s['length_min']:.0f}, max {s['length_max']:.0f})",
     ]
     if s["win_rate"] is not None:
         lines.append(", ".join(f"{name} rate: {s[f'{name}_rate']:.2f}" for name in OUTCOMES))
@@ -128,7 +151,8 @@ def evaluation_lines(rollouts: Sequence[EpisodeRollout]) -> List[str]:
 def setting_header(agent: Agent, evaluation: Evaluation) -> str:
     """`A3C on rl_tp/MiniPommerman-v0 vs static (greedy), TP head: yes`"""
     against = f" vs {evaluation.opponent}" if evaluation.opponent else ""
-    return f"{agent.algorithm} on {agent.env_id}{against} ({evaluation.mode}), TP head: {'yes' if agent.has_tp_head else 'no'}"
+    tp_head = "yes" if agent.has_tp_head else "no"
+    return f"{agent.algorithm} on {agent.env_id}{against} ({evaluation.mode}), TP head: {tp_head}"
 
 
 def default_record_path(checkpoint: Path) -> Path:

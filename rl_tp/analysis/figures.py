@@ -10,8 +10,8 @@ column) per setting, i.e. per environment in a study that sweeps only that.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import Callable, Dict, Iterator, List, Optional, Tuple
 
 from rl_tp._extras import require
 
@@ -41,14 +41,14 @@ MAX_FAINT_POINTS = 3000
 AXIS_LABELS = {"env_steps": "env steps", "episode": "episodes"}
 
 
-def coefficient_label(algorithm: str, coeff: float, tp_coeffs: List[float]) -> str:
+def coefficient_label(algorithm: str, coeff: float, tp_coeffs: list[float]) -> str:
     """`A3C` for the baseline, `A3C-TP` for a single TP coefficient, `A3C-TP (λ=0.5)` among several."""
     if coeff == 0:
         return algorithm
     return f"{algorithm}-TP" if len(tp_coeffs) == 1 else f"{algorithm}-TP (λ={coeff:g})"
 
 
-def coefficient_color(coeff: float, tp_coeffs: List[float]) -> str:
+def coefficient_color(coeff: float, tp_coeffs: list[float]) -> str:
     if coeff == 0:
         return BASELINE_COLOR
     if len(tp_coeffs) == 1:
@@ -72,7 +72,15 @@ def _band(ax: Axes, curve: Curve, color: str, label: str, linewidth: float = 1.8
     if not curve.x.size:
         return
     marker = "o" if curve.x.size < 20 else None  # A curve of a few points (early in a run) stays visible.
-    ax.plot(curve.x, curve.y, color=color, linewidth=linewidth, marker=marker, markersize=3, label=f"{label} (n={curve.seeds})")
+    ax.plot(
+        curve.x,
+        curve.y,
+        color=color,
+        linewidth=linewidth,
+        marker=marker,
+        markersize=3,
+        label=f"{label} (n={curve.seeds})",
+    )
     if curve.seeds > 1:
         ax.fill_between(curve.x, curve.y - curve.std, curve.y + curve.std, color=color, alpha=0.25, linewidth=0)
 
@@ -84,7 +92,9 @@ def _faint_episodes(ax: Axes, episodes: pd.DataFrame, axis: Axis, color: str) ->
         ax.scatter(thinned[axis], thinned["episode_return"], s=3, color=color, alpha=0.12, linewidths=0)
 
 
-def _coefficient_groups(study: Study, setting: str, episodes: pd.DataFrame) -> Iterator[Tuple[pd.DataFrame, str, str, float]]:
+def _coefficient_groups(
+    study: Study, setting: str, episodes: pd.DataFrame
+) -> Iterator[tuple[pd.DataFrame, str, str, float]]:
     """Per TP coefficient of `episodes` (one setting's): its episodes, colour, legend label and line width.
 
     The baseline is drawn wider, underneath: with one seed, TP and baseline play identical
@@ -95,7 +105,12 @@ def _coefficient_groups(study: Study, setting: str, episodes: pd.DataFrame) -> I
     algorithm = study.trials.loc[study.trials["setting"] == setting, "algorithm"].iloc[0]
     for coeff in coeffs:
         width = BASELINE_LINEWIDTH if coeff == 0 else 1.6
-        yield episodes[episodes["tp_coeff"] == coeff], coefficient_color(coeff, tp_coeffs), coefficient_label(algorithm, coeff, tp_coeffs), width
+        yield (
+            episodes[episodes["tp_coeff"] == coeff],
+            coefficient_color(coeff, tp_coeffs),
+            coefficient_label(algorithm, coeff, tp_coeffs),
+            width,
+        )
 
 
 def _setting_panel(ax: Axes, study: Study, setting: str, window: int, axis: Axis) -> None:
@@ -111,14 +126,14 @@ def _setting_panel(ax: Axes, study: Study, setting: str, window: int, axis: Axis
         ax.legend(fontsize=8, loc="best")
 
 
-def _settings_with_episodes(study: Study) -> List[str]:
+def _settings_with_episodes(study: Study) -> list[str]:
     return sorted(study.episodes["setting"].unique())
 
 
 Panel = Callable[[Axes, Study, str, int, Axis], None]
 
 
-def _settings_by_axis_figure(study: Study, settings: List[str], window: int, panel: Panel, title: str) -> Figure:
+def _settings_by_axis_figure(study: Study, settings: list[str], window: int, panel: Panel, title: str) -> Figure:
     """One column per setting: `panel` against env steps (top row) and against episodes (bottom row)."""
     figure = _new_figure(2, max(1, len(settings)))
     axes = _axes(figure)
@@ -131,11 +146,16 @@ def _settings_by_axis_figure(study: Study, settings: List[str], window: int, pan
 
 def learning_curves_figure(study: Study, window: int) -> Figure:
     """Top row against env steps, bottom row against episodes; mean +- std over seeds, raw episodes faint."""
-    return _settings_by_axis_figure(study, _settings_with_episodes(study), window, _setting_panel,
-                                    "Learning curves\nband: mean ± std over seeds; dots: single episodes")
+    return _settings_by_axis_figure(
+        study,
+        _settings_with_episodes(study),
+        window,
+        _setting_panel,
+        "Learning curves\nband: mean ± std over seeds; dots: single episodes",
+    )
 
 
-def swept_settings(study: Study) -> List[str]:
+def swept_settings(study: Study) -> list[str]:
     """Settings with two or more TP coefficients besides the baseline (a lambda_TP sweep)."""
     counts = study.trials[study.trials["tp_coeff"] != 0].groupby("setting")["tp_coeff"].nunique()
     return sorted(s for s in counts[counts >= 2].index if s in set(study.episodes["setting"]))
@@ -155,14 +175,34 @@ def sensitivity_figure(study: Study, window: int, final_returns: pd.DataFrame) -
         tp_coeffs = [c for c in coeffs if c != 0]
         colors = {c: coefficient_color(c, tp_coeffs) for c in coeffs}
         for coeff in coeffs:
-            _band(axes[row, 0], group_curve(episodes[episodes["tp_coeff"] == coeff], window, "env_steps"), colors[coeff], f"λ_TP={coeff:g}")
+            _band(
+                axes[row, 0],
+                group_curve(episodes[episodes["tp_coeff"] == coeff], window, "env_steps"),
+                colors[coeff],
+                f"λ_TP={coeff:g}",
+            )
         axes[row, 0].set(title=setting, xlabel="env steps", ylabel=f"return ({window}-episode moving average)")
         axes[row, 0].title.set_fontsize(9)
         axes[row, 0].legend(fontsize=8)
         scores = final_returns[final_returns["setting"] == setting]
         per_coeff = scores.groupby("tp_coeff")["final_return"].agg(["mean", "std"]).reset_index()
-        axes[row, 1].errorbar(per_coeff["tp_coeff"], per_coeff["mean"], yerr=per_coeff["std"].fillna(0), color="black", marker="o", capsize=3, label="mean ± std")
-        axes[row, 1].scatter(scores["tp_coeff"], scores["final_return"], color=[colors[c] for c in scores["tp_coeff"]], s=18, zorder=3, label="seeds")
+        axes[row, 1].errorbar(
+            per_coeff["tp_coeff"],
+            per_coeff["mean"],
+            yerr=per_coeff["std"].fillna(0),
+            color="black",
+            marker="o",
+            capsize=3,
+            label="mean ± std",
+        )
+        axes[row, 1].scatter(
+            scores["tp_coeff"],
+            scores["final_return"],
+            color=[colors[c] for c in scores["tp_coeff"]],
+            s=18,
+            zorder=3,
+            label="seeds",
+        )
         axes[row, 1].set(title="final return (last 10% of episodes)", xlabel="λ_TP", ylabel="return")
         axes[row, 1].title.set_fontsize(9)
         axes[row, 1].legend(fontsize=8)
@@ -184,10 +224,17 @@ def _win_rate_panel(ax: Axes, study: Study, setting: str, window: int, axis: Axi
             curve = group_curve(group, window, axis, outcome)
             ax.plot(curve.x, curve.y, color=color, linestyle=style, linewidth=1.0)
     handles, _ = ax.get_legend_handles_labels()
-    handles += [Line2D([], [], color="grey", linestyle=style, linewidth=1.0, label=f"{outcome} rate")
-                for outcome, style in OUTCOME_LINESTYLES.items()]
+    handles += [
+        Line2D([], [], color="grey", linestyle=style, linewidth=1.0, label=f"{outcome} rate")
+        for outcome, style in OUTCOME_LINESTYLES.items()
+    ]
     ax.legend(handles=handles, fontsize=8, loc="best")
-    ax.set(title=setting, xlabel=AXIS_LABELS[axis], ylabel=f"share of games ({window}-game moving average)", ylim=(-0.02, 1.02))
+    ax.set(
+        title=setting,
+        xlabel=AXIS_LABELS[axis],
+        ylabel=f"share of games ({window}-game moving average)",
+        ylim=(-0.02, 1.02),
+    )
     ax.title.set_fontsize(9)
     ax.grid(alpha=0.3)
 
@@ -199,8 +246,13 @@ def win_rate_figure(study: Study, window: int) -> Figure:
     loss (dashed) and tie (dotted) rates as lines in the same colour.
     """
     settings = sorted(games(study.episodes)["setting"].unique())
-    return _settings_by_axis_figure(study, settings, window, _win_rate_panel,
-                                    "Win rate\nband: win rate, mean ± std over seeds; dashed: loss rate; dotted: tie rate")
+    return _settings_by_axis_figure(
+        study,
+        settings,
+        window,
+        _win_rate_panel,
+        "Win rate\nband: win rate, mean ± std over seeds; dashed: loss rate; dotted: tie rate",
+    )
 
 
 def _metric_curves(iterations: pd.DataFrame, metric: str) -> Curve:
@@ -212,20 +264,32 @@ def _metric_curves(iterations: pd.DataFrame, metric: str) -> Curve:
     return mean_over_seeds(curves, "env_steps")
 
 
-def _calibration_panel(ax: Axes, calibration: Optional[Calibration]) -> None:
+def _calibration_panel(ax: Axes, calibration: Calibration | None) -> None:
     ax.plot([0, 1], [0, 1], color="grey", linestyle="--", linewidth=1, label="perfect")
     if calibration is not None and calibration.counts.sum():
         shown = calibration.counts > 0
-        ax.errorbar(calibration.fraction[shown], calibration.predicted[shown], yerr=calibration.std[shown],
-                    color=TP_COLOR, marker="o", capsize=3, label=f"TP head ({calibration.episodes} episodes)")
+        ax.errorbar(
+            calibration.fraction[shown],
+            calibration.predicted[shown],
+            yerr=calibration.std[shown],
+            color=TP_COLOR,
+            marker="o",
+            capsize=3,
+            label=f"TP head ({calibration.episodes} episodes)",
+        )
     else:
         ax.text(0.5, 0.5, "no checkpoint rolled out", ha="center", va="center", transform=ax.transAxes, fontsize=8)
-    ax.set(xlim=(0, 1), ylim=(0, 1.05), xlabel="true fraction of the episode elapsed", ylabel="predicted closeness to the end",
-           title="calibration")
+    ax.set(
+        xlim=(0, 1),
+        ylim=(0, 1.05),
+        xlabel="true fraction of the episode elapsed",
+        ylabel="predicted closeness to the end",
+        title="calibration",
+    )
     ax.legend(fontsize=8)
 
 
-def tp_diagnostics_figure(study: Study, calibration: Optional[Dict[str, Calibration]] = None) -> Figure:
+def tp_diagnostics_figure(study: Study, calibration: dict[str, Calibration] | None = None) -> Figure:
     """Per setting: TP loss and prediction/target correlation over training, and the calibration plot."""
     settings = sorted(study.trials["setting"].unique())
     figure = _new_figure(max(1, len(settings)), 3)
@@ -234,19 +298,28 @@ def tp_diagnostics_figure(study: Study, calibration: Optional[Dict[str, Calibrat
         iterations = study.iterations[(study.iterations["setting"] == setting) & (study.iterations["tp_coeff"] != 0)]
         algorithm = study.trials.loc[study.trials["setting"] == setting, "algorithm"].iloc[0]
         tp_coeffs = sorted(iterations["tp_coeff"].unique())
-        for column, (metric, label) in enumerate((("tp_loss", "TP loss (MSE)"), ("tp_prediction_target_corr", "corr(prediction, target)"))):
+        for column, (metric, label) in enumerate(
+            (("tp_loss", "TP loss (MSE)"), ("tp_prediction_target_corr", "corr(prediction, target)"))
+        ):
             ax = axes[row, column]
             for coeff in tp_coeffs:
                 group = iterations[iterations["tp_coeff"] == coeff]
                 if metric in group and group[metric].notna().any():
-                    _band(ax, _metric_curves(group, metric), coefficient_color(coeff, tp_coeffs), coefficient_label(algorithm, coeff, tp_coeffs))
+                    _band(
+                        ax,
+                        _metric_curves(group, metric),
+                        coefficient_color(coeff, tp_coeffs),
+                        coefficient_label(algorithm, coeff, tp_coeffs),
+                    )
             ax.set(xlabel="env steps", ylabel=label, title=f"{setting}: {label}")
             ax.title.set_fontsize(9)
             ax.grid(alpha=0.3)
             if ax.get_legend_handles_labels()[0]:
                 ax.legend(fontsize=8)
             else:
-                ax.text(0.5, 0.5, "no TP metric logged yet", ha="center", va="center", transform=ax.transAxes, fontsize=8)
+                ax.text(
+                    0.5, 0.5, "no TP metric logged yet", ha="center", va="center", transform=ax.transAxes, fontsize=8
+                )
         _calibration_panel(axes[row, 2], (calibration or {}).get(setting))
     figure.suptitle("Terminal Prediction diagnostics (TP trials, mean ± std over seeds)", fontsize=10)
     return figure

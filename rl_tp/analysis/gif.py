@@ -12,7 +12,6 @@ most `MAX_FRAMES` frames.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Optional
 
 from rl_tp._extras import require
 
@@ -37,11 +36,12 @@ TP_RGB = (214, 39, 40)
 
 
 def bar_rows(prediction: float, image_height: int) -> int:
-    """How many pixel rows of the bar a prediction fills, beside a frame `image_height` pixels high (after enlarging)."""
+    """How many pixel rows of the bar a prediction fills, beside a frame `image_height` pixels high
+    (after enlarging)."""
     return int(round((image_height - BAR_MARGIN - BAR_TOP) * float(np.clip(prediction, 0.0, 1.0))))
 
 
-def _with_bar(frame: np.ndarray, prediction: Optional[float], caption: str) -> Image.Image:
+def _with_bar(frame: np.ndarray, prediction: float | None, caption: str) -> Image.Image:
     image = Image.fromarray(np.asarray(frame, dtype=np.uint8)).convert("RGB")
     if image.height < MIN_HEIGHT:  # Atari's 80x80 frames and small boards: enlarge without blurring.
         scale = int(np.ceil(MIN_HEIGHT / image.height))
@@ -87,11 +87,14 @@ def write_gif(rollout: EpisodeRollout, path: Path) -> Path:
     outcome = episode_outcome(rollout.final_info)
     end = f"end{', ' + outcome if outcome else ''}"
     images = [
-        _with_bar(rollout.frames[i], float(predictions[min(i, predictions.size - 1)]) if predictions.size else None,
-                  f"step {i}{learner}" + (f", {end}" if i == last else ""))
+        _with_bar(
+            rollout.frames[i],
+            float(predictions[min(i, predictions.size - 1)]) if predictions.size else None,
+            f"step {i}{learner}" + (f", {end}" if i == last else ""),
+        )
         for i in indices
     ]
-    durations = [FRAME_MS * (later - i) for i, later in zip(indices, indices[1:])] + [END_MS]
+    durations = [FRAME_MS * (later - i) for i, later in zip(indices, indices[1:], strict=False)] + [END_MS]
     path.parent.mkdir(parents=True, exist_ok=True)
     images[0].save(path, format="GIF", save_all=True, append_images=images[1:], duration=durations, loop=0)
     return path

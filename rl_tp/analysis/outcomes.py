@@ -23,8 +23,6 @@ rate and the AUC, the probability that a TP seed beats a baseline seed
 
 from __future__ import annotations
 
-from typing import Dict, Optional
-
 import numpy as np
 import pandas as pd
 
@@ -36,7 +34,12 @@ from rl_tp.experiment.tables import OUTCOME
 
 WIN_RATE_THRESHOLDS = (0.5, 0.8)
 WIN_RATE_METRICS = (
-    "final_win_rate", "final_loss_rate", "final_tie_rate", "win_rate_auc", "steps_to_win_rate_50", "steps_to_win_rate_80",
+    "final_win_rate",
+    "final_loss_rate",
+    "final_tie_rate",
+    "win_rate_auc",
+    "steps_to_win_rate_50",
+    "steps_to_win_rate_80",
 )
 IMPROVEMENT_METRICS = ("final_win_rate", "win_rate_auc")
 """Scores where higher is better for certain, so "TP beats the baseline" has one meaning."""
@@ -78,18 +81,20 @@ def group_rate_curve(episodes: pd.DataFrame, window: int, axis: Axis, outcome: s
     return group_curve(games(episodes), window, axis, outcome)
 
 
-def steps_to_win_rate(trial_games: pd.DataFrame, window: int, threshold: float) -> Optional[float]:
-    """Env steps until the trial's win rate over a full window of `window` games first reaches `threshold`; None if never.
+def steps_to_win_rate(trial_games: pd.DataFrame, window: int, threshold: float) -> float | None:
+    """Env steps until the trial's win rate over a full window of `window` games first reaches `threshold`;
+    None if never.
 
     `trial_games` is `games(...)` of one trial.
     """
-    frame = smoothed(trial_games, window, WIN).iloc[window - 1:]
+    frame = smoothed(trial_games, window, WIN).iloc[window - 1 :]
     reached = stats.steps_to_threshold(frame["env_steps"], frame["smoothed"], threshold)
     return reached if np.isfinite(reached) else None
 
 
 def trial_outcome_scores(study: Study, window: int) -> pd.DataFrame:
-    """One row per trial that has games: the number of games, the final win / loss / tie shares, AUC and steps to 50%/80%.
+    """One row per trial that has games: the number of games, the final win / loss / tie shares, AUC and
+    steps to 50%/80%.
 
     Empty for a study whose episodes carry no outcome.
     """
@@ -110,11 +115,21 @@ def trial_outcome_scores(study: Study, window: int) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def _improvement(values: np.ndarray, control: Optional[np.ndarray], resamples: int, rng: np.random.Generator) -> Dict[str, float]:
+def _improvement(
+    values: np.ndarray, control: np.ndarray | None, resamples: int, rng: np.random.Generator
+) -> dict[str, float]:
     if control is None:
-        return {"p_improvement": float("nan"), "p_improvement_ci_low": float("nan"), "p_improvement_ci_high": float("nan")}
+        return {
+            "p_improvement": float("nan"),
+            "p_improvement_ci_low": float("nan"),
+            "p_improvement_ci_high": float("nan"),
+        }
     low, high = stats.improvement_interval(values, control, resamples, rng=rng)
-    return {"p_improvement": stats.probability_of_improvement(values, control), "p_improvement_ci_low": low, "p_improvement_ci_high": high}
+    return {
+        "p_improvement": stats.probability_of_improvement(values, control),
+        "p_improvement_ci_low": low,
+        "p_improvement_ci_high": high,
+    }
 
 
 def summarize_outcomes(scores: pd.DataFrame, resamples: int = stats.BOOTSTRAP_RESAMPLES, seed: int = 0) -> pd.DataFrame:
@@ -133,20 +148,26 @@ def summarize_outcomes(scores: pd.DataFrame, resamples: int = stats.BOOTSTRAP_RE
     for keys, group in scores.groupby(GROUP_KEYS, sort=True):
         baseline = scores[(scores["setting"] == keys[0]) & (scores["tp_coeff"] == 0)]
         is_tp = keys[3] != 0 and len(baseline) > 0
-        row = dict(zip(GROUP_KEYS, keys), win_rate_seeds=len(group), games=int(group["games"].sum()))
+        row = dict(zip(GROUP_KEYS, keys, strict=True), win_rate_seeds=len(group), games=int(group["games"].sum()))
         for threshold in WIN_RATE_THRESHOLDS:
             row[reached_column(threshold)] = f"{int(group[steps_column(threshold)].notna().sum())}/{len(group)}"
         for metric in WIN_RATE_METRICS:
             values = group[metric].to_numpy(dtype=float)
             control = baseline[metric].to_numpy(dtype=float) if is_tp else None
-            row.update({f"{metric}_{name}": value for name, value in stats.estimates(values, control, resamples, rng).items()})
+            row.update(
+                {f"{metric}_{name}": value for name, value in stats.estimates(values, control, resamples, rng).items()}
+            )
             if metric in IMPROVEMENT_METRICS:
-                row.update({f"{metric}_{name}": value for name, value in _improvement(values, control, resamples, rng).items()})
+                row.update(
+                    {f"{metric}_{name}": value for name, value in _improvement(values, control, resamples, rng).items()}
+                )
         rows.append(row)
     return pd.DataFrame(rows)
 
 
-def study_win_rates(study: Study, window: int, resamples: int = stats.BOOTSTRAP_RESAMPLES, seed: int = 0) -> pd.DataFrame:
-    """`summarize_outcomes(trial_outcome_scores(study, window))`: the study's win-rate table (empty without outcomes)."""
+def study_win_rates(
+    study: Study, window: int, resamples: int = stats.BOOTSTRAP_RESAMPLES, seed: int = 0
+) -> pd.DataFrame:
+    """`summarize_outcomes(trial_outcome_scores(study, window))`: the study's win-rate table (empty without
+    outcomes)."""
     return summarize_outcomes(trial_outcome_scores(study, window), resamples, seed)
-

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Dict, List, Optional
 
 import pandas as pd
 
@@ -25,7 +24,6 @@ from rl_tp.analysis.rollout import play, restore
 from rl_tp.analysis.study import Study
 from rl_tp.analysis.summary import summarize, trial_scores, write_summary
 
-
 LEARNING_CURVES_PNG = "learning_curves.png"
 SENSITIVITY_PNG = "lambda_sensitivity.png"
 DIAGNOSTICS_PNG = "tp_diagnostics.png"
@@ -38,29 +36,31 @@ class Report:
     """What was written (into `out`), and the summary table."""
 
     out: Path
-    files: List[Path]
+    files: list[Path]
     table: pd.DataFrame
-    notes: List[str] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
 
 
-def calibration_checkpoints(study: Study) -> Dict[str, Path]:
+def calibration_checkpoints(study: Study) -> dict[str, Path]:
     """Per setting, the newest checkpoint of its TP trial with the largest coefficient (lowest seed on ties)."""
     tp = study.trials[(study.trials["tp_coeff"] != 0) & study.trials["checkpoint"].notna()]
     tp = tp.sort_values(["tp_coeff", "seed"], ascending=[False, True])
     return {setting: group["checkpoint"].iloc[0] for setting, group in tp.groupby("setting")}
 
 
-def study_calibration(study: Study, episodes: int = CALIBRATION_EPISODES, seed: int = 0) -> Dict[str, Calibration]:
+def study_calibration(study: Study, episodes: int = CALIBRATION_EPISODES, seed: int = 0) -> dict[str, Calibration]:
     """Roll out one TP checkpoint per setting for `episodes` greedy episodes and calibrate its TP head."""
-    return {setting: calibrate(play(restore(path), episodes, explore=False, seed=seed))
-            for setting, path in calibration_checkpoints(study).items()}
+    return {
+        setting: calibrate(play(restore(path), episodes, explore=False, seed=seed))
+        for setting, path in calibration_checkpoints(study).items()
+    }
 
 
 def write_report(
     study: Study,
     out: Path,
     window: int = DEFAULT_WINDOW,
-    threshold: Optional[float] = None,
+    threshold: float | None = None,
     calibration_episodes: int = CALIBRATION_EPISODES,
     resamples: int = stats.BOOTSTRAP_RESAMPLES,
     seed: int = 0,

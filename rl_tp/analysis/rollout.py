@@ -24,7 +24,7 @@ import os
 import pickle
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Dict, List, Optional, Union
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -47,7 +47,7 @@ class Agent:
 
     module: RLModule
     env_id: Any
-    env_config: Dict[str, Any]
+    env_config: dict[str, Any]
     algorithm: str
     has_tp_head: bool
 
@@ -63,24 +63,27 @@ class EpisodeRollout:
     episode_return: float
     length: int
     tp_predictions: np.ndarray
-    final_info: Dict[str, Any]
-    frames: List[np.ndarray] = field(default_factory=list)
+    final_info: dict[str, Any]
+    frames: list[np.ndarray] = field(default_factory=list)
 
 
-def _algorithm_config(checkpoint: Path) -> Dict[str, Any]:
+def _algorithm_config(checkpoint: Path) -> dict[str, Any]:
     try:
         with (checkpoint / "class_and_ctor_args.pkl").open("rb") as handle:
             stored = pickle.load(handle)
         algo_class = stored["class"]
         config = stored["ctor_args_and_kwargs"][0][0]
     except Exception as error:  # Any unpickling failure means the same to the user.
-        raise AnalysisError(checkpoint, f"its algorithm config cannot be read ({type(error).__name__}: {error})") from None
+        raise AnalysisError(
+            checkpoint, f"its algorithm config cannot be read ({type(error).__name__}: {error})"
+        ) from None
     config = config if isinstance(config, dict) else config.to_dict()
     return {**config, "algorithm_name": getattr(algo_class, "__name__", "?")}
 
 
-def _trial_settings(checkpoint: Path) -> Optional[Dict[str, Any]]:
-    """Algorithm, env id and env config from the runner's `params.json` beside the checkpoint, if it is one of a study's.
+def _trial_settings(checkpoint: Path) -> dict[str, Any] | None:
+    """Algorithm, env id and env config from the runner's `params.json` beside the checkpoint, if it is one
+    of a study's.
 
     Preferred to `class_and_ctor_args.pkl`: Ray pickles the trial's algorithm
     class by value, with the project's methods referred to by name, so a
@@ -97,14 +100,19 @@ def _trial_settings(checkpoint: Path) -> Optional[Dict[str, Any]]:
     return {"algorithm_name": params["algorithm"], "env": env["id"], "env_config": env.get("config") or {}}
 
 
-def restore(checkpoint: Union[str, Path], module_id: str = DEFAULT_MODULE) -> Agent:
+def restore(checkpoint: str | Path, module_id: str = DEFAULT_MODULE) -> Agent:
     """Restore the learner module and environment of an RLlib (new API stack) algorithm checkpoint."""
     # Absolute: RLlib passes the path to pyarrow, which refuses relative ones ("URI has empty scheme").
     path = Path(os.path.abspath(os.path.expanduser(str(checkpoint))))
     if not path.is_dir():
-        raise AnalysisError(path, "does not exist" if not path.exists() else "is not a folder (expected an RLlib checkpoint folder)")
+        raise AnalysisError(
+            path, "does not exist" if not path.exists() else "is not a folder (expected an RLlib checkpoint folder)"
+        )
     if not (path / CHECKPOINT_MARKER).exists():
-        raise AnalysisError(path, f"is not an RLlib algorithm checkpoint (no {CHECKPOINT_MARKER}); pass a trial's checkpoint_NNNNNN folder")
+        raise AnalysisError(
+            path,
+            f"is not an RLlib algorithm checkpoint (no {CHECKPOINT_MARKER}); pass a trial's checkpoint_NNNNNN folder",
+        )
     module_dir = path / MODULES_DIR / module_id
     if not module_dir.is_dir():
         raise AnalysisError(path, f"holds no learner module '{module_id}' under {MODULES_DIR}")
@@ -119,7 +127,13 @@ def restore(checkpoint: Union[str, Path], module_id: str = DEFAULT_MODULE) -> Ag
     finally:
         rllib_logger.setLevel(level)
     module.eval()
-    return Agent(module, config.get("env"), dict(config.get("env_config") or {}), config["algorithm_name"], hasattr(module, "tp_head"))
+    return Agent(
+        module,
+        config.get("env"),
+        dict(config.get("env_config") or {}),
+        config["algorithm_name"],
+        hasattr(module, "tp_head"),
+    )
 
 
 def make_env(agent: Agent, render: bool) -> gym.Env:
@@ -133,7 +147,7 @@ def make_env(agent: Agent, render: bool) -> gym.Env:
     return env
 
 
-def _frame(env: gym.Env, observation: np.ndarray) -> Optional[np.ndarray]:
+def _frame(env: gym.Env, observation: np.ndarray) -> np.ndarray | None:
     """An RGB frame: the env's rendering, else an image-shaped observation (Atari's 1x80x80 frame)."""
     if env.render_mode == "rgb_array":
         return np.asarray(env.render())
@@ -149,7 +163,7 @@ def _frame(env: gym.Env, observation: np.ndarray) -> Optional[np.ndarray]:
     return np.stack([gray] * 3, axis=-1) if gray.ndim == 2 else gray
 
 
-def _batch(observation: np.ndarray, state: Any) -> Dict[str, Any]:
+def _batch(observation: np.ndarray, state: Any) -> dict[str, Any]:
     obs = torch.as_tensor(np.asarray(observation, dtype=np.float32)).unsqueeze(0)
     if state is None:
         return {Columns.OBS: obs}
@@ -162,7 +176,7 @@ def _initial_state(module: RLModule) -> Any:
     return {k: torch.as_tensor(v).unsqueeze(0) for k, v in module.get_initial_state().items()}
 
 
-def _action(agent: Agent, output: Dict[str, Any], explore: bool, space: gym.Space) -> Any:
+def _action(agent: Agent, output: dict[str, Any], explore: bool, space: gym.Space) -> Any:
     module = agent.module
     dist_class = module.get_exploration_action_dist_cls() if explore else module.get_inference_action_dist_cls()
     dist = dist_class.from_logits(output[Columns.ACTION_DIST_INPUTS])
@@ -174,7 +188,7 @@ def _action(agent: Agent, output: Dict[str, Any], explore: bool, space: gym.Spac
     return action.item() if action.ndim == 0 else action
 
 
-def play_episode(agent: Agent, env: gym.Env, explore: bool, seed: Optional[int], record: bool) -> EpisodeRollout:
+def play_episode(agent: Agent, env: gym.Env, explore: bool, seed: int | None, record: bool) -> EpisodeRollout:
     """Play one episode to its end (termination or truncation)."""
     observation, info = env.reset(seed=seed)
     state = _initial_state(agent.module)
@@ -197,7 +211,9 @@ def play_episode(agent: Agent, env: gym.Env, explore: bool, seed: Optional[int],
     return EpisodeRollout(total, steps, np.asarray(predictions), dict(info), frames)
 
 
-def play(agent: Agent, episodes: int, explore: bool = False, seed: int = 0, record_first: bool = False) -> List[EpisodeRollout]:
+def play(
+    agent: Agent, episodes: int, explore: bool = False, seed: int = 0, record_first: bool = False
+) -> list[EpisodeRollout]:
     """Play `episodes` episodes (seeded `seed`, `seed+1`, ...); record frames of the first if asked.
 
     Torch runs on one thread meanwhile: a batch of one observation gains

@@ -11,7 +11,7 @@ these mean anything, and the summary says so.
 
 from __future__ import annotations
 
-from typing import Callable, Dict, Optional, Sequence, Tuple
+from collections.abc import Callable, Sequence
 
 import numpy as np
 import pandas as pd
@@ -69,8 +69,8 @@ def bootstrap_interval(
     values: Sequence[float],
     resamples: int = BOOTSTRAP_RESAMPLES,
     confidence: float = CONFIDENCE,
-    rng: Optional[np.random.Generator] = None,
-) -> Tuple[float, float]:
+    rng: np.random.Generator | None = None,
+) -> tuple[float, float]:
     """Percentile-bootstrap interval of the mean over seeds; NaNs for fewer than 2 values."""
     data = _finite(values)
     if data.size < 2:
@@ -93,8 +93,8 @@ def _two_sample_interval(
     control: Sequence[float],
     resamples: int,
     confidence: float,
-    rng: Optional[np.random.Generator],
-) -> Tuple[float, float]:
+    rng: np.random.Generator | None,
+) -> tuple[float, float]:
     """Percentile-bootstrap interval of statistic(treatment, control), arms resampled independently.
 
     NaNs for fewer than 2 values in an arm; the point itself when neither arm varies (nothing to resample).
@@ -120,8 +120,8 @@ def difference_interval(
     control: Sequence[float],
     resamples: int = BOOTSTRAP_RESAMPLES,
     confidence: float = CONFIDENCE,
-    rng: Optional[np.random.Generator] = None,
-) -> Tuple[float, float]:
+    rng: np.random.Generator | None = None,
+) -> tuple[float, float]:
     """Percentile-bootstrap interval of mean(treatment) - mean(control), arms resampled independently."""
     return _two_sample_interval(_mean_difference, treatment, control, resamples, confidence, rng)
 
@@ -150,8 +150,8 @@ def improvement_interval(
     control: Sequence[float],
     resamples: int = BOOTSTRAP_RESAMPLES,
     confidence: float = CONFIDENCE,
-    rng: Optional[np.random.Generator] = None,
-) -> Tuple[float, float]:
+    rng: np.random.Generator | None = None,
+) -> tuple[float, float]:
     """Percentile-bootstrap interval of `probability_of_improvement`, arms resampled independently."""
     return _two_sample_interval(_improvement, treatment, control, resamples, confidence, rng)
 
@@ -166,10 +166,10 @@ def welch_p_value(treatment: Sequence[float], control: Sequence[float]) -> float
 
 def estimates(
     values: Sequence[float],
-    control: Optional[Sequence[float]] = None,
+    control: Sequence[float] | None = None,
     resamples: int = BOOTSTRAP_RESAMPLES,
-    rng: Optional[np.random.Generator] = None,
-) -> Dict[str, float]:
+    rng: np.random.Generator | None = None,
+) -> dict[str, float]:
     """One arm's score over seeds, and its comparison with `control` (the baseline's scores) when given.
 
     Keys: `mean`, `std` (ddof 1), `ci_low`/`ci_high` (bootstrap of the mean),
@@ -187,6 +187,8 @@ def estimates(
     out["ci_low"], out["ci_high"] = bootstrap_interval(data, resamples, rng=rng)
     base = None if control is None else _finite(control)
     out["diff"] = out["mean"] - float(base.mean()) if base is not None and base.size else float("nan")
-    out["diff_ci_low"], out["diff_ci_high"] = (float("nan"),) * 2 if base is None else difference_interval(data, base, resamples, rng=rng)
+    out["diff_ci_low"], out["diff_ci_high"] = (
+        (float("nan"),) * 2 if base is None else difference_interval(data, base, resamples, rng=rng)
+    )
     out["p_value"] = float("nan") if base is None else welch_p_value(data, base)
     return out

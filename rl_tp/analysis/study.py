@@ -22,7 +22,7 @@ import json
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Dict, List, Optional, Tuple, Union
+from typing import Any
 
 import pandas as pd
 
@@ -62,31 +62,31 @@ class Study:
     trials: pd.DataFrame
     episodes: pd.DataFrame
     iterations: pd.DataFrame
-    problems: List[str] = field(default_factory=list)
+    problems: list[str] = field(default_factory=list)
 
     @property
-    def environments(self) -> List[str]:
+    def environments(self) -> list[str]:
         return sorted(self.trials["environment"].unique())
 
     @property
-    def settings(self) -> List[str]:
+    def settings(self) -> list[str]:
         return sorted(self.trials["setting"].unique())
 
 
-def _flatten(value: Any, prefix: str = "") -> Dict[str, Any]:
+def _flatten(value: Any, prefix: str = "") -> dict[str, Any]:
     if isinstance(value, dict):
-        flat: Dict[str, Any] = {}
+        flat: dict[str, Any] = {}
         for key, item in value.items():
             flat.update(_flatten(item, f"{prefix}{key}."))
         return flat
     return {prefix[:-1]: value}
 
 
-def _first(flat: Dict[str, Any], keys: Tuple[str, ...], default: Any) -> Any:
+def _first(flat: dict[str, Any], keys: tuple[str, ...], default: Any) -> Any:
     return next((flat[k] for k in keys if flat.get(k) is not None), default)
 
 
-def _read_params(trial_dir: Path, problems: List[str]) -> Optional[Dict[str, Any]]:
+def _read_params(trial_dir: Path, problems: list[str]) -> dict[str, Any] | None:
     try:
         params = json.loads((trial_dir / PARAMS_FILE).read_text())
     except (OSError, ValueError) as error:
@@ -98,28 +98,36 @@ def _read_params(trial_dir: Path, problems: List[str]) -> Optional[Dict[str, Any
     return _flatten(params)
 
 
-def _identities(flat_params: Dict[str, Dict[str, Any]]) -> pd.DataFrame:
+def _identities(flat_params: dict[str, dict[str, Any]]) -> pd.DataFrame:
     """One row per trial: algorithm, environment and setting labels, tp_coeff, seed."""
     keys = sorted({k for flat in flat_params.values() for k in flat})
     varying = [
-        k for k in keys
-        if k not in NOT_SETTING_KEYS and len({json.dumps(f.get(k), sort_keys=True, default=str) for f in flat_params.values()}) > 1
+        k
+        for k in keys
+        if k not in NOT_SETTING_KEYS
+        and len({json.dumps(f.get(k), sort_keys=True, default=str) for f in flat_params.values()}) > 1
     ]
     rows = []
     for trial, flat in flat_params.items():
         env = flat.get("env.id", flat.get("env"))
         algorithm = flat.get("algorithm") or trial.split("_", 1)[0]
-        env_parts = [f"{k.split('.', 1)[1]}={flat.get(k)}" for k in varying if k.startswith(ENV_PREFIXES) and k != "env.id"]
-        other_parts = [f"{k}={flat.get(k)}" for k in varying if not k.startswith(ENV_PREFIXES) and k not in ("env", "algorithm")]
+        env_parts = [
+            f"{k.split('.', 1)[1]}={flat.get(k)}" for k in varying if k.startswith(ENV_PREFIXES) and k != "env.id"
+        ]
+        other_parts = [
+            f"{k}={flat.get(k)}" for k in varying if not k.startswith(ENV_PREFIXES) and k not in ("env", "algorithm")
+        ]
         environment = " ".join([str(env)] + env_parts)
-        rows.append({
-            "trial": trial,
-            "algorithm": str(algorithm),
-            "environment": environment,
-            "setting": " ".join([str(algorithm), environment] + other_parts),
-            "tp_coeff": float(_first(flat, COEFF_KEYS, 0.0)),
-            "seed": int(_first(flat, SEED_KEYS, -1)),
-        })
+        rows.append(
+            {
+                "trial": trial,
+                "algorithm": str(algorithm),
+                "environment": environment,
+                "setting": " ".join([str(algorithm), environment] + other_parts),
+                "tp_coeff": float(_first(flat, COEFF_KEYS, 0.0)),
+                "seed": int(_first(flat, SEED_KEYS, -1)),
+            }
+        )
     return pd.DataFrame(rows, columns=IDENTITY_COLUMNS)
 
 
@@ -129,7 +137,7 @@ def _complete_lines(path: Path) -> str:
     return text[: text.rfind("\n") + 1]
 
 
-def _read_csv(path: Path, problems: List[str]) -> pd.DataFrame:
+def _read_csv(path: Path, problems: list[str]) -> pd.DataFrame:
     """A CSV that may be missing, empty or end in a half-written line."""
     if not path.exists():
         problems.append(f"{path.parent.name}: no {path.name} yet")
@@ -155,13 +163,13 @@ def _read_result_json(path: Path) -> pd.DataFrame:
     return pd.json_normalize(rows, sep="/") if rows else pd.DataFrame()
 
 
-def _numeric(frame: pd.DataFrame, columns: List[str]) -> pd.DataFrame:
+def _numeric(frame: pd.DataFrame, columns: list[str]) -> pd.DataFrame:
     for column in columns:
         frame[column] = pd.to_numeric(frame[column], errors="coerce") if column in frame else float("nan")
     return frame
 
 
-def _trial_episodes(trial_dir: Path, problems: List[str]) -> pd.DataFrame:
+def _trial_episodes(trial_dir: Path, problems: list[str]) -> pd.DataFrame:
     """The trial's episodes; `outcome` is win/loss/tie or NaN (no outcome, or a file from before the column)."""
     raw = _read_csv(trial_dir / EPISODES_FILE, problems)
     columns = [column for column in WRITTEN_EPISODE_COLUMNS if column not in ("trial", OUTCOME)]
@@ -174,9 +182,9 @@ def _trial_episodes(trial_dir: Path, problems: List[str]) -> pd.DataFrame:
     return frame
 
 
-def _tp_columns(frame: pd.DataFrame) -> Dict[str, str]:
+def _tp_columns(frame: pd.DataFrame) -> dict[str, str]:
     """Short TP metric name -> its result column, for the default module (else the first one)."""
-    found: Dict[str, Dict[str, str]] = {}
+    found: dict[str, dict[str, str]] = {}
     for column in frame.columns:
         match = TP_METRIC_PATTERN.match(str(column))
         if match:
@@ -186,7 +194,7 @@ def _tp_columns(frame: pd.DataFrame) -> Dict[str, str]:
     return found.get(DEFAULT_MODULE) or found[sorted(found)[0]]
 
 
-def _trial_iterations(trial_dir: Path, problems: List[str]) -> pd.DataFrame:
+def _trial_iterations(trial_dir: Path, problems: list[str]) -> pd.DataFrame:
     raw = _read_csv(trial_dir / PROGRESS_FILE, []) if (trial_dir / PROGRESS_FILE).exists() else pd.DataFrame()
     if raw.empty and (trial_dir / RESULT_FILE).exists():
         raw = _read_result_json(trial_dir / RESULT_FILE)
@@ -201,7 +209,7 @@ def _trial_iterations(trial_dir: Path, problems: List[str]) -> pd.DataFrame:
     return frame.sort_values("training_iteration", kind="stable").reset_index(drop=True)
 
 
-def latest_checkpoint(trial_dir: Path) -> Optional[Path]:
+def latest_checkpoint(trial_dir: Path) -> Path | None:
     """The trial's newest complete RLlib checkpoint (`checkpoint_NNNNNN/`), if any."""
     numbered = []
     for path in trial_dir.glob("checkpoint_*"):
@@ -211,7 +219,7 @@ def latest_checkpoint(trial_dir: Path) -> Optional[Path]:
     return max(numbered)[1] if numbered else None
 
 
-def _trial_dirs(root: Path) -> List[Path]:
+def _trial_dirs(root: Path) -> list[Path]:
     if not root.exists():
         raise AnalysisError(root, "does not exist")
     if not root.is_dir():
@@ -220,23 +228,26 @@ def _trial_dirs(root: Path) -> List[Path]:
         raise AnalysisError(root, f"is one trial's folder; pass the study folder that holds it ({root.parent})")
     dirs = sorted(p for p in root.iterdir() if p.is_dir() and (p / PARAMS_FILE).exists())
     if not dirs:
-        raise AnalysisError(root, f"holds no study: no trial folder with {PARAMS_FILE} (expected a Tune study folder, <storage>/<name>/)")
+        raise AnalysisError(
+            root,
+            f"holds no study: no trial folder with {PARAMS_FILE} (expected a Tune study folder, <storage>/<name>/)",
+        )
     return dirs
 
 
-def _with_identity(frame: pd.DataFrame, identity: pd.Series, columns: List[str]) -> pd.DataFrame:
+def _with_identity(frame: pd.DataFrame, identity: pd.Series, columns: list[str]) -> pd.DataFrame:
     frame = frame.copy()
     for column in IDENTITY_COLUMNS:
         frame[column] = identity[column]
     return frame[columns + [c for c in frame.columns if c not in columns]]
 
 
-def _concat(frames: List[pd.DataFrame], columns: List[str]) -> pd.DataFrame:
+def _concat(frames: list[pd.DataFrame], columns: list[str]) -> pd.DataFrame:
     non_empty = [f for f in frames if len(f)]
     return pd.concat(non_empty, ignore_index=True) if non_empty else pd.DataFrame(columns=columns)
 
 
-def load_study(path: Union[str, Path]) -> Study:
+def load_study(path: str | Path) -> Study:
     """Read a finished or running study folder into `Study` tables.
 
     Raises `AnalysisError` only when `path` is not a study folder at all.
@@ -244,7 +255,7 @@ def load_study(path: Union[str, Path]) -> Study:
     """
     root = Path(path)
     dirs = _trial_dirs(root)
-    problems: List[str] = []
+    problems: list[str] = []
     params = {d.name: flat for d in dirs if (flat := _read_params(d, problems)) is not None}
     if not params:
         raise AnalysisError(root, f"no trial's {PARAMS_FILE} could be read")

@@ -17,7 +17,6 @@ table of `outcomes` (its columns in `summary.csv`, a section in `summary.md`).
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Dict, List, Optional
 
 import numpy as np
 import pandas as pd
@@ -36,7 +35,7 @@ SUMMARY_CSV = "summary.csv"
 SUMMARY_MD = "summary.md"
 
 
-def trial_scores(study: Study, window: int, threshold: Optional[float] = None) -> pd.DataFrame:
+def trial_scores(study: Study, window: int, threshold: float | None = None) -> pd.DataFrame:
     """One row per trial that has episodes: its final return, AUC and steps to the threshold."""
     rows = []
     for _, trial in study.trials.iterrows():
@@ -45,13 +44,15 @@ def trial_scores(study: Study, window: int, threshold: Optional[float] = None) -
             continue
         frame = smoothed(episodes, window)
         by_step = frame.dropna(subset=["env_steps"]).groupby("env_steps").last().reset_index()
-        rows.append({
-            **{k: trial[k] for k in ["trial", *GROUP_KEYS, "seed"]},
-            "episodes": len(frame),
-            "final_return": stats.final_performance(frame["episode_return"]),
-            "auc": stats.area_under_curve(by_step["env_steps"], by_step["smoothed"]),
-            "_frame": frame,
-        })
+        rows.append(
+            {
+                **{k: trial[k] for k in ["trial", *GROUP_KEYS, "seed"]},
+                "episodes": len(frame),
+                "final_return": stats.final_performance(frame["episode_return"]),
+                "auc": stats.area_under_curve(by_step["env_steps"], by_step["smoothed"]),
+                "_frame": frame,
+            }
+        )
     scores = pd.DataFrame(rows)
     if scores.empty:
         return scores
@@ -63,7 +64,7 @@ def trial_scores(study: Study, window: int, threshold: Optional[float] = None) -
     return scores.drop(columns="_frame")
 
 
-def _default_thresholds(scores: pd.DataFrame) -> Dict[str, float]:
+def _default_thresholds(scores: pd.DataFrame) -> dict[str, float]:
     """Per setting: the baseline's mean final return (all trials' when it has no baseline)."""
     thresholds = {}
     for setting, group in scores.groupby("setting"):
@@ -78,8 +79,10 @@ def _verdict(coeff: float, seeds: int, baseline_seeds: int, diff: float, low: fl
     if baseline_seeds == 0:
         return "no baseline (tp coeff 0) in this setting to compare with"
     if min(seeds, baseline_seeds) < stats.MIN_SEEDS:
-        return (f"too few seeds to conclude anything ({seeds} TP vs {baseline_seeds} baseline; "
-                f"need at least {stats.MIN_SEEDS} per arm)")
+        return (
+            f"too few seeds to conclude anything ({seeds} TP vs {baseline_seeds} baseline; "
+            f"need at least {stats.MIN_SEEDS} per arm)"
+        )
     if np.isfinite(p) and p < ALPHA and (low > 0 or high < 0):
         return f"TP {'better' if diff > 0 else 'worse'} on final return (p={p:.3g})"
     return f"no detectable difference in final return (p={p:.3g})"
@@ -95,7 +98,7 @@ def summarize(scores: pd.DataFrame, resamples: int = stats.BOOTSTRAP_RESAMPLES, 
     for keys, group in scores.groupby(GROUP_KEYS, sort=True):
         setting = keys[0]
         baseline = scores[(scores["setting"] == setting) & (scores["tp_coeff"] == 0)]
-        row = dict(zip(GROUP_KEYS, keys), seeds=len(group), threshold=float(group["threshold"].iloc[0]))
+        row = dict(zip(GROUP_KEYS, keys, strict=True), seeds=len(group), threshold=float(group["threshold"].iloc[0]))
         row["reached_threshold"] = f"{int(group['steps_to_threshold'].notna().sum())}/{len(group)}"
         is_tp = keys[3] != 0 and len(baseline) > 0
         for metric in METRICS:
@@ -103,8 +106,13 @@ def summarize(scores: pd.DataFrame, resamples: int = stats.BOOTSTRAP_RESAMPLES, 
             estimates = stats.estimates(group[metric].to_numpy(dtype=float), control, resamples, rng)
             row.update({f"{metric}_{name}": value for name, value in estimates.items()})
         row["verdict"] = _verdict(
-            keys[3], len(group), len(baseline), row["final_return_diff"],
-            row["final_return_diff_ci_low"], row["final_return_diff_ci_high"], row["final_return_p_value"],
+            keys[3],
+            len(group),
+            len(baseline),
+            row["final_return_diff"],
+            row["final_return_diff_ci_low"],
+            row["final_return_diff_ci_high"],
+            row["final_return_p_value"],
         )
         rows.append(row)
     return pd.DataFrame(rows)
@@ -124,11 +132,14 @@ def _estimate(row: pd.Series, metric: str) -> str:
 def _difference(row: pd.Series, metric: str) -> str:
     if not np.isfinite(row[f"{metric}_diff"]):
         return "–"
-    text = f"{_number(row[f'{metric}_diff'])} [{_number(row[f'{metric}_diff_ci_low'])}, {_number(row[f'{metric}_diff_ci_high'])}]"
+    text = (
+        f"{_number(row[f'{metric}_diff'])} "
+        f"[{_number(row[f'{metric}_diff_ci_low'])}, {_number(row[f'{metric}_diff_ci_high'])}]"
+    )
     return text + f", p={_number(row[f'{metric}_p_value'])}"
 
 
-def _markdown_table(header: List[str], rows: List[List[str]]) -> str:
+def _markdown_table(header: list[str], rows: list[list[str]]) -> str:
     lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
     lines += ["| " + " | ".join(cell.replace("|", "\\|") for cell in row) + " |" for row in rows]
     return "\n".join(lines)
@@ -137,10 +148,13 @@ def _markdown_table(header: List[str], rows: List[List[str]]) -> str:
 def _improvement(row: pd.Series, metric: str) -> str:
     if not np.isfinite(row[f"{metric}_p_improvement"]):
         return "–"
-    return f"{_number(row[f'{metric}_p_improvement'])} [{_number(row[f'{metric}_p_improvement_ci_low'])}, {_number(row[f'{metric}_p_improvement_ci_high'])}]"
+    return (
+        f"{_number(row[f'{metric}_p_improvement'])} "
+        f"[{_number(row[f'{metric}_p_improvement_ci_low'])}, {_number(row[f'{metric}_p_improvement_ci_high'])}]"
+    )
 
 
-def win_rate_markdown(win_rates: pd.DataFrame, window: int) -> List[str]:
+def win_rate_markdown(win_rates: pd.DataFrame, window: int) -> list[str]:
     """The `## Win rate` section of `summary.md` (`outcomes.summarize_outcomes`'s table), as lines."""
     header = ["setting", "λ_TP", "seeds", "games", "final win rate", "final win / loss / tie", "win-rate AUC"]
     header += [f"steps to {round(t * 100)}% wins" for t in outcomes.WIN_RATE_THRESHOLDS]
@@ -148,12 +162,24 @@ def win_rate_markdown(win_rates: pd.DataFrame, window: int) -> List[str]:
     rows = []
     for _, row in win_rates.iterrows():
         split = " / ".join(_number(row[f"final_{outcome}_rate_mean"]) for outcome in outcomes.OUTCOMES)
-        steps = [_estimate(row, outcomes.steps_column(t)) + f" (reached {row[outcomes.reached_column(t)]})"
-                 for t in outcomes.WIN_RATE_THRESHOLDS]
+        steps = [
+            _estimate(row, outcomes.steps_column(t)) + f" (reached {row[outcomes.reached_column(t)]})"
+            for t in outcomes.WIN_RATE_THRESHOLDS
+        ]
         rows.append(
-            [row["setting"], f"{row['tp_coeff']:g}", str(row["win_rate_seeds"]), f"{int(row['games']):,}",
-             _estimate(row, "final_win_rate"), split, _estimate(row, "win_rate_auc"), *steps,
-             _difference(row, "final_win_rate"), _improvement(row, "final_win_rate"), _improvement(row, "win_rate_auc")]
+            [
+                row["setting"],
+                f"{row['tp_coeff']:g}",
+                str(row["win_rate_seeds"]),
+                f"{int(row['games']):,}",
+                _estimate(row, "final_win_rate"),
+                split,
+                _estimate(row, "win_rate_auc"),
+                *steps,
+                _difference(row, "final_win_rate"),
+                _improvement(row, "final_win_rate"),
+                _improvement(row, "win_rate_auc"),
+            ]
         )
     thresholds = " and ".join(f"{round(t * 100)}%" for t in outcomes.WIN_RATE_THRESHOLDS)
     return [
@@ -174,8 +200,9 @@ def win_rate_markdown(win_rates: pd.DataFrame, window: int) -> List[str]:
     ]
 
 
-def summary_markdown(table: pd.DataFrame, window: int, resamples: int, problems: List[str],
-                     win_rates: Optional[pd.DataFrame] = None) -> str:
+def summary_markdown(
+    table: pd.DataFrame, window: int, resamples: int, problems: list[str], win_rates: pd.DataFrame | None = None
+) -> str:
     """`summary.md`: the table with estimates as `mean ± std [95% CI]`, the verdicts and the caveats.
 
     With a non-empty `win_rates` (`outcomes.summarize_outcomes`) a `## Win rate` section follows the table.
@@ -184,18 +211,34 @@ def summary_markdown(table: pd.DataFrame, window: int, resamples: int, problems:
     header += [f"Δ {label} vs baseline" for label in METRICS.values()] + ["verdict"]
     rows = []
     for _, row in table.iterrows():
-        steps = _estimate(row, "steps_to_threshold") + f" (reached {row['reached_threshold']}, threshold {_number(row['threshold'])})"
+        steps = (
+            _estimate(row, "steps_to_threshold")
+            + f" (reached {row['reached_threshold']}, threshold {_number(row['threshold'])})"
+        )
         rows.append(
-            [row["setting"], f"{row['tp_coeff']:g}", str(row["seeds"]), _estimate(row, "final_return"), _estimate(row, "auc"), steps]
-            + [_difference(row, metric) for metric in METRICS] + [row["verdict"]]
+            [
+                row["setting"],
+                f"{row['tp_coeff']:g}",
+                str(row["seeds"]),
+                _estimate(row, "final_return"),
+                _estimate(row, "auc"),
+                steps,
+            ]
+            + [_difference(row, metric) for metric in METRICS]
+            + [row["verdict"]]
         )
     few = table[table["verdict"].str.startswith("too few seeds")]
     lines = ["# Study summary", ""]
     if len(few):
-        lines += [f"**Too few seeds to conclude anything** for {len(few)} of {len(table[table['tp_coeff'] != 0])} TP rows: "
-                  f"with fewer than {stats.MIN_SEEDS} seeds per arm the intervals and p-values below are not evidence either way.", ""]
+        lines += [
+            f"**Too few seeds to conclude anything** for {len(few)} of {len(table[table['tp_coeff'] != 0])} TP rows: "
+            f"with fewer than {stats.MIN_SEEDS} seeds per arm the intervals and p-values below "
+            "are not evidence either way.",
+            "",
+        ]
     lines += [
-        f"Estimates are mean ± std over seeds [95% percentile-bootstrap interval of the mean, {resamples:,} resamples]. "
+        "Estimates are mean ± std over seeds "
+        f"[95% percentile-bootstrap interval of the mean, {resamples:,} resamples]. "
         "Final return: mean return of each trial's last 10% of episodes. "
         f"AUC: the {window}-episode moving average of return against env steps, divided by the step span. "
         "Steps to threshold: env steps until that moving average first reaches the threshold "
@@ -212,8 +255,14 @@ def summary_markdown(table: pd.DataFrame, window: int, resamples: int, problems:
     return "\n".join(lines) + "\n"
 
 
-def write_summary(table: pd.DataFrame, out: Path, window: int, resamples: int, problems: List[str],
-                  win_rates: Optional[pd.DataFrame] = None) -> List[Path]:
+def write_summary(
+    table: pd.DataFrame,
+    out: Path,
+    window: int,
+    resamples: int,
+    problems: list[str],
+    win_rates: pd.DataFrame | None = None,
+) -> list[Path]:
     """Write `summary.csv` (every number) and `summary.md` (readable); return their paths.
 
     A non-empty `win_rates` adds its columns to the rows of `summary.csv` (same
@@ -250,18 +299,28 @@ def console_table(table: pd.DataFrame) -> str:
     lines += ["  ".join(str(r[c]).ljust(widths[c]) for c in frame.columns).rstrip() for _, r in frame.iterrows()]
     few = table[table["verdict"].str.startswith("too few seeds")]
     if len(few):
-        lines.append(f"Too few seeds to conclude anything: with fewer than {stats.MIN_SEEDS} seeds per arm "
-                     "the intervals and p-values are not evidence either way.")
+        lines.append(
+            f"Too few seeds to conclude anything: with fewer than {stats.MIN_SEEDS} seeds per arm "
+            "the intervals and p-values are not evidence either way."
+        )
     return "\n".join(lines)
 
 
-def write_study_summary(study: Study, out: Path, window: int, resamples: int = stats.BOOTSTRAP_RESAMPLES,
-                        seed: int = 0, threshold: Optional[float] = None) -> pd.DataFrame:
+def write_study_summary(
+    study: Study,
+    out: Path,
+    window: int,
+    resamples: int = stats.BOOTSTRAP_RESAMPLES,
+    seed: int = 0,
+    threshold: float | None = None,
+) -> pd.DataFrame:
     """Score, summarise and write `summary.csv` / `summary.md` of a study into `out`; return the table.
 
     The one place a study's summary is made: the runner calls it when a run
     ends (into `STUDY/analysis/`), `rl-tp analyze` through `write_report`.
     """
     table = summarize(trial_scores(study, window, threshold), resamples, seed)
-    write_summary(table, out, window, resamples, study.problems, outcomes.study_win_rates(study, window, resamples, seed))
+    write_summary(
+        table, out, window, resamples, study.problems, outcomes.study_win_rates(study, window, resamples, seed)
+    )
     return table

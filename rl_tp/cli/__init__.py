@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import importlib
 import sys
-from typing import List, Optional
 
 from rl_tp.cli.common import BAD_INPUT, OK
 
@@ -22,13 +21,19 @@ COMMANDS = {
 }
 
 HELP = "\n".join(
-    ["usage: rl-tp COMMAND [ARGS ...]", "", "Terminal Prediction for Ray RLlib: run, analyse, evaluate and benchmark studies.", "", "commands:"]
+    [
+        "usage: rl-tp COMMAND [ARGS ...]",
+        "",
+        "Terminal Prediction for Ray RLlib: run, analyse, evaluate and benchmark studies.",
+        "",
+        "commands:",
+    ]
     + [f"  {f'{name} {arg}'.strip():<18}{text}" for name, (arg, text) in COMMANDS.items()]
     + ["", "`rl-tp COMMAND --help` lists a command's options."]
 )
 
 
-def main(argv: Optional[List[str]] = None) -> int:
+def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     if not argv or argv[0] in ("-h", "--help"):
         print(HELP, file=sys.stdout if argv else sys.stderr)

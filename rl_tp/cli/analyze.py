@@ -17,7 +17,6 @@ import shutil
 import sys
 import tempfile
 from pathlib import Path
-from typing import List, Optional
 
 from rl_tp.cli.common import OK, OneLineParser, absolute, guarded
 
@@ -39,17 +38,36 @@ def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
     parser = OneLineParser(prog=prog, description="Figures and summary statistics of a TP study folder.")
     parser.add_argument("study_dir", type=Path, help="the study folder, <storage>/<name>/ (as printed by `rl-tp tune`)")
     parser.add_argument("--out", type=Path, help="output folder (default: STUDY_DIR/analysis)")
-    parser.add_argument("--window", type=_positive, default=DEFAULT_WINDOW,
-                        help=f"moving-average window in episodes (default {DEFAULT_WINDOW}; the paper: 100 lambda study, 5000 Pommerman)")
-    parser.add_argument("--threshold", type=float, help="return threshold for 'steps to threshold' (default: per setting, the baseline's mean final return)")
-    parser.add_argument("--calibration-episodes", type=int, default=CALIBRATION_EPISODES,
-                        help=f"episodes rolled out per setting for the calibration plot (default {CALIBRATION_EPISODES}; 0 skips it)")
-    parser.add_argument("--resamples", type=_positive, default=BOOTSTRAP_RESAMPLES, help=f"bootstrap resamples (default {BOOTSTRAP_RESAMPLES})")
+    parser.add_argument(
+        "--window",
+        type=_positive,
+        default=DEFAULT_WINDOW,
+        help=(
+            f"moving-average window in episodes (default {DEFAULT_WINDOW}; the paper: 100 lambda study, 5000 Pommerman)"
+        ),
+    )
+    parser.add_argument(
+        "--threshold",
+        type=float,
+        help="return threshold for 'steps to threshold' (default: per setting, the baseline's mean final return)",
+    )
+    parser.add_argument(
+        "--calibration-episodes",
+        type=int,
+        default=CALIBRATION_EPISODES,
+        help=f"episodes rolled out per setting for the calibration plot (default {CALIBRATION_EPISODES}; 0 skips it)",
+    )
+    parser.add_argument(
+        "--resamples",
+        type=_positive,
+        default=BOOTSTRAP_RESAMPLES,
+        help=f"bootstrap resamples (default {BOOTSTRAP_RESAMPLES})",
+    )
     parser.add_argument("--seed", type=int, default=0, help="seed of the bootstrap and the roll-outs (default 0)")
     return parser
 
 
-def write_atomically(out: Path, write) -> List[Path]:
+def write_atomically(out: Path, write) -> list[Path]:
     """Call `write(tmp_dir)` -> files written there; on success move them into `out`, else leave `out` alone."""
     out.parent.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".partial", dir=out.parent))
@@ -67,7 +85,7 @@ def write_atomically(out: Path, write) -> List[Path]:
         shutil.rmtree(staging, ignore_errors=True)
 
 
-def main(argv: Optional[List[str]] = None, prog: str = PROG) -> int:
+def main(argv: list[str] | None = None, prog: str = PROG) -> int:
     args = build_parser(prog).parse_args(argv)
 
     def run() -> int:
@@ -83,8 +101,10 @@ def main(argv: Optional[List[str]] = None, prog: str = PROG) -> int:
         study = load_study(study_dir)
         reports = []
 
-        def write(staging: Path) -> List[Path]:
-            report = write_report(study, staging, args.window, args.threshold, args.calibration_episodes, args.resamples, args.seed)
+        def write(staging: Path) -> list[Path]:
+            report = write_report(
+                study, staging, args.window, args.threshold, args.calibration_episodes, args.resamples, args.seed
+            )
             reports.append(report)
             return report.files
 

@@ -12,7 +12,6 @@ import argparse
 import subprocess
 import sys
 from pathlib import Path
-from typing import List, Optional
 
 from rl_tp.cli.common import BAD_INPUT, FAILED, OK, OneLineParser, guarded
 
@@ -21,7 +20,7 @@ BENCHMARKS = ("pommerman_speed", "a3c_scaling", "throughput", "learning")
 """In the order `make bench` runs them (the cheap ones first)."""
 
 
-def benchmarks_dir() -> Optional[Path]:
+def benchmarks_dir() -> Path | None:
     """`benchmarks/` of the checkout rl_tp is installed from (editable), else of the current directory."""
     for root in (Path(__file__).resolve().parents[2], Path.cwd()):
         if (root / "benchmarks" / f"{BENCHMARKS[0]}.py").exists():
@@ -32,11 +31,17 @@ def benchmarks_dir() -> Optional[Path]:
 def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
     parser = OneLineParser(prog=prog, description="Run the benchmark scripts (benchmarks/*.py), as `make bench` does.")
     parser.add_argument("--quick", action="store_true", help="each script's short mode (what CI runs)")
-    parser.add_argument("--only", action="append", choices=BENCHMARKS, metavar="NAME", help=f"run only this script (repeatable; one of {', '.join(BENCHMARKS)})")
+    parser.add_argument(
+        "--only",
+        action="append",
+        choices=BENCHMARKS,
+        metavar="NAME",
+        help=f"run only this script (repeatable; one of {', '.join(BENCHMARKS)})",
+    )
     return parser
 
 
-def main(argv: Optional[List[str]] = None, prog: str = PROG) -> int:
+def main(argv: list[str] | None = None, prog: str = PROG) -> int:
     args = build_parser(prog).parse_args(argv)
 
     def run() -> int:
@@ -45,7 +50,10 @@ def main(argv: Optional[List[str]] = None, prog: str = PROG) -> int:
         require("bench")
         folder = benchmarks_dir()
         if folder is None:
-            print(f"error: {Path.cwd()}: no benchmarks/ folder here; allowed: run `rl-tp bench` in an rl-tp checkout", file=sys.stderr)
+            print(
+                f"error: {Path.cwd()}: no benchmarks/ folder here; allowed: run `rl-tp bench` in an rl-tp checkout",
+                file=sys.stderr,
+            )
             return BAD_INPUT
         for name in args.only or BENCHMARKS:
             command = [sys.executable, str(folder / f"{name}.py")] + (["--quick"] if args.quick else [])

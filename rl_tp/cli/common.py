@@ -11,8 +11,8 @@ import argparse
 import os
 import shlex
 import sys
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable, Optional, Union
 
 OK = 0
 FAILED = 1
@@ -31,7 +31,7 @@ class OneLineParser(argparse.ArgumentParser):
         self.exit(BAD_INPUT, f"error: {self.prog}: {message}{hint}\n")
 
 
-def absolute(path: Union[str, Path]) -> Path:
+def absolute(path: str | Path) -> Path:
     """`path` made absolute against the current directory (`~` expanded), symlinks kept.
 
     RLlib hands checkpoint paths to pyarrow, which refuses relative ones
@@ -40,7 +40,7 @@ def absolute(path: Union[str, Path]) -> Path:
     return Path(os.path.abspath(os.path.expanduser(str(path))))
 
 
-def shell_path(path: Union[str, Path]) -> str:
+def shell_path(path: str | Path) -> str:
     """`path` as a user would type it here: relative to the current directory when inside it, quoted."""
     text = str(path)
     if "://" in text:
@@ -61,7 +61,7 @@ def command_prefix() -> str:
     return f"{shlex.quote(sys.executable)} -m rl_tp.cli"
 
 
-def make_hint(target: str, study: Union[str, Path]) -> Optional[str]:
+def make_hint(target: str, study: str | Path) -> str | None:
     """`make TARGET STUDY=...` when the current directory is an rl-tp checkout with that target, else None."""
     makefile = Path.cwd() / "Makefile"
     try:

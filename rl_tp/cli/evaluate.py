@@ -20,7 +20,6 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
-from typing import List, Optional
 
 from rl_tp.cli.common import BAD_INPUT, OK, OneLineParser, absolute, guarded
 
@@ -30,18 +29,51 @@ CHECKPOINT_MARKER = "rllib_checkpoint.json"
 
 def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
     parser = OneLineParser(prog=prog, description="Play a checkpoint's policy and show its TP head.")
-    parser.add_argument("checkpoint", type=Path, help="a checkpoint folder (<trial>/checkpoint_000004), a trial folder or a study folder (its latest checkpoint)")
-    parser.add_argument("--episodes", type=int, help="episodes (games) per setting (default 200 on Mini Pommerman, 5 elsewhere)")
-    parser.add_argument("--mode", nargs="+", default=["greedy"], metavar="MODE", help="greedy: the most likely action (default); sampled: drawn from the policy; both: --mode greedy sampled")
-    parser.add_argument("--opponent", nargs="+", default=[], metavar="NAME", help="Mini Pommerman only: play against these opponents (static, random, rule_based; default: the one it trained against)")
-    parser.add_argument("--out", type=Path, help="write the results as JSON here (default: evaluation_<checkpoint>.json beside the checkpoint)")
+    parser.add_argument(
+        "checkpoint",
+        type=Path,
+        help=(
+            "a checkpoint folder (<trial>/checkpoint_000004), a trial folder or a study folder (its latest checkpoint)"
+        ),
+    )
+    parser.add_argument(
+        "--episodes", type=int, help="episodes (games) per setting (default 200 on Mini Pommerman, 5 elsewhere)"
+    )
+    parser.add_argument(
+        "--mode",
+        nargs="+",
+        default=["greedy"],
+        metavar="MODE",
+        help="greedy: the most likely action (default); sampled: drawn from the policy; both: --mode greedy sampled",
+    )
+    parser.add_argument(
+        "--opponent",
+        nargs="+",
+        default=[],
+        metavar="NAME",
+        help=(
+            "Mini Pommerman only: play against these opponents "
+            "(static, random, rule_based; default: the one it trained against)"
+        ),
+    )
+    parser.add_argument(
+        "--out",
+        type=Path,
+        help="write the results as JSON here (default: evaluation_<checkpoint>.json beside the checkpoint)",
+    )
     parser.add_argument("--gif", type=Path, help="write the first game (first opponent, first mode) as a GIF here")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the first episode (default 0; then +1 per episode, the same seeds in every setting)")
+    parser.add_argument(
+        "--seed",
+        type=int,
+        default=0,
+        help="seed of the first episode (default 0; then +1 per episode, the same seeds in every setting)",
+    )
     return parser
 
 
 def resolve_checkpoint(path: Path) -> Path:
-    """A checkpoint folder as is; a trial folder -> its latest checkpoint; a study folder -> the newest of its trials'."""
+    """A checkpoint folder as is; a trial folder -> its latest checkpoint; a study folder -> the newest of
+    its trials'."""
     from rl_tp.analysis.errors import AnalysisError
     from rl_tp.analysis.study import PARAMS_FILE, latest_checkpoint
 
@@ -50,25 +82,39 @@ def resolve_checkpoint(path: Path) -> Path:
     if (path / PARAMS_FILE).exists():
         found = latest_checkpoint(path)
         if found is None:
-            raise AnalysisError(path, "is a trial folder without a checkpoint yet (Tune writes one every checkpoint.frequency iterations and at the end)")
+            raise AnalysisError(
+                path,
+                "is a trial folder without a checkpoint yet "
+                "(Tune writes one every checkpoint.frequency iterations and at the end)",
+            )
         return found
     trials = sorted(p for p in path.iterdir() if p.is_dir() and (p / PARAMS_FILE).exists())
     if not trials:
-        raise AnalysisError(path, f"is not an RLlib algorithm checkpoint (no {CHECKPOINT_MARKER}); pass a trial's checkpoint_NNNNNN folder, a trial folder or a study folder")
+        raise AnalysisError(
+            path,
+            f"is not an RLlib algorithm checkpoint (no {CHECKPOINT_MARKER}); "
+            "pass a trial's checkpoint_NNNNNN folder, a trial folder or a study folder",
+        )
     found = [c for c in map(latest_checkpoint, trials) if c is not None]
     if not found:
         raise AnalysisError(path, "is a study folder whose trials have no checkpoint yet")
     return max(found, key=lambda c: ((c / CHECKPOINT_MARKER).stat().st_mtime, str(c)))
 
 
-def main(argv: Optional[List[str]] = None, prog: str = PROG) -> int:
+def main(argv: list[str] | None = None, prog: str = PROG) -> int:
     args = build_parser(prog).parse_args(argv)
     if args.episodes is not None and args.episodes < 1:
         print(f"error: --episodes: must be >= 1, got {args.episodes}", file=sys.stderr)
         return BAD_INPUT
 
     def run() -> int:
-        from rl_tp.analysis.evaluation import default_record_path, evaluate, evaluation_lines, setting_header, write_record
+        from rl_tp.analysis.evaluation import (
+            default_record_path,
+            evaluate,
+            evaluation_lines,
+            setting_header,
+            write_record,
+        )
         from rl_tp.analysis.rollout import restore
 
         given = absolute(args.checkpoint)
@@ -80,7 +126,9 @@ def main(argv: Optional[List[str]] = None, prog: str = PROG) -> int:
         agent = restore(checkpoint)
         if checkpoint != given:
             print(f"checkpoint: {checkpoint}")
-        evaluations = evaluate(agent, args.opponent, args.mode, args.episodes, seed=args.seed, record_first=args.gif is not None)
+        evaluations = evaluate(
+            agent, args.opponent, args.mode, args.episodes, seed=args.seed, record_first=args.gif is not None
+        )
         for index, evaluation in enumerate(evaluations):
             print(("\n" if index else "") + setting_header(agent, evaluation))
             for line in evaluation_lines(evaluation.rollouts):

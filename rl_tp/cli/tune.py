@@ -9,7 +9,6 @@ printed in a fresh shell in the same directory.
 from __future__ import annotations
 
 import argparse
-from typing import List, Optional
 
 from rl_tp.cli.common import OneLineParser, guarded
 
@@ -17,19 +16,32 @@ PROG = "rl-tp tune"
 
 
 def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
-    parser = OneLineParser(prog=prog, allowed_hint=True, description="Run a Terminal Prediction study described by a YAML file.")
+    parser = OneLineParser(
+        prog=prog, allowed_hint=True, description="Run a Terminal Prediction study described by a YAML file."
+    )
     parser.add_argument("config", help="study YAML file (see tune_configs/)")
-    parser.add_argument("--dry-run", action="store_true", help="validate, list the trials and exit without starting Ray")
+    parser.add_argument(
+        "--dry-run", action="store_true", help="validate, list the trials and exit without starting Ray"
+    )
     parser.add_argument("--resume", action="store_true", help="continue an interrupted study from its last checkpoints")
     parser.add_argument("--address", help="join this Ray cluster (default: RAY_ADDRESS, else start a local Ray)")
     parser.add_argument("--storage-path", help="where study folders go: a shared path or URI (default: ./results)")
     parser.add_argument("--name", help="study folder name (default: the file's `name`, else its stem)")
-    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE", help="override a study key, e.g. --set tp.coeff=0.75 (repeatable)")
-    parser.add_argument("--dashboard-host", default="127.0.0.1", help="interface for a local Ray's dashboard (default 127.0.0.1 only)")
+    parser.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a study key, e.g. --set tp.coeff=0.75 (repeatable)",
+    )
+    parser.add_argument(
+        "--dashboard-host", default="127.0.0.1", help="interface for a local Ray's dashboard (default 127.0.0.1 only)"
+    )
     return parser
 
 
-def main(argv: Optional[List[str]] = None, prog: str = PROG) -> int:
+def main(argv: list[str] | None = None, prog: str = PROG) -> int:
     args = build_parser(prog).parse_args(argv)
 
     def run() -> int:

@@ -17,7 +17,7 @@
 
 from __future__ import annotations
 
-from typing import Any, Dict, Optional, Tuple
+from typing import Any
 
 from rl_tp._extras import require
 
@@ -42,7 +42,7 @@ class PaperAtariEnv(gym.Env):
     def __init__(
         self,
         game: str = "Pong",
-        frame_skip: Tuple[int, int] = FRAME_SKIP_RANGE,
+        frame_skip: tuple[int, int] = FRAME_SKIP_RANGE,
         repeat_action_probability: float = STICKY_ACTION_PROBABILITY,
     ) -> None:
         min_skip, max_skip = frame_skip
@@ -60,7 +60,7 @@ class PaperAtariEnv(gym.Env):
         )
         self.action_space = self._ale_env.action_space
         self.observation_space = gym.spaces.Box(0.0, 1.0, (1, FRAME_SIZE, FRAME_SIZE), np.float32)
-        self._last_frame: Optional[np.ndarray] = None
+        self._last_frame: np.ndarray | None = None
 
     @property
     def ale(self) -> ale_py.ALEInterface:
@@ -68,19 +68,19 @@ class PaperAtariEnv(gym.Env):
         return self._ale_env.unwrapped.ale
 
     def reset(
-        self, *, seed: Optional[int] = None, options: Optional[Dict[str, Any]] = None
-    ) -> Tuple[np.ndarray, Dict[str, Any]]:
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
         frame, info = self._ale_env.reset(seed=seed, options=options)
         self._last_frame = frame
         return self._observe(frame, frame), info
 
-    def step(self, action: int) -> Tuple[np.ndarray, float, bool, bool, Dict[str, Any]]:
+    def step(self, action: int) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         skip = int(self.np_random.integers(self._frame_skip[0], self._frame_skip[1] + 1))
         total_reward = 0.0
         previous_frame = self._last_frame
         terminated = truncated = False
-        info: Dict[str, Any] = {}
+        info: dict[str, Any] = {}
         for _ in range(skip):
             frame, reward, terminated, truncated, info = self._ale_env.step(action)
             total_reward += float(reward)

@@ -8,7 +8,7 @@ be swept, and `params.json` of each trial records the study's own keys.
 
 from __future__ import annotations
 
-from typing import Any, Dict
+from typing import Any
 
 from ray.rllib.algorithms.algorithm_config import AlgorithmConfig
 from ray.rllib.callbacks.callbacks import RLlibCallback
@@ -26,7 +26,7 @@ def is_trial_settings(config: Any) -> bool:
     return isinstance(config, dict) and TRIAL_KEYS <= set(config)
 
 
-def build_algorithm_config(trial: Dict[str, Any]) -> AlgorithmConfig:
+def build_algorithm_config(trial: dict[str, Any]) -> AlgorithmConfig:
     """The RLlib config of one resolved trial (no `grid_search` left in `trial`).
 
     Order matters: the network preset first, then the user's `rllib:` block
@@ -49,7 +49,10 @@ def build_algorithm_config(trial: Dict[str, Any]) -> AlgorithmConfig:
     gpus = resources.get("gpus_per_learner", 0)
     if gpus:
         if trial["algorithm"] == "A3C":
-            raise ValueError("resources.gpus_per_learner: A3C's learners run on CPUs (the central one in the driver); use IMPALA, APPO or PPO for GPU learners")
+            raise ValueError(
+                "resources.gpus_per_learner: A3C's learners run on CPUs (the central one in the driver); "
+                "use IMPALA, APPO or PPO for GPU learners"
+            )
         config.learners(num_gpus_per_learner=gpus)
     if config.num_learners == 0 and config.num_cpus_per_learner == "auto":
         # The local learner lives in the main process; RLlib would reserve 1 CPU for it.

@@ -8,11 +8,11 @@ keeps `network: default` and the RLlib algorithms usable without them.
 from __future__ import annotations
 
 import importlib
-from typing import Callable, Dict, Tuple
+from collections.abc import Callable
 
 import gymnasium as gym
 
-ALGORITHMS: Dict[str, Tuple[str, str]] = {
+ALGORITHMS: dict[str, tuple[str, str]] = {
     "A3C": ("rl_tp.algorithms", "A3CConfig"),
     "IMPALA": ("ray.rllib.algorithms.impala", "IMPALAConfig"),
     "APPO": ("ray.rllib.algorithms.appo", "APPOConfig"),
@@ -29,7 +29,7 @@ def algorithm_config_class(name: str) -> type:
     return getattr(importlib.import_module(module_name), class_name)
 
 
-def network_presets() -> Tuple[str, ...]:
+def network_presets() -> tuple[str, ...]:
     """All valid `network` names: `default` plus `rl_tp.models.NETWORK_PRESETS` if present."""
     try:
         models = importlib.import_module("rl_tp.models")

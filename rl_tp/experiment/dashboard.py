@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import logging
 import socket
-from typing import List, Optional
 
 import ray
 
@@ -19,7 +18,7 @@ from rl_tp._seams.ray_core import token_auth_enabled
 LOOPBACK = "127.0.0.1"
 
 
-def start_local_ray(dashboard_host: str = LOOPBACK, num_cpus: Optional[int] = None) -> str:
+def start_local_ray(dashboard_host: str = LOOPBACK, num_cpus: int | None = None) -> str:
     """Start a new local Ray with its dashboard and return the dashboard URL.
 
     `address="local"`: never attach to some other Ray already running on this
@@ -35,25 +34,36 @@ def join_cluster(address: str) -> str:
     return _url(context.dashboard_url)
 
 
-def _url(address: Optional[str]) -> str:
+def _url(address: str | None) -> str:
     if not address:
         return ""
     return address if "://" in address else f"http://{address}"
 
 
-def dashboard_instructions(url: str) -> List[str]:
+def dashboard_instructions(url: str) -> list[str]:
     """Lines that tell the user how to open the dashboard and call its HTTP API."""
     if not url:
-        return ["Ray dashboard: not running on this cluster (start the head node with `ray start --head --include-dashboard=true`)"]
+        return [
+            "Ray dashboard: not running on this cluster "
+            "(start the head node with `ray start --head --include-dashboard=true`)"
+        ]
     lines = [f"Ray dashboard: {url}"]
     host, _, port = url.split("://", 1)[-1].partition(":")
     port = port.split("/")[0] or "8265"
     if host not in (LOOPBACK, "localhost"):
-        lines.append(f"  WARNING: the dashboard listens on {host}, not only on {LOOPBACK}; anyone who can reach it can try to control the cluster")
+        lines.append(
+            f"  WARNING: the dashboard listens on {host}, not only on {LOOPBACK}; "
+            "anyone who can reach it can try to control the cluster"
+        )
     if token_auth_enabled():
-        lines.append("  token authentication is on: run `ray get-auth-token` on this machine and paste the token when the dashboard asks for it")
+        lines.append(
+            "  token authentication is on: run `ray get-auth-token` on this machine "
+            "and paste the token when the dashboard asks for it"
+        )
         lines.append(f'  HTTP API: curl -H "Authorization: Bearer $(ray get-auth-token)" {url}/api/v0/actors')
     else:
         lines.append(f"  token authentication is off (RAY_AUTH_MODE=disabled); HTTP API: curl {url}/api/v0/actors")
-    lines.append(f"  from another machine: ssh -N -L {port}:127.0.0.1:{port} {socket.gethostname()}, then open http://127.0.0.1:{port}")
+    lines.append(
+        f"  from another machine: ssh -N -L {port}:127.0.0.1:{port} {socket.gethostname()}, then open http://127.0.0.1:{port}"
+    )
     return lines

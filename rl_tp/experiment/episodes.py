@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import time
 from pathlib import Path
-from typing import Any, Dict, List, NamedTuple, Optional
+from typing import Any, NamedTuple
 
 import pyarrow.fs
 import ray
@@ -28,7 +28,14 @@ from ray.rllib.callbacks.callbacks import RLlibCallback
 from ray.tune import Callback
 
 from rl_tp.experiment.outcomes import episode_outcome
-from rl_tp.experiment.tables import EPISODE_COLUMNS, EPISODES_FILE, append_rows, conform_columns, drop_replayed, last_iteration
+from rl_tp.experiment.tables import (
+    EPISODE_COLUMNS,
+    EPISODES_FILE,
+    append_rows,
+    conform_columns,
+    drop_replayed,
+    last_iteration,
+)
 from rl_tp.tp.callbacks import episode_length
 
 EPISODES_KEY = "rl_tp_episodes"
@@ -48,7 +55,7 @@ class EpisodeRecord(NamedTuple):
     outcome: str  # `rl_tp.experiment.outcomes.OUTCOMES`, or "" where the env reports none
 
 
-def _drain(env_runner) -> List[EpisodeRecord]:
+def _drain(env_runner) -> list[EpisodeRecord]:
     episodes = getattr(env_runner, BUFFER_ATTR, [])
     setattr(env_runner, BUFFER_ATTR, [])
     return episodes
@@ -114,9 +121,9 @@ class EpisodesCsvCallback(Callback):
 
     def __init__(self) -> None:
         super().__init__()
-        self._last_iteration: Dict[str, int] = {}
+        self._last_iteration: dict[str, int] = {}
 
-    def on_trial_result(self, iteration: int, trials: list, trial, result: Dict[str, Any], **info) -> None:
+    def on_trial_result(self, iteration: int, trials: list, trial, result: dict[str, Any], **info) -> None:
         episodes = result.pop(EPISODES_KEY, None)
         if episodes is None:
             return
@@ -148,7 +155,7 @@ class EpisodesCsvCallback(Callback):
             pass  # The trial reported no episode before its checkpoint.
 
     @staticmethod
-    def _append(path: Path, trial, iteration: int, result: Dict[str, Any], episodes: List[EpisodeRecord]) -> None:
-        steps: Optional[float] = result.get("env_runners", {}).get("num_env_steps_sampled_lifetime")
+    def _append(path: Path, trial, iteration: int, result: dict[str, Any], episodes: list[EpisodeRecord]) -> None:
+        steps: float | None = result.get("env_runners", {}).get("num_env_steps_sampled_lifetime")
         wall = result.get("time_total_s")
         append_rows(path, EPISODE_COLUMNS, [[str(trial), iteration, steps, wall, *episode] for episode in episodes])

@@ -7,8 +7,6 @@ CLI can exit with status 2 without a traceback.
 
 from __future__ import annotations
 
-from typing import Optional
-
 
 class StudyError(Exception):
     """A study file (or its command-line overrides) asks for something invalid."""
@@ -16,10 +14,10 @@ class StudyError(Exception):
     def __init__(
         self,
         file: str,
-        key: Optional[str],
+        key: str | None,
         message: str,
-        allowed: Optional[str] = None,
-        line: Optional[int] = None,
+        allowed: str | None = None,
+        line: int | None = None,
     ) -> None:
         self.file = file
         self.key = key

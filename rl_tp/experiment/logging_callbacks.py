@@ -6,11 +6,11 @@ are passed unchanged to Ray's `WandbLoggerCallback` / `MLflowLoggerCallback`.
 
 from __future__ import annotations
 
-from typing import Any, Dict, List
+from typing import Any
 
 
-def logger_callbacks(logging: Dict[str, Dict[str, Any]]) -> List[Any]:
-    callbacks: List[Any] = []
+def logger_callbacks(logging: dict[str, dict[str, Any]]) -> list[Any]:
+    callbacks: list[Any] = []
     if "wandb" in logging:
         from ray.air.integrations.wandb import WandbLoggerCallback
 

@@ -10,7 +10,7 @@ which the nodes' metrics endpoints serve to Prometheus and the dashboard.
 
 from __future__ import annotations
 
-from typing import Any, Dict
+from typing import Any
 
 from ray.tune import Callback
 from ray.util.metrics import Gauge
@@ -39,14 +39,16 @@ class TPMetricsCallback(Callback):
 
     def __init__(self) -> None:
         super().__init__()
-        self._gauges: Dict[str, Gauge] = {}
+        self._gauges: dict[str, Gauge] = {}
 
     def _gauge(self, metric: str) -> Gauge:
         if metric not in self._gauges:
-            self._gauges[metric] = Gauge(GAUGE_PREFIX + metric, description=DESCRIPTIONS[metric], tag_keys=("trial", "module"))
+            self._gauges[metric] = Gauge(
+                GAUGE_PREFIX + metric, description=DESCRIPTIONS[metric], tag_keys=("trial", "module")
+            )
         return self._gauges[metric]
 
-    def on_trial_result(self, iteration: int, trials: list, trial, result: Dict[str, Any], **info) -> None:
+    def on_trial_result(self, iteration: int, trials: list, trial, result: dict[str, Any], **info) -> None:
         for module_id, values in (result.get("learners") or {}).items():
             if not isinstance(values, dict) or "tp_loss" not in values:
                 continue
@@ -55,6 +57,6 @@ class TPMetricsCallback(Callback):
                 if isinstance(value, (int, float)) and value == value:
                     self._gauge(metric).set(float(value), tags={"trial": str(trial), "module": str(module_id)})
 
-    def __getstate__(self) -> Dict[str, Any]:
+    def __getstate__(self) -> dict[str, Any]:
         # Gauges hold Cython handles; they are recreated lazily after Tune restores this callback.
         return {**self.__dict__, "_gauges": {}}

@@ -10,7 +10,8 @@ environment), so it reads the info by its keys alone.
 
 from __future__ import annotations
 
-from typing import Any, Mapping, Optional
+from collections.abc import Mapping
+from typing import Any
 
 WIN, LOSS, TIE = "win", "loss", "tie"
 OUTCOMES = (WIN, LOSS, TIE)
@@ -27,7 +28,7 @@ def pommerman_outcome(info: Mapping[str, Any]) -> str:
     return WIN if info["learner_id"] in winners else LOSS
 
 
-def episode_outcome(final_info: Optional[Mapping[str, Any]]) -> str:
+def episode_outcome(final_info: Mapping[str, Any] | None) -> str:
     """`win` / `loss` / `tie` from the info of an episode's last step, or `""` where it says nothing about a result.
 
     A finished Mini Pommerman game's info carries both `learner_id` and

@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import copy
 import difflib
-from typing import Any, Dict, Iterable, List, Tuple
+from collections.abc import Iterable
+from typing import Any
 
 from rl_tp.experiment.errors import StudyError
 from rl_tp.experiment.schema import FREE_FORM_SECTIONS, SECTIONS, SUBSECTIONS
@@ -39,10 +40,10 @@ def _check_key(file: str, key: str) -> None:
     raise StudyError(file, f"--set {key}", f"unknown key{hint}", ", ".join(choices))
 
 
-def apply_overrides(data: Dict[str, Any], assignments: Iterable[str], file: str) -> Tuple[Dict[str, Any], List[str]]:
+def apply_overrides(data: dict[str, Any], assignments: Iterable[str], file: str) -> tuple[dict[str, Any], list[str]]:
     """Return a copy of `data` with every `KEY=VALUE` applied, and the keys set."""
     data = copy.deepcopy(data)
-    keys: List[str] = []
+    keys: list[str] = []
     for assignment in assignments:
         key, sep, text = assignment.partition("=")
         key = key.strip()

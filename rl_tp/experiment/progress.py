@@ -1,4 +1,5 @@
-"""What Tune's live table shows: per trial, env steps, env steps/s, the latest mean return, the share of its budget done and an ETA.
+"""What Tune's live table shows: per trial, env steps, env steps/s, the latest mean return, the share of
+its budget done and an ETA.
 
 `BudgetCallback` adds two keys to every result, before the table and the
 loggers see it: `budget/done_pct`, the share of the trial's stop budget used
@@ -11,7 +12,8 @@ reaches `stop.target_return`).
 
 from __future__ import annotations
 
-from typing import Any, Dict, Iterable, Mapping, Optional
+from collections.abc import Iterable, Mapping
+from typing import Any
 
 from ray.tune import CLIReporter
 from ray.tune.callback import Callback
@@ -35,7 +37,7 @@ METRIC_COLUMNS = {
 REPORT_EVERY_S = 30
 
 
-def _lookup(result: Mapping[str, Any], key: str) -> Optional[float]:
+def _lookup(result: Mapping[str, Any], key: str) -> float | None:
     """`result["a/b"]`, else `result["a"]["b"]`, as a float (None when absent or not a number)."""
     value = result.get(key)
     if value is None:
@@ -55,7 +57,7 @@ def _clock(seconds: float) -> str:
     return f"{seconds // 3600}:{seconds % 3600 // 60:02d}:{seconds % 60:02d}"
 
 
-def budget_progress(result: Mapping[str, Any], stop: Mapping[str, float]) -> Dict[str, Any]:
+def budget_progress(result: Mapping[str, Any], stop: Mapping[str, float]) -> dict[str, Any]:
     """`{DONE_KEY: percent, ETA_KEY: 'h:mm:ss'}` for one result, `{}` when no budget applies yet."""
     shares = []
     for key, limit in stop.items():
@@ -67,7 +69,7 @@ def budget_progress(result: Mapping[str, Any], stop: Mapping[str, float]) -> Dic
         return {}
     done = max(shares)
     elapsed = _lookup(result, "time_total_s")
-    progress: Dict[str, Any] = {DONE_KEY: round(100.0 * done, 1)}
+    progress: dict[str, Any] = {DONE_KEY: round(100.0 * done, 1)}
     if done >= 1.0:
         progress[ETA_KEY] = _clock(0)
     elif done > 0 and elapsed is not None:
@@ -81,7 +83,7 @@ class BudgetCallback(Callback):
     def __init__(self, stop: Mapping[str, float]) -> None:
         self.stop = dict(stop)
 
-    def on_trial_result(self, iteration: int, trials: list, trial: Any, result: Dict[str, Any], **info: Any) -> None:
+    def on_trial_result(self, iteration: int, trials: list, trial: Any, result: dict[str, Any], **info: Any) -> None:
         result.update(budget_progress(result, self.stop))
 
 

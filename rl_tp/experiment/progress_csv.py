@@ -32,8 +32,9 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Callable, Dict, List, Optional, TextIO
+from typing import TYPE_CHECKING, Any, TextIO
 
 from ray.tune.logger import CSVLoggerCallback
 from ray.tune.utils import flatten_dict
@@ -50,7 +51,7 @@ class _TrialFile:
     """One trial's open `progress.csv`."""
 
     handle: TextIO
-    writer: Optional[csv.DictWriter]
+    writer: csv.DictWriter | None
     """None until the header is known (the file's own, or the first result's keys)."""
     continuing: bool
     """The file already held something when it was opened (or rewritten): no header is written."""
@@ -61,10 +62,10 @@ class ResumableCSVLoggerCallback(CSVLoggerCallback):
 
     def __init__(self) -> None:
         super().__init__()
-        self._files: Dict[Trial, _TrialFile] = {}  # While the trial runs.
-        self._last_logged: Dict[Trial, int] = {}  # The last iteration written in this driver session.
+        self._files: dict[Trial, _TrialFile] = {}  # While the trial runs.
+        self._last_logged: dict[Trial, int] = {}  # The last iteration written in this driver session.
 
-    def log_trial_result(self, iteration: int, trial: Trial, result: Dict[str, Any]) -> None:
+    def log_trial_result(self, iteration: int, trial: Trial, result: dict[str, Any]) -> None:
         path = Path(trial.local_path, tables.PROGRESS_FILE)
         out = self._files.get(trial) or self._open(trial, path)
         current = result.get(tables.ITERATION)
@@ -104,7 +105,7 @@ class ResumableCSVLoggerCallback(CSVLoggerCallback):
         self._files[trial] = out
         return out
 
-    def _widen_header(self, trial: Trial, path: Path, out: _TrialFile, flat: Dict[str, Any]) -> _TrialFile:
+    def _widen_header(self, trial: Trial, path: Path, out: _TrialFile, flat: dict[str, Any]) -> _TrialFile:
         """Rewrite the file with the new keys of `flat` appended to its header."""
         new_keys = [key for key in flat if key not in out.writer.fieldnames]
         if not new_keys:
@@ -112,13 +113,13 @@ class ResumableCSVLoggerCallback(CSVLoggerCallback):
         out.handle.flush()
         header = list(out.writer.fieldnames) + new_keys
 
-        def widen() -> List[str]:
+        def widen() -> list[str]:
             tables.write_table(path, header, tables.read_table(path)[1])
             return header
 
         return self._rewrite(trial, path, widen)
 
-    def _rewrite(self, trial: Trial, path: Path, rewrite: Callable[[], List[str]]) -> _TrialFile:
+    def _rewrite(self, trial: Trial, path: Path, rewrite: Callable[[], list[str]]) -> _TrialFile:
         """Close the trial's file, let `rewrite()` replace it (returning the header), then append under that header."""
         self._files[trial].handle.close()
         header = rewrite()

@@ -15,7 +15,6 @@ import shlex
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Dict, List, Optional, Tuple
 
 from rl_tp.experiment.errors import StudyError
 from rl_tp.experiment.overrides import apply_overrides
@@ -29,16 +28,16 @@ DEFAULT_STORAGE = "results"
 class RunOptions:
     """The command line, minus the study file."""
 
-    overrides: List[str] = field(default_factory=list)
+    overrides: list[str] = field(default_factory=list)
     dry_run: bool = False
     resume: bool = False
-    address: Optional[str] = None
-    storage_path: Optional[str] = None
-    name: Optional[str] = None
+    address: str | None = None
+    storage_path: str | None = None
+    name: str | None = None
     dashboard_host: str = "127.0.0.1"
 
 
-def load_study(path: str, overrides: List[str], name: Optional[str] = None) -> Study:
+def load_study(path: str, overrides: list[str], name: str | None = None) -> Study:
     """Read, override and validate a study file (raises StudyError)."""
     data, lines = load_study_file(Path(path))
     data, overridden = apply_overrides(data, overrides, path)
@@ -63,7 +62,7 @@ def _quiet_rllib():
         rllib_logger.setLevel(level)
 
 
-def check_trials(study: Study) -> Tuple[List[Tuple[Dict, Dict]], float]:
+def check_trials(study: Study) -> tuple[list[tuple[dict, dict]], float]:
     """Expand the study and let RLlib validate every trial's config, as Tune will before placing it.
 
     Returns the trials and the most CPUs any one of them reserves.
@@ -81,7 +80,12 @@ def check_trials(study: Study) -> Tuple[List[Tuple[Dict, Dict]], float]:
                 most_cpus = max(most_cpus, sum(bundle.get("CPU", 0.0) for bundle in request.bundles))
             except (ValueError, TypeError, KeyError, AttributeError) as error:
                 message = " ".join(str(error).split()).split(RLLIB_VALIDATION_TAIL)[0]
-                raise StudyError(study.file, "rllib", f"trial {index} is rejected by RLlib: {message}", "settings RLlib's AlgorithmConfig accepts") from None
+                raise StudyError(
+                    study.file,
+                    "rllib",
+                    f"trial {index} is rejected by RLlib: {message}",
+                    "settings RLlib's AlgorithmConfig accepts",
+                ) from None
     return variants, most_cpus
 
 
@@ -119,7 +123,7 @@ def _resume_command(study: Study, options: RunOptions) -> str:
     return command
 
 
-def _next_commands(study_path: str) -> List[str]:
+def _next_commands(study_path: str) -> list[str]:
     """`next: COMMAND` (analyse the study), and the `make` form when run from the checkout."""
     from rl_tp.cli.common import command_prefix, make_hint, shell_path
 
@@ -164,13 +168,23 @@ def check_study_folder(study: Study, options: RunOptions) -> str:
     study_path = f"{_storage(options).rstrip('/')}/{study.name}"
     if options.resume:
         if not Tuner.can_restore(study_path):
-            raise StudyError(study.file, "--resume", f"{study_path} holds no study to resume", "a folder an earlier run of this study wrote (check --storage-path and --name)")
+            raise StudyError(
+                study.file,
+                "--resume",
+                f"{study_path} holds no study to resume",
+                "a folder an earlier run of this study wrote (check --storage-path and --name)",
+            )
     elif _study_exists(study_path):
-        raise StudyError(study.file, "name", f"the study folder {study_path} already exists and is never overwritten", "--resume to continue it, or --name NEW_NAME for a new study")
+        raise StudyError(
+            study.file,
+            "name",
+            f"the study folder {study_path} already exists and is never overwritten",
+            "--resume to continue it, or --name NEW_NAME for a new study",
+        )
     return study_path
 
 
-def _run_config(study: Study, storage: str, swept: List[str]):
+def _run_config(study: Study, storage: str, swept: list[str]):
     from ray.tune import CheckpointConfig, FailureConfig, RunConfig
 
     from rl_tp.experiment.episodes import EpisodesCsvCallback
@@ -220,7 +234,10 @@ def _connect(study: Study, options: RunOptions, trial_cpus: float) -> str:
     except StudyError:
         ray.shutdown()
         raise
-    print(f"joined the Ray cluster at {address}: {sum(1 for n in ray.nodes() if n.get('Alive'))} nodes, {cpus:g} CPUs", flush=True)
+    print(
+        f"joined the Ray cluster at {address}: {sum(1 for n in ray.nodes() if n.get('Alive'))} nodes, {cpus:g} CPUs",
+        flush=True,
+    )
     return url
 
 
@@ -235,9 +252,9 @@ def run_study(study: Study, options: RunOptions) -> int:
     import ray
     from ray.tune import TuneConfig, Tuner
 
+    from rl_tp._quiet import quiet_worker_lines
     from rl_tp.experiment.build import study_trainable
     from rl_tp.experiment.dashboard import dashboard_instructions
-    from rl_tp._quiet import quiet_worker_lines
     from rl_tp.experiment.trials import trial_dirname, trial_name
 
     url = _connect(study, options, trial_cpus)
@@ -270,7 +287,10 @@ def run_study(study: Study, options: RunOptions) -> int:
             for result in results:
                 if result.error is not None:
                     print(f"failed: {result.path}/error.txt", file=sys.stderr)
-            print(f"{len(results.errors)} trial(s) failed; retry them with `{_resume_command(study, options)}`", file=sys.stderr)
+            print(
+                f"{len(results.errors)} trial(s) failed; retry them with `{_resume_command(study, options)}`",
+                file=sys.stderr,
+            )
             return 1
         unfinished = [r for r in results if not (r.metrics or {}).get("done")]
         if unfinished:

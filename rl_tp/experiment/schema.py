@@ -21,15 +21,28 @@ import difflib
 import importlib.util
 import inspect
 import re
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Dict, Iterable, List, Optional, Tuple
+from typing import Any
 
 from rl_tp.experiment import components
 from rl_tp.experiment.errors import StudyError
 from rl_tp.experiment.source import KeyLines
 from rl_tp.tp.options import TPOptions, check_tp_options
-from rl_tp.validation import GRID, Checker, Number, Section, Text, describe, has_sampled, is_grid, key_and_parents, option, option_names
+from rl_tp.validation import (
+    GRID,
+    Checker,
+    Number,
+    Section,
+    Text,
+    describe,
+    has_sampled,
+    is_grid,
+    key_and_parents,
+    option,
+    option_names,
+)
 
 __all__ = ["GRID", "SECTIONS", "Study", "StudyChecker", "check_fits_cluster", "is_grid", "parse_study", "swept_keys"]
 
@@ -52,12 +65,12 @@ SCHEDULERS = ("asha",)
 class StopCriteria:
     """When a trial ends: the first criterion reached stops it."""
 
-    env_steps: Optional[float] = option(None, Number(minimum=0, strict=True), nullable=True)
-    wall_time_s: Optional[float] = option(None, Number(minimum=0, strict=True), nullable=True)
-    target_return: Optional[float] = option(None, Number(), nullable=True)
-    iterations: Optional[int] = option(None, Number(minimum=0, strict=True, integer=True), nullable=True)
+    env_steps: float | None = option(None, Number(minimum=0, strict=True), nullable=True)
+    wall_time_s: float | None = option(None, Number(minimum=0, strict=True), nullable=True)
+    target_return: float | None = option(None, Number(), nullable=True)
+    iterations: int | None = option(None, Number(minimum=0, strict=True, integer=True), nullable=True)
 
-    def as_tune_stop(self) -> Dict[str, float]:
+    def as_tune_stop(self) -> dict[str, float]:
         return {STOP_RESULT_KEYS[k]: v for k, v in self.__dict__.items() if v is not None}
 
 
@@ -74,7 +87,7 @@ class Resources:
     env_runners: int = option(1, Number(minimum=0, integer=True))
     envs_per_env_runner: int = option(1, Number(minimum=1, integer=True))
     cpus_per_trial: float = option(None, Number(minimum=1))
-    concurrent_trials: Optional[int] = option(None, Number(minimum=1, integer=True), nullable=True)
+    concurrent_trials: int | None = option(None, Number(minimum=1, integer=True), nullable=True)
     gpus_per_learner: float = option(0, Number(minimum=0))  # IMPALA/APPO/PPO learners; A3C learns on CPUs
 
     def __post_init__(self) -> None:
@@ -101,7 +114,7 @@ class CheckpointPolicy:
     """Checkpoint every `frequency` iterations (0: only at the end); keep the newest `keep` (null: all)."""
 
     frequency: int = option(10, Number(minimum=0, integer=True))
-    keep: Optional[int] = option(3, Number(minimum=1, integer=True), nullable=True)
+    keep: int | None = option(3, Number(minimum=1, integer=True), nullable=True)
 
 
 @dataclass(frozen=True)
@@ -134,10 +147,10 @@ class Search:
 
     num_samples: int = option(1, Number(minimum=1, integer=True))
     seed: int = option(0, Number(minimum=0, integer=True))
-    scheduler: Optional[Scheduler] = option(None, Section(Scheduler), nullable=True)
+    scheduler: Scheduler | None = option(None, Section(Scheduler), nullable=True)
 
 
-SECTIONS: Dict[str, Tuple[str, ...]] = {
+SECTIONS: dict[str, tuple[str, ...]] = {
     "name": (),
     "algorithm": (),
     "env": ("id", "config"),
@@ -154,7 +167,7 @@ SECTIONS: Dict[str, Tuple[str, ...]] = {
 }
 """Top-level keys and, for fixed sections, their sub-keys (others are free-form)."""
 
-SUBSECTIONS: Dict[str, Tuple[str, ...]] = {"search.scheduler": option_names(Scheduler)}
+SUBSECTIONS: dict[str, tuple[str, ...]] = {"search.scheduler": option_names(Scheduler)}
 """Fixed sections nested one level deeper."""
 
 FREE_FORM_SECTIONS = ("env.config", "logging.wandb", "logging.mlflow", "rllib")
@@ -206,22 +219,22 @@ class Study:
     name: str
     algorithm: str
     env_id: Any
-    env_config: Dict[str, Any]
+    env_config: dict[str, Any]
     network: Any
-    tp: Dict[str, Any]
-    seeds: Tuple[int, ...]
+    tp: dict[str, Any]
+    seeds: tuple[int, ...]
     stop: StopCriteria
     resources: Resources
     checkpoint: CheckpointPolicy
     max_failures: int
-    logging: Dict[str, Dict[str, Any]] = field(default_factory=dict)
-    rllib: Dict[str, Dict[str, Any]] = field(default_factory=dict)
+    logging: dict[str, dict[str, Any]] = field(default_factory=dict)
+    rllib: dict[str, dict[str, Any]] = field(default_factory=dict)
     search: Search = field(default_factory=Search)
     key_lines: KeyLines = field(default_factory=dict, repr=False)
-    overridden: Tuple[str, ...] = ()
+    overridden: tuple[str, ...] = ()
     """Where keys came from, for errors found after parsing (cluster size)."""
 
-    def settings_space(self) -> Dict[str, Any]:
+    def settings_space(self) -> dict[str, Any]:
         """One trial's settings as the study file writes them (sweeps as plain `{kind: [...]}` mappings)."""
         return {
             "algorithm": self.algorithm,
@@ -239,7 +252,7 @@ class Study:
             "rllib": self.rllib,
         }
 
-    def param_space(self) -> Dict[str, Any]:
+    def param_space(self) -> dict[str, Any]:
         """Tune's `param_space`: `grid_search` where swept, Tune's search spaces where sampled."""
         from rl_tp.experiment.search import tune_space
 
@@ -250,7 +263,7 @@ class Study:
         """Whether any setting is sampled (choice, uniform, loguniform) rather than only gridded."""
         return has_sampled(self.settings_space())
 
-    def tune_config_kwargs(self) -> Dict[str, Any]:
+    def tune_config_kwargs(self) -> dict[str, Any]:
         """Keyword arguments of `ray.tune.TuneConfig`: concurrency, samples, search algorithm, scheduler."""
         from rl_tp.experiment.search import tune_config_kwargs
 
@@ -267,7 +280,7 @@ class StudyChecker(Checker):
         self.lines = lines
         self.overridden = set(overridden)
 
-    def fail(self, key: str, message: str, allowed: Optional[str] = None, **_: Any) -> StudyError:
+    def fail(self, key: str, message: str, allowed: str | None = None, **_: Any) -> StudyError:
         """The error for `key`: from `--set` if it (or a key above it) was overridden, else with its line."""
         scopes = list(key_and_parents(key))
         if any(scope in self.overridden for scope in scopes):
@@ -276,13 +289,15 @@ class StudyChecker(Checker):
         return StudyError(self.file, key, message, allowed, line)
 
 
-def parse_study(data: Dict[str, Any], lines: KeyLines, file: str, overridden: Iterable[str] = ()) -> Study:
+def parse_study(data: dict[str, Any], lines: KeyLines, file: str, overridden: Iterable[str] = ()) -> Study:
     """Validate a loaded study mapping; raise StudyError on the first problem found."""
     c = StudyChecker(file, lines, overridden)
     c.known_keys(data, "", SECTIONS)
     for key in REQUIRED:
         if key not in data:
-            message = "no stop criterion: the trials would never end" if key == "stop" else f"required key '{key}' is missing"
+            message = (
+                "no stop criterion: the trials would never end" if key == "stop" else f"required key '{key}' is missing"
+            )
             allowed = ", ".join(SECTIONS["stop"]) if key == "stop" else None
             raise c.fail(key, message, allowed)
 
@@ -310,7 +325,9 @@ def parse_study(data: Dict[str, Any], lines: KeyLines, file: str, overridden: It
     if not stop.as_tune_stop():
         raise c.fail("stop", "no stop criterion: the trials would never end", ", ".join(SECTIONS["stop"]))
     resources = Resources(**c.section(Resources, c.mapping(data.get("resources"), "resources"), "resources"))
-    checkpoint = CheckpointPolicy(**c.section(CheckpointPolicy, c.mapping(data.get("checkpoint"), "checkpoint"), "checkpoint"))
+    checkpoint = CheckpointPolicy(
+        **c.section(CheckpointPolicy, c.mapping(data.get("checkpoint"), "checkpoint"), "checkpoint")
+    )
     failures = Failures(**c.section(Failures, c.mapping(data.get("failures"), "failures"), "failures"))
     logging = _logging(c, c.mapping(data.get("logging"), "logging"))
     rllib = _rllib(c, c.mapping(data.get("rllib"), "rllib"), config_class)
@@ -346,16 +363,20 @@ def _env_id(c: Checker, value: Any, key: str) -> str:
 
         close = difflib.get_close_matches(env_id, list(gym.registry), n=3)
         hint = f" (did you mean {', '.join(close)}?)" if close else ""
-        raise c.fail(key, f"environment '{env_id}' is not registered with gymnasium{hint}", "a registered gymnasium id, e.g. CartPole-v1, rl_tp/MiniPommerman-v0")
+        raise c.fail(
+            key,
+            f"environment '{env_id}' is not registered with gymnasium{hint}",
+            "a registered gymnasium id, e.g. CartPole-v1, rl_tp/MiniPommerman-v0",
+        )
     return env_id
 
 
-def _seeds(c: Checker, seeds: Any) -> Tuple[int, ...]:
+def _seeds(c: Checker, seeds: Any) -> tuple[int, ...]:
     allowed = "a non-empty list of distinct integers, e.g. [0, 1, 2]"
     c.not_swept(seeds, "seeds")
     if not isinstance(seeds, list) or not seeds:
         raise c.fail("seeds", f"must be a list of integers, got {describe(seeds)}", allowed)
-    seen: Dict[int, int] = {}
+    seen: dict[int, int] = {}
     for index, seed in enumerate(seeds):
         key = f"seeds[{index}]"
         if isinstance(seed, bool) or not isinstance(seed, int):
@@ -372,7 +393,8 @@ def _check_search(c: Checker, study: Study) -> None:
     if search.num_samples > 1 and not study.samples:
         raise c.fail(
             "search.num_samples",
-            f"{search.num_samples} samples, but no setting is sampled (choice, uniform, loguniform), so every sample would repeat the same trials",
+            f"{search.num_samples} samples, but no setting is sampled (choice, uniform, loguniform), "
+            "so every sample would repeat the same trials",
             "1, or a sampled setting such as rllib.training.lr: {loguniform: [1.0e-5, 1.0e-3]}",
         )
     scheduler = search.scheduler
@@ -384,20 +406,24 @@ def _check_search(c: Checker, study: Study) -> None:
         )
 
 
-def _logging(c: Checker, logging: Dict[str, Any]) -> Dict[str, Dict[str, Any]]:
+def _logging(c: Checker, logging: dict[str, Any]) -> dict[str, dict[str, Any]]:
     c.known_keys(logging, "logging", SECTIONS["logging"])
     result = {}
     for tracker, options in logging.items():
         key = f"logging.{tracker}"
         if importlib.util.find_spec(LOGGERS[tracker]) is None:
-            raise c.fail(key, f"the '{LOGGERS[tracker]}' package is not installed", f"pip install {LOGGERS[tracker]}, or remove {key}")
+            raise c.fail(
+                key,
+                f"the '{LOGGERS[tracker]}' package is not installed",
+                f"pip install {LOGGERS[tracker]}, or remove {key}",
+            )
         result[tracker] = c.not_swept(c.mapping(options, key), key)
     return result
 
 
-def _rllib(c: Checker, rllib: Dict[str, Any], config_class: type) -> Dict[str, Dict[str, Any]]:
+def _rllib(c: Checker, rllib: dict[str, Any], config_class: type) -> dict[str, dict[str, Any]]:
     c.known_keys(rllib, "rllib", RLLIB_METHODS)
-    result: Dict[str, Dict[str, Any]] = {}
+    result: dict[str, dict[str, Any]] = {}
     for method, kwargs in rllib.items():
         key = f"rllib.{method}"
         kwargs = c.mapping(kwargs, key)
@@ -412,19 +438,23 @@ def _rllib(c: Checker, rllib: Dict[str, Any], config_class: type) -> Dict[str, D
     return result
 
 
-def _setting_names(config_class: type, method: str) -> Tuple[List[str], bool]:
+def _setting_names(config_class: type, method: str) -> tuple[list[str], bool]:
     """Keyword arguments `config_class.<method>` accepts, over the whole class hierarchy.
 
     Subclasses pass unknown `**kwargs` up to `AlgorithmConfig`, so only a method
     whose every implementation takes `**kwargs` accepts arbitrary names.
     """
-    names: List[str] = []
+    names: list[str] = []
     takes_any = True
     for klass in config_class.__mro__:
         if method not in klass.__dict__:
             continue
         parameters = inspect.signature(klass.__dict__[method]).parameters.values()
-        names += [p.name for p in parameters if p.name != "self" and p.kind is not inspect.Parameter.VAR_KEYWORD and p.name not in names]
+        names += [
+            p.name
+            for p in parameters
+            if p.name != "self" and p.kind is not inspect.Parameter.VAR_KEYWORD and p.name not in names
+        ]
         takes_any = takes_any and any(p.kind is inspect.Parameter.VAR_KEYWORD for p in parameters)
     return names, takes_any
 
@@ -437,7 +467,9 @@ def check_fits_cluster(study: Study, trial_cpus: float, cluster_cpus: float, whe
     """
     if trial_cpus > cluster_cpus:
         c = StudyChecker(study.file, study.key_lines, study.overridden)
-        extra = "" if trial_cpus == study.resources.cpus_per_trial else f" ({study.resources.cpus_per_trial:g} + learners)"
+        extra = (
+            "" if trial_cpus == study.resources.cpus_per_trial else f" ({study.resources.cpus_per_trial:g} + learners)"
+        )
         raise c.fail(
             "resources.cpus_per_trial",
             f"{trial_cpus:g} CPUs per trial{extra}, but {where} has {cluster_cpus:g}",
@@ -445,7 +477,7 @@ def check_fits_cluster(study: Study, trial_cpus: float, cluster_cpus: float, whe
         )
 
 
-def swept_keys(space: Any, prefix: Tuple[str, ...] = ()) -> List[Tuple[str, ...]]:
+def swept_keys(space: Any, prefix: tuple[str, ...] = ()) -> list[tuple[str, ...]]:
     """Paths of every swept setting in a param space, gridded or sampled (for labelling trials)."""
     from ray.tune.search.sample import Domain
 

@@ -11,7 +11,7 @@ exactly the trials (and values) that `Tuner.fit()` then runs.
 from __future__ import annotations
 
 import os
-from typing import TYPE_CHECKING, Any, Dict, List, Tuple
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -41,7 +41,7 @@ def tune_space(value: Any) -> Any:
     return value
 
 
-def expand(study: "Study") -> List[Tuple[Dict, Dict[str, Any]]]:
+def expand(study: Study) -> list[tuple[dict, dict[str, Any]]]:
     """Every trial as (resolved path -> value, trial settings), drawn as `BasicVariantGenerator` draws them.
 
     Tune's generator runs `generate_variants` once per sample on one random state
@@ -51,10 +51,14 @@ def expand(study: "Study") -> List[Tuple[Dict, Dict[str, Any]]]:
 
     space = study.param_space()
     random_state = np.random.default_rng(study.search.seed)
-    return [variant for _ in range(study.search.num_samples) for variant in generate_variants(space, random_state=random_state)]
+    return [
+        variant
+        for _ in range(study.search.num_samples)
+        for variant in generate_variants(space, random_state=random_state)
+    ]
 
 
-def scheduler(spec: "Scheduler"):
+def scheduler(spec: Scheduler):
     """Tune's scheduler for the study's `search.scheduler` section."""
     from ray.tune.schedulers import ASHAScheduler
 
@@ -73,13 +77,15 @@ def scheduler(spec: "Scheduler"):
     )
 
 
-def tune_config_kwargs(study: "Study") -> Dict[str, Any]:
+def tune_config_kwargs(study: Study) -> dict[str, Any]:
     """`TuneConfig` arguments: the seeded variant generator (with the concurrency limit), samples, scheduler."""
     from ray.tune.search import BasicVariantGenerator
 
-    kwargs: Dict[str, Any] = {
+    kwargs: dict[str, Any] = {
         # Tune builds this same generator when given max_concurrent_trials alone; ours is also seeded.
-        "search_alg": BasicVariantGenerator(max_concurrent=study.resources.concurrent_trials or 0, random_state=study.search.seed),
+        "search_alg": BasicVariantGenerator(
+            max_concurrent=study.resources.concurrent_trials or 0, random_state=study.search.seed
+        ),
         "num_samples": study.search.num_samples,
     }
     if study.search.scheduler is not None:

@@ -10,13 +10,13 @@ from __future__ import annotations
 
 import re
 from pathlib import Path
-from typing import Any, Dict, Tuple
+from typing import Any
 
 import yaml
 
 from rl_tp.experiment.errors import StudyError
 
-KeyLines = Dict[str, int]
+KeyLines = dict[str, int]
 
 
 class StudyLoader(yaml.SafeLoader):
@@ -51,7 +51,7 @@ def _collect_lines(node: yaml.Node, prefix: str, lines: KeyLines) -> None:
             _collect_lines(item, key, lines)
 
 
-def load_study_file(path: Path) -> Tuple[Dict[str, Any], KeyLines]:
+def load_study_file(path: Path) -> tuple[dict[str, Any], KeyLines]:
     """Return the file's top-level mapping and `{dotted.key: line}`.
 
     Raises StudyError for a missing or unreadable file, text that is not

@@ -18,8 +18,8 @@ from __future__ import annotations
 
 import csv
 import os
+from collections.abc import Sequence
 from pathlib import Path
-from typing import List, Optional, Sequence, Tuple
 
 PROGRESS_FILE = "progress.csv"
 """Per iteration: Tune's result keys, flattened with `/` (written by `progress_csv.ResumableCSVLoggerCallback`)."""
@@ -33,11 +33,11 @@ Added after the first studies were run: files written before it lack the
 column, and `conform_columns` brings one up to date before rows are appended."""
 EPISODE_COLUMNS = ("trial", ITERATION, "env_steps", "wall_time_s", "episode_return", "episode_length", OUTCOME)
 
-Header = Optional[List[str]]
-Rows = List[List[str]]
+Header = list[str] | None
+Rows = list[list[str]]
 
 
-def read_table(path: Path) -> Tuple[Header, Rows]:
+def read_table(path: Path) -> tuple[Header, Rows]:
     """The file's header (None for a missing or empty file) and its rows."""
     if not path.exists():
         return None, []
@@ -67,7 +67,7 @@ def append_rows(path: Path, header: Sequence[str], rows: Rows) -> None:
         writer.writerows(rows)
 
 
-def iteration_of(row: List[str], column: int) -> Optional[int]:
+def iteration_of(row: list[str], column: int) -> int | None:
     """The row's training iteration, or None where it is missing or unreadable."""
     try:
         return int(float(row[column]))
@@ -75,11 +75,11 @@ def iteration_of(row: List[str], column: int) -> Optional[int]:
         return None
 
 
-def _column(header: Header) -> Optional[int]:
+def _column(header: Header) -> int | None:
     return header.index(ITERATION) if header and ITERATION in header else None
 
 
-def last_iteration(path: Path) -> Optional[int]:
+def last_iteration(path: Path) -> int | None:
     """The highest training iteration the file holds (None: no file, or no row with one)."""
     header, rows = read_table(path)
     column = _column(header)
@@ -103,7 +103,9 @@ def conform_columns(path: Path, columns: Sequence[str]) -> None:
     header, rows = read_table(path)
     if header is None or header == list(columns):
         return
-    write_table(path, columns, [[dict(zip(header, row)).get(column, "") for column in columns] for row in rows])
+    write_table(
+        path, columns, [[dict(zip(header, row, strict=False)).get(column, "") for column in columns] for row in rows]
+    )
 
 
 def drop_replayed(path: Path, iteration: int) -> Header:

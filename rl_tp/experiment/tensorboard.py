@@ -11,7 +11,7 @@ TensorBoard logger. `result.json` and `progress.csv` still hold everything.
 from __future__ import annotations
 
 import numbers
-from typing import Any, Dict
+from typing import Any
 
 import numpy as np
 from ray.tune.logger import TBXLoggerCallback
@@ -20,9 +20,9 @@ KEEP_AS_IS = ("config",)
 """Result keys Tune's logger reads for itself (not logged as values)."""
 
 
-def scalars_only(result: Dict[str, Any]) -> Dict[str, Any]:
+def scalars_only(result: dict[str, Any]) -> dict[str, Any]:
     """`result` without lists, tuples, arrays, strings and other non-scalars, at any depth."""
-    kept: Dict[str, Any] = {}
+    kept: dict[str, Any] = {}
     for key, value in result.items():
         if key in KEEP_AS_IS:
             kept[key] = value
@@ -38,5 +38,5 @@ def scalars_only(result: Dict[str, Any]) -> Dict[str, Any]:
 
 
 class ScalarTBXLoggerCallback(TBXLoggerCallback):
-    def log_trial_result(self, iteration: int, trial: Any, result: Dict[str, Any]) -> None:
+    def log_trial_result(self, iteration: int, trial: Any, result: dict[str, Any]) -> None:
         super().log_trial_result(iteration, trial, scalars_only(result))

@@ -8,7 +8,7 @@ would run.
 
 from __future__ import annotations
 
-from typing import Any, Dict, List, Tuple
+from typing import Any
 
 from rl_tp.experiment.schema import Study
 from rl_tp.experiment.search import expand
@@ -16,7 +16,7 @@ from rl_tp.experiment.search import expand
 ALWAYS_SHOWN = (("env", "id"), ("tp", "coeff"), ("seed",))
 
 
-def expand_trials(study: Study) -> List[Tuple[Dict[Tuple[str, ...], Any], Dict[str, Any]]]:
+def expand_trials(study: Study) -> list[tuple[dict[tuple[str, ...], Any], dict[str, Any]]]:
     """Every trial as (swept path -> value, fully resolved trial settings)."""
     variants = []
     for resolved, settings in expand(study):
@@ -25,7 +25,7 @@ def expand_trials(study: Study) -> List[Tuple[Dict[Tuple[str, ...], Any], Dict[s
     return variants
 
 
-def describe_trial(index: int, swept: Dict[Tuple[str, ...], Any], settings: Dict[str, Any]) -> str:
+def describe_trial(index: int, swept: dict[tuple[str, ...], Any], settings: dict[str, Any]) -> str:
     """One dry-run line: algorithm, environment, tp coeff, seed, then every other swept key."""
     parts = [
         f"trial {index}:",

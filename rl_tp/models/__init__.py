@@ -10,7 +10,6 @@ heads stay RLlib's (and rl_tp's) and sit on its output. It composes with
 from __future__ import annotations
 
 import dataclasses
-from typing import Dict, Optional, Type, Union
 
 from ray.rllib.algorithms.algorithm_config import AlgorithmConfig
 from ray.rllib.core.rl_module.default_model_config import DefaultModelConfig
@@ -24,7 +23,7 @@ from rl_tp.models.pommerman import PaperPommermanCatalog
 
 NETWORK_PRESETS = ("default", "paper_atari", "paper_bipedal", "paper_pommerman")
 
-PRESET_CATALOGS: Dict[str, Optional[Type[PaperNetworkCatalog]]] = {
+PRESET_CATALOGS: dict[str, type[PaperNetworkCatalog] | None] = {
     "default": None,
     "paper_atari": PaperAtariCatalog,
     "paper_bipedal": PaperBipedalCatalog,
@@ -71,7 +70,7 @@ def apply_network_preset(config: AlgorithmConfig, name: str) -> AlgorithmConfig:
     return config
 
 
-def _as_dict(model_config: Union[dict, DefaultModelConfig]) -> dict:
+def _as_dict(model_config: dict | DefaultModelConfig) -> dict:
     return dataclasses.asdict(model_config) if dataclasses.is_dataclass(model_config) else dict(model_config)
 
 

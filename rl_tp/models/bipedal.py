@@ -24,7 +24,9 @@ class PaperBipedalCatalog(PaperNetworkCatalog):
     @classmethod
     def paper_encoder_config(cls, observation_space: gym.Space) -> RecurrentEncoderConfig:
         if len(observation_space.shape) != 1:
-            raise ValueError(f"paper_bipedal reads a 1-D feature vector, got observation shape {observation_space.shape}")
+            raise ValueError(
+                f"paper_bipedal reads a 1-D feature vector, got observation shape {observation_space.shape}"
+            )
         tokenizer = ConvTrunkConfig(
             input_dims=observation_space.shape,
             conv_channels=BIPEDAL_CONV_CHANNELS,

@@ -15,7 +15,6 @@ from __future__ import annotations
 import abc
 import math
 from dataclasses import dataclass
-from typing import Optional, Tuple
 
 import gymnasium as gym
 import torch
@@ -37,10 +36,10 @@ class ConvTrunkConfig(ModelConfig):
     with one channel.
     """
 
-    conv_channels: Tuple[int, ...] = ()
-    kernel_sizes: Tuple[int, ...] = ()
-    pool_size: Optional[int] = None
-    dense_dim: Optional[int] = None
+    conv_channels: tuple[int, ...] = ()
+    kernel_sizes: tuple[int, ...] = ()
+    pool_size: int | None = None
+    dense_dim: int | None = None
 
     def __post_init__(self) -> None:
         if not self.conv_channels or len(self.conv_channels) != len(self.kernel_sizes):
@@ -52,7 +51,7 @@ class ConvTrunkConfig(ModelConfig):
             raise ValueError(f"ConvTrunkConfig takes (C, H, W) or (L,) inputs, got input_dims={self.input_dims}")
 
     @property
-    def conv_input_shape(self) -> Tuple[int, ...]:
+    def conv_input_shape(self) -> tuple[int, ...]:
         """Shape the first conv layer sees: a 1-D input gains a single channel."""
         return (1, *self.input_dims) if len(self.input_dims) == 1 else tuple(self.input_dims)
 
@@ -63,10 +62,10 @@ class ConvTrunkConfig(ModelConfig):
         return self.conv_channels[-1] * math.prod(size // shrink for size in self.conv_input_shape[1:])
 
     @property
-    def output_dims(self) -> Tuple[int]:
+    def output_dims(self) -> tuple[int]:
         return (self.dense_dim or self.flat_dim,)
 
-    def build(self, framework: str = "torch") -> "TorchConvTrunk":
+    def build(self, framework: str = "torch") -> TorchConvTrunk:
         if framework != "torch":
             raise ValueError(f"ConvTrunkConfig builds torch models only, got framework={framework!r}")
         return TorchConvTrunk(self)
@@ -83,7 +82,7 @@ class TorchConvTrunk(TorchModel, Encoder):
         pool_class = torch.nn.MaxPool1d if one_dimensional else torch.nn.MaxPool2d
         layers = []
         in_channels = config.conv_input_shape[0]
-        for out_channels, kernel_size in zip(config.conv_channels, config.kernel_sizes):
+        for out_channels, kernel_size in zip(config.conv_channels, config.kernel_sizes, strict=True):
             layers += [conv_class(in_channels, out_channels, kernel_size, stride=1, padding="same"), torch.nn.ReLU()]
             if config.pool_size:
                 layers.append(pool_class(config.pool_size))

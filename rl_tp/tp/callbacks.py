@@ -13,7 +13,6 @@ episode has finished yet (N unknown, TP targets masked, TP inactive).
 from __future__ import annotations
 
 import logging
-from typing import List, Optional
 
 import ray
 from ray.exceptions import RayError
@@ -42,7 +41,7 @@ def attach_tracker_to_env_runner(env_runner, handle) -> None:
     setattr(env_runner, TRACKER_ATTR, TrackerClient(handle))
 
 
-def env_runner_tracker(env_runner) -> Optional[TrackerClient]:
+def env_runner_tracker(env_runner) -> TrackerClient | None:
     """The EnvRunner's `TrackerClient`, or None before the driver pushed one."""
     return getattr(env_runner, TRACKER_ATTR, None)
 
@@ -58,7 +57,7 @@ class TerminalPredictionCallback(RLlibCallback):
 
     def __init__(self) -> None:
         super().__init__()
-        self._buffer: List[int] = []
+        self._buffer: list[int] = []
 
     def on_algorithm_init(self, *, algorithm, metrics_logger=None, **kwargs) -> None:
         options = algorithm.config.learner_config_dict
@@ -89,7 +88,9 @@ class TerminalPredictionCallback(RLlibCallback):
         if reported == 0 and not episodes:
             logger.warning(INACTIVE_WARNING)
 
-    def on_env_runners_recreated(self, *, algorithm, env_runner_group, env_runner_indices, is_evaluation, **kwargs) -> None:
+    def on_env_runners_recreated(
+        self, *, algorithm, env_runner_group, env_runner_indices, is_evaluation, **kwargs
+    ) -> None:
         if is_evaluation:
             return
         handle = algorithm._rl_tp_tracker

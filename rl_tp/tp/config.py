@@ -9,7 +9,7 @@ learner classes). All TP options travel in `learner_config_dict` under
 
 from __future__ import annotations
 
-from typing import Any, Dict, List, Tuple, Type
+from typing import Any
 
 from ray.rllib.algorithms.algorithm_config import AlgorithmConfig
 from ray.rllib.algorithms.appo import APPOConfig
@@ -31,14 +31,14 @@ CPU_FRIENDLY_SAMPLER_TIMEOUT_S = 0.01
 
 # Config class -> (TP learner class, TP module class). Most specific first: APPOConfig
 # subclasses IMPALAConfig. Other algorithms (the project's A3C) register themselves.
-_TP_ALGORITHMS: List[Tuple[Type[AlgorithmConfig], type, type]] = [
+_TP_ALGORITHMS: list[tuple[type[AlgorithmConfig], type, type]] = [
     (APPOConfig, TPAPPOTorchLearner, TPAPPOTorchRLModule),
     (IMPALAConfig, TPIMPALATorchLearner, TPPPOTorchRLModule),
     (PPOConfig, TPPPOTorchLearner, TPPPOTorchRLModule),
 ]
 
 
-def register_tp_algorithm(config_class: Type[AlgorithmConfig], learner_class: type, module_class: type) -> None:
+def register_tp_algorithm(config_class: type[AlgorithmConfig], learner_class: type, module_class: type) -> None:
     """Teach `with_terminal_prediction` another algorithm (checked before the built-ins)."""
     _TP_ALGORITHMS.insert(0, (config_class, learner_class, module_class))
 
@@ -55,16 +55,20 @@ def tp_options(
     estimator: str = "mean",
     window: int = 100,
     ema_decay: float = 0.99,
-) -> Dict[str, Any]:
+) -> dict[str, Any]:
     """Validated TP options as the `learner_config_dict` entries the TP parts read.
 
     The rules are `rl_tp.tp.options.TPOptions`, the same the study file's `tp:` section follows.
     """
-    values = check_tp_options({"coeff": tp_coeff, "clip": clip, "estimator": estimator, "window": window, "ema_decay": ema_decay})
+    values = check_tp_options(
+        {"coeff": tp_coeff, "clip": clip, "estimator": estimator, "window": window, "ema_decay": ema_decay}
+    )
     return {f"tp_{name}": value for name, value in values.items()}
 
 
-def with_terminal_prediction(config: AlgorithmConfig, tp_coeff: Any = DEFAULT_TP_COEFF, **options: Any) -> AlgorithmConfig:
+def with_terminal_prediction(
+    config: AlgorithmConfig, tp_coeff: Any = DEFAULT_TP_COEFF, **options: Any
+) -> AlgorithmConfig:
     """Return a copy of `config` that trains with the Terminal Prediction auxiliary task.
 
     Args:
@@ -98,7 +102,9 @@ def with_terminal_prediction(config: AlgorithmConfig, tp_coeff: Any = DEFAULT_TP
 
     # A learner class of the user's own is extended; the algorithm's default one is replaced by its TP version.
     learner_class = config.learner_class
-    learner_class = tp_learner_class if learner_class is config.get_default_learner_class() else with_tp_loss(learner_class)
+    learner_class = (
+        tp_learner_class if learner_class is config.get_default_learner_class() else with_tp_loss(learner_class)
+    )
     config.learners(
         learner_class=learner_class,
         learner_connector=TPLearnerConnectorFactory(user_learner_connector(config)),

@@ -9,9 +9,10 @@ and checkpointed as small dicts.
 from __future__ import annotations
 
 from collections import deque
-from typing import Any, Dict, Iterable, Optional
+from collections.abc import Iterable
+from typing import Any
 
-from rl_tp.tp.options import ESTIMATORS, check_tp_option
+from rl_tp.tp.options import check_tp_option
 
 
 class RunningMean:
@@ -27,17 +28,22 @@ class RunningMean:
             self._lengths.append(float(length))
             self._total_reported += 1
 
-    def value(self) -> Optional[float]:
+    def value(self) -> float | None:
         return sum(self._lengths) / len(self._lengths) if self._lengths else None
 
     @property
     def total_reported(self) -> int:
         return self._total_reported
 
-    def get_state(self) -> Dict[str, Any]:
-        return {"kind": "mean", "window": self.window, "lengths": list(self._lengths), "total_reported": self._total_reported}
+    def get_state(self) -> dict[str, Any]:
+        return {
+            "kind": "mean",
+            "window": self.window,
+            "lengths": list(self._lengths),
+            "total_reported": self._total_reported,
+        }
 
-    def set_state(self, state: Dict[str, Any]) -> None:
+    def set_state(self, state: dict[str, Any]) -> None:
         self._lengths = deque((float(x) for x in state["lengths"]), maxlen=self.window)
         self._total_reported = int(state.get("total_reported", len(self._lengths)))
 
@@ -47,7 +53,7 @@ class ExponentialMovingAverage:
 
     def __init__(self, decay: float = 0.99) -> None:
         self.decay = check_tp_option("ema_decay", decay)
-        self._value: Optional[float] = None
+        self._value: float | None = None
         self._total_reported = 0
 
     def add(self, lengths: Iterable[float]) -> None:
@@ -56,17 +62,17 @@ class ExponentialMovingAverage:
             self._value = length if self._value is None else self.decay * self._value + (1.0 - self.decay) * length
             self._total_reported += 1
 
-    def value(self) -> Optional[float]:
+    def value(self) -> float | None:
         return self._value
 
     @property
     def total_reported(self) -> int:
         return self._total_reported
 
-    def get_state(self) -> Dict[str, Any]:
+    def get_state(self) -> dict[str, Any]:
         return {"kind": "ema", "decay": self.decay, "value": self._value, "total_reported": self._total_reported}
 
-    def set_state(self, state: Dict[str, Any]) -> None:
+    def set_state(self, state: dict[str, Any]) -> None:
         self._value = state["value"]
         self._total_reported = int(state.get("total_reported", 0))
 

@@ -2,7 +2,8 @@
 
 `TerminalPredictionLearnerMixin` goes in front of IMPALA's, APPO's or PPO's
 Torch learner. It adds the TP term after the base loss is computed, logs the
-TP diagnostics per module once per update (`rl_tp.tp.loss.TPStatistics`), gives the learner connector's TP piece its source
+TP diagnostics per module once per update (`rl_tp.tp.loss.TPStatistics`), gives the learner
+connector's TP piece its source
 of N, and keeps the tracker's window in the Learner's checkpoint state so a
 restored run continues with the same N. With `tp_coeff == 0` it returns the
 base loss object untouched: the baseline, bit for bit.
@@ -11,7 +12,7 @@ base loss object untouched: the baseline, bit for bit.
 from __future__ import annotations
 
 import logging
-from typing import Any, Dict, Optional
+from typing import Any
 
 import ray
 from ray.rllib.algorithms.appo.torch.appo_torch_learner import APPOTorchLearner
@@ -36,16 +37,20 @@ class TerminalPredictionLearnerMixin:
 
     def build(self) -> None:
         super().build()
-        self._tp_client: Optional[TrackerClient] = None
+        self._tp_client: TrackerClient | None = None
         self._tp_owns_tracker = False
-        self._tp_pending_state: Optional[Dict[str, Any]] = None
-        self._tp_statistics: Dict[str, TPStatistics] = {}
+        self._tp_pending_state: dict[str, Any] | None = None
+        self._tp_statistics: dict[str, TPStatistics] = {}
         for piece in self._tp_connector_pieces():
             piece.clip = bool(self.config.learner_config_dict.get("tp_clip", True))
 
     def _tp_connector_pieces(self):
         pipeline = learner_connector(self)
-        return [p for p in (pipeline.connectors if pipeline is not None else []) if isinstance(p, AddTerminalPredictionTargets)]
+        return [
+            p
+            for p in (pipeline.connectors if pipeline is not None else [])
+            if isinstance(p, AddTerminalPredictionTargets)
+        ]
 
     def attach_tp_tracker(self, handle, owns_tracker: bool = False) -> None:
         """Point this Learner (and its TP connector piece) at the run's tracker actor.
@@ -76,10 +81,12 @@ class TerminalPredictionLearnerMixin:
         if Columns.LOSS_MASK in batch:
             mask = mask * batch[Columns.LOSS_MASK].to(mask.dtype)
         loss = tp_loss(fwd_out[TP_PREDICTIONS], batch[TP_TARGETS], mask)
-        self._tp_statistics.setdefault(module_id, TPStatistics()).observe(fwd_out[TP_PREDICTIONS], batch[TP_TARGETS], mask, loss)
+        self._tp_statistics.setdefault(module_id, TPStatistics()).observe(
+            fwd_out[TP_PREDICTIONS], batch[TP_TARGETS], mask, loss
+        )
         return base_loss + tp_coeff * loss
 
-    def after_gradient_based_update(self, *, timesteps: Dict[str, Any]) -> None:
+    def after_gradient_based_update(self, *, timesteps: dict[str, Any]) -> None:
         """Log the TP diagnostics once per update (not per minibatch), from its last minibatch."""
         super().after_gradient_based_update(timesteps=timesteps)
         for module_id, statistics in self._tp_statistics.items():
@@ -104,7 +111,7 @@ class TerminalPredictionLearnerMixin:
             else:
                 self._restore_tracker(state[TRACKER_STATE_KEY])
 
-    def _restore_tracker(self, tracker_state: Dict[str, Any]) -> None:
+    def _restore_tracker(self, tracker_state: dict[str, Any]) -> None:
         handle = self._tp_client.handle
         ray.get(handle.set_state.remote(tracker_state), timeout=CHECKPOINT_TIMEOUT_S)
         self._tp_client.set_latest(ray.get(handle.mean.remote(), timeout=CHECKPOINT_TIMEOUT_S))

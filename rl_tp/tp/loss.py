@@ -14,7 +14,6 @@ taken over the valid steps of the last `window` updates.
 from __future__ import annotations
 
 import collections
-from typing import Dict, Optional, Tuple
 
 import numpy as np
 import torch
@@ -30,7 +29,7 @@ def tp_loss(predictions: torch.Tensor, targets: torch.Tensor, mask: torch.Tensor
     return squared_errors.sum() / torch.clamp(mask.sum(), min=1.0)
 
 
-def _pearson(x: np.ndarray, y: np.ndarray) -> Optional[float]:
+def _pearson(x: np.ndarray, y: np.ndarray) -> float | None:
     if x.size < 2:
         return None
     x, y = x - x.mean(), y - y.mean()
@@ -42,14 +41,14 @@ class TPStatistics:
     """One module's TP diagnostics: the last batch of each update, the correlation over a window of updates."""
 
     def __init__(self, window: int = DEFAULT_CORRELATION_WINDOW) -> None:
-        self._last: Optional[Tuple[torch.Tensor, ...]] = None
+        self._last: tuple[torch.Tensor, ...] | None = None
         self._window = collections.deque(maxlen=window)  # (valid predictions, valid targets) per update
 
     def observe(self, predictions: torch.Tensor, targets: torch.Tensor, mask: torch.Tensor, loss: torch.Tensor) -> None:
         """Remember this minibatch (no computation: the update's last one is summarised)."""
         self._last = (predictions.detach(), targets.detach(), mask.detach(), loss.detach())
 
-    def summarise(self) -> Optional[Dict[str, float]]:
+    def summarise(self) -> dict[str, float] | None:
         """Statistics of the update just finished (None if TP saw no batch since the last call)."""
         if self._last is None:
             return None
@@ -66,7 +65,9 @@ class TPStatistics:
         }
         # Pearson correlation over the valid steps of the last `window` updates, when both vary.
         self._window.append((predictions, targets))
-        correlation = _pearson(np.concatenate([p for p, _ in self._window]), np.concatenate([t for _, t in self._window]))
+        correlation = _pearson(
+            np.concatenate([p for p, _ in self._window]), np.concatenate([t for _, t in self._window])
+        )
         if correlation is not None:
             stats["tp_prediction_target_corr"] = correlation
         return stats

@@ -12,7 +12,7 @@ the base algorithm.
 
 from __future__ import annotations
 
-from typing import Any, Dict, List
+from typing import Any
 
 import torch
 from ray.rllib.algorithms.appo.torch.default_appo_torch_rl_module import DefaultAPPOTorchRLModule
@@ -35,7 +35,7 @@ class TerminalPredictionModuleMixin:
         with torch.random.fork_rng(devices=[]):
             self.tp_head = torch.nn.Linear(self.catalog.latent_dims[0], 1)
 
-    def _forward_train(self, batch: Dict[str, Any], **kwargs) -> Dict[str, Any]:
+    def _forward_train(self, batch: dict[str, Any], **kwargs) -> dict[str, Any]:
         output = super()._forward_train(batch, **kwargs)
         output[TP_PREDICTIONS] = self.predict_terminal(output[Columns.EMBEDDINGS])
         return output
@@ -44,7 +44,7 @@ class TerminalPredictionModuleMixin:
         """Closeness to the episode's end in [0, 1], one value per step."""
         return torch.sigmoid(self.tp_head(embeddings)).squeeze(-1)
 
-    def get_non_inference_attributes(self) -> List[str]:
+    def get_non_inference_attributes(self) -> list[str]:
         return super().get_non_inference_attributes() + ["tp_head"]
 
 

@@ -10,7 +10,8 @@ estimators check their own arguments with the same specs.
 from __future__ import annotations
 
 import dataclasses
-from typing import Any, Dict, Iterable, Optional
+from collections.abc import Iterable
+from typing import Any
 
 from rl_tp.validation import GRID, Boolean, Checker, Number, Text, option
 
@@ -34,7 +35,9 @@ API_SWEEPABLE = ("coeff",)
 """In the Python API only `tp_coeff` may be a Tune `grid_search` (other sweeps belong in Tune's param space)."""
 
 
-def check_tp_options(values: Dict[str, Any], checker: Optional[Checker] = None, prefix: str = "tp", **section: Any) -> Dict[str, Any]:
+def check_tp_options(
+    values: dict[str, Any], checker: Checker | None = None, prefix: str = "tp", **section: Any
+) -> dict[str, Any]:
     """Checked TP options by short name (`coeff`, `clip`, ...), defaults filled in.
 
     Without `checker` these are the Python API's rules (raising `OptionError`).

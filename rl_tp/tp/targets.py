@@ -9,7 +9,8 @@ as a step is taken instead of only when its episode ends. The pure function
 
 from __future__ import annotations
 
-from typing import Any, Callable, Dict, List, Optional, Tuple
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 from ray.rllib.connectors.connector_v2 import ConnectorV2
@@ -21,9 +22,9 @@ from rl_tp.tp.columns import TP_MASK, TP_TARGETS
 
 def tp_targets(
     step_index: np.ndarray,
-    mean_episode_length: Optional[float],
+    mean_episode_length: float | None,
     clip: bool = True,
-) -> Tuple[np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray]:
     """Return `(targets, mask)` for steps with the given indices since reset.
 
     Args:
@@ -59,22 +60,26 @@ class AddTerminalPredictionTargets(ConnectorV2):
     def __init__(self, input_observation_space=None, input_action_space=None, *, clip: bool = True, **kwargs):
         super().__init__(input_observation_space, input_action_space, **kwargs)
         self.clip = clip
-        self.mean_length_source: Optional[Callable[[], Optional[float]]] = None
+        self.mean_length_source: Callable[[], float | None] | None = None
 
     def __call__(
         self,
         *,
         rl_module: RLModule,
-        batch: Dict[str, Any],
-        episodes: List[EpisodeType],
-        explore: Optional[bool] = None,
-        shared_data: Optional[dict] = None,
+        batch: dict[str, Any],
+        episodes: list[EpisodeType],
+        explore: bool | None = None,
+        shared_data: dict | None = None,
         **kwargs,
     ) -> Any:
         mean_length = self.mean_length_source() if self.mean_length_source else None
         for sa_episode in self.single_agent_episode_iterator(episodes, agents_that_stepped_only=False):
             n = len(sa_episode)
-            targets, mask = tp_targets(np.arange(sa_episode.t_started, sa_episode.t_started + n), mean_length, self.clip)
-            self.add_n_batch_items(batch, TP_TARGETS, items_to_add=targets, num_items=n, single_agent_episode=sa_episode)
+            targets, mask = tp_targets(
+                np.arange(sa_episode.t_started, sa_episode.t_started + n), mean_length, self.clip
+            )
+            self.add_n_batch_items(
+                batch, TP_TARGETS, items_to_add=targets, num_items=n, single_agent_episode=sa_episode
+            )
             self.add_n_batch_items(batch, TP_MASK, items_to_add=mask, num_items=n, single_agent_episode=sa_episode)
         return batch

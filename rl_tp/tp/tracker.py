@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import logging
 import uuid
-from typing import Any, Dict, List, Optional
+from typing import Any
 
 import ray
 from ray.exceptions import RayActorError, RayTaskError
@@ -32,30 +32,30 @@ class EpisodeLengthTracker:
     def __init__(self, estimator: str = "mean", window: int = 100, ema_decay: float = 0.99) -> None:
         self._estimator = make_estimator(estimator, window, ema_decay)
 
-    def report(self, lengths: List[int]) -> None:
+    def report(self, lengths: list[int]) -> None:
         self._estimator.add(lengths)
 
-    def mean(self) -> Optional[float]:
+    def mean(self) -> float | None:
         return self._estimator.value()
 
     def num_reported(self) -> int:
         return self._estimator.total_reported
 
-    def get_state(self) -> Dict[str, Any]:
+    def get_state(self) -> dict[str, Any]:
         return self._estimator.get_state()
 
-    def set_state(self, state: Dict[str, Any]) -> None:
+    def set_state(self, state: dict[str, Any]) -> None:
         self._estimator.set_state(state)
 
 
-def tracker_name(trial_name: Optional[str]) -> str:
+def tracker_name(trial_name: str | None) -> str:
     """Dashboard-friendly actor name: `tp_tracker_<trial>` (a random id outside Tune)."""
     if not trial_name or trial_name == "default":
         trial_name = uuid.uuid4().hex[:8]
     return TRACKER_NAME_PREFIX + trial_name
 
 
-def create_tracker(name: str, estimator: str, window: int, ema_decay: float) -> "ray.actor.ActorHandle":
+def create_tracker(name: str, estimator: str, window: int, ema_decay: float) -> ray.actor.ActorHandle:
     """Start the tracker actor under `name` (suffixed if a stale actor holds the name)."""
     try:
         return EpisodeLengthTracker.options(name=name).remote(estimator, window, ema_decay)
@@ -66,17 +66,17 @@ def create_tracker(name: str, estimator: str, window: int, ema_decay: float) -> 
 class TrackerClient:
     """Non-blocking access to an `EpisodeLengthTracker` from an EnvRunner or a Learner."""
 
-    def __init__(self, handle: "ray.actor.ActorHandle") -> None:
+    def __init__(self, handle: ray.actor.ActorHandle) -> None:
         self.handle = handle
-        self._pending: Optional[ray.ObjectRef] = None
-        self._latest: Optional[float] = None
+        self._pending: ray.ObjectRef | None = None
+        self._latest: float | None = None
 
-    def report(self, lengths: List[int]) -> None:
+    def report(self, lengths: list[int]) -> None:
         """Send completed episode lengths; fire and forget."""
         if lengths:
             self.handle.report.remote(list(lengths))
 
-    def latest_mean(self) -> Optional[float]:
+    def latest_mean(self) -> float | None:
         """Return the most recent N answered by the tracker, never waiting for it.
 
         Collects the reply to the request in flight if it has arrived, then sends
@@ -96,11 +96,11 @@ class TrackerClient:
         return self._latest
 
     @property
-    def cached_mean(self) -> Optional[float]:
+    def cached_mean(self) -> float | None:
         """The last N received, without polling."""
         return self._latest
 
-    def set_latest(self, value: Optional[float]) -> None:
+    def set_latest(self, value: float | None) -> None:
         """Overwrite the cached N (after restoring the tracker from a checkpoint)."""
         self._latest = value
         self._pending = None

@@ -73,14 +73,20 @@ def _learner(**training) -> A3CTorchLearner:
         .rl_module(model_config={"fcnet_hiddens": [8]})
         .training(**{"gamma": GAMMA, "grad_clip": None, **training})
     )
-    learner = A3CTorchLearner(config=config, module_spec=config.get_multi_rl_module_spec(spaces={DEFAULT_MODULE_ID: (OBS_SPACE, ACT_SPACE)}))
+    learner = A3CTorchLearner(
+        config=config, module_spec=config.get_multi_rl_module_spec(spaces={DEFAULT_MODULE_ID: (OBS_SPACE, ACT_SPACE)})
+    )
     learner.build()
     return learner
 
 
 def _two_step_rollout() -> SingleAgentEpisode:
     return SingleAgentEpisode(
-        observations=[np.array([0.1, -0.2, 0.3], np.float32), np.array([0.5, 0.0, -0.4], np.float32), np.array([-0.3, 0.2, 0.9], np.float32)],
+        observations=[
+            np.array([0.1, -0.2, 0.3], np.float32),
+            np.array([0.5, 0.0, -0.4], np.float32),
+            np.array([-0.3, 0.2, 0.9], np.float32),
+        ],
         actions=[1, 0],
         rewards=[1.0, 0.5],
         observation_space=OBS_SPACE,
@@ -111,7 +117,7 @@ def test_one_gradient_step_on_a_two_step_rollout_matches_hand_computation():
     value = ((torch.tensor([r0, r1]) - values[:2]) ** 2).mean()
     loss = policy + 0.5 * value - 0.01 * entropy.mean()
     params = dict(worker.named_parameters())
-    expected = dict(zip(params, torch.autograd.grad(loss, list(params.values()))))
+    expected = dict(zip(params, torch.autograd.grad(loss, list(params.values())), strict=True))
 
     gradients = worker.compute_gradients_from_episodes([_two_step_rollout()])
 

@@ -39,7 +39,7 @@ def test_updates_are_asynchronous_and_per_worker(a3c_results):
     workers = [worker for worker, _, _, _, _ in updates]
     assert set(workers) == {1, 2}
     # Interleaved: the stream switches between workers many times, not one block each.
-    switches = sum(a != b for a, b in zip(workers, workers[1:]))
+    switches = sum(a != b for a, b in zip(workers, workers[1:], strict=False))
     assert switches >= len(updates) // 4
     # One update per rollout: each applies exactly one worker's t_max steps and
     # advances the weights by one version.

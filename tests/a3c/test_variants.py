@@ -10,7 +10,9 @@ from rl_tp.algorithms import A3CConfig
 
 
 def _central_module(algo):
-    return algo.learner_group.foreach_learner(lambda learner: learner.module["default_policy"]).result_or_errors[0].get()
+    return (
+        algo.learner_group.foreach_learner(lambda learner: learner.module["default_policy"]).result_or_errors[0].get()
+    )
 
 
 def _finite_losses(result) -> bool:
@@ -25,13 +27,16 @@ def test_lstm_variant_trains(ray_session, cartpole_config, num_envs):
         .rl_module(model_config={"fcnet_hiddens": [16], "use_lstm": True, "lstm_cell_size": 16, "max_seq_len": 20})
         .env_runners(num_envs_per_env_runner=num_envs)
     )
+
     def _start_states_of_continued_chunks(env_runner):
         # Defined here so Ray ships it to the worker by value.
         norms = []
         for _ in range(5):
             for episode in env_runner.sample_rollout()[0]:
                 if episode.t_started > 0:
-                    state = episode.get_extra_model_outputs(key=Columns.STATE_OUT, indices=-1, neg_index_as_lookback=True)
+                    state = episode.get_extra_model_outputs(
+                        key=Columns.STATE_OUT, indices=-1, neg_index_as_lookback=True
+                    )
                     norms.append(float(sum(np.abs(leaf).sum() for leaf in tree.flatten(state))))
         return norms
 

@@ -28,7 +28,9 @@ EPISODE_LENGTH = 5
 MEAN_LENGTH = 4.0  # The N the TP targets are checked against.
 
 
-def _worker(num_envs: int = K, tp_coeff: float = 0.5, truncate: bool = False, on_episode_end=None, model_config=None) -> A3CEnvRunner:
+def _worker(
+    num_envs: int = K, tp_coeff: float = 0.5, truncate: bool = False, on_episode_end=None, model_config=None
+) -> A3CEnvRunner:
     config = (
         A3CConfig()
         .environment(StepCounterEnv, env_config={"length": EPISODE_LENGTH, "truncate": truncate})
@@ -119,7 +121,7 @@ def test_gradient_over_k_envs_matches_hand_computation():
     policy, value, entropy, tp = (torch.cat(t).mean() for t in (policy_terms, value_terms, entropies, tp_terms))
     loss = policy + 0.5 * value - 0.01 * entropy + 0.5 * tp
     params = dict(worker.gradient_learner.named_parameters())
-    expected = dict(zip(params, torch.autograd.grad(loss, list(params.values()), allow_unused=True)))
+    expected = dict(zip(params, torch.autograd.grad(loss, list(params.values()), allow_unused=True), strict=True))
 
     gradients = worker.gradient_learner.compute_gradients_from_episodes(chunks)
 
@@ -162,16 +164,23 @@ def test_recurrent_returns_bootstrap_on_each_chunks_own_slot():
     rewards = [np.asarray(c.get_rewards(), np.float32) for c in chunks]
     terminated = [c.is_terminated for c in chunks]
     learner = worker.gradient_learner
-    batch = learner_connector(learner)(rl_module=learner.module, batch={}, episodes=chunks, shared_data={}, metrics=learner.metrics)
+    batch = learner_connector(learner)(
+        rl_module=learner.module, batch={}, episodes=chunks, shared_data={}, metrics=learner.metrics
+    )
     module_batch = batch[DEFAULT_MODULE_ID]
     values = worker.module.compute_values(module_batch)  # [rows, max_seq_len], zero-padded per chunk
     targets = value_targets(module_batch, values).detach().numpy()
     flat_values = unpad_data_if_necessary(lengths, values.detach().numpy())
     flat_targets = unpad_data_if_necessary(lengths, targets)
     start = 0
-    for length, chunk_rewards, is_terminated in zip(lengths, rewards, terminated):
+    for length, chunk_rewards, is_terminated in zip(lengths, rewards, terminated, strict=True):
         slot_value = 0.0 if is_terminated else float(flat_values[start + length - 1])
-        np.testing.assert_allclose(flat_targets[start : start + length - 1], n_step_returns(chunk_rewards, slot_value, GAMMA), rtol=1e-5, atol=1e-6)
+        np.testing.assert_allclose(
+            flat_targets[start : start + length - 1],
+            n_step_returns(chunk_rewards, slot_value, GAMMA),
+            rtol=1e-5,
+            atol=1e-6,
+        )
         start += length
 
 

@@ -2,8 +2,8 @@
 
 import csv
 import json
+from collections.abc import Callable, Iterable
 from pathlib import Path
-from typing import Callable, Dict, Iterable
 
 import numpy as np
 import pytest
@@ -20,7 +20,7 @@ def write_trial(
     coeff: float,
     seed: int,
     env_id: str = "CartPole-v1",
-    env_config: Dict = None,
+    env_config: dict = None,
     algorithm: str = "A3C",
     episodes_per_iteration: int = 5,
     steps_per_iteration: int = 100,
@@ -48,12 +48,17 @@ def write_trial(
             iteration = i // episodes_per_iteration + 1
             writer.writerow([name[:27], iteration, iteration * steps_per_iteration, iteration * 1.5, value, 10])
     with (trial_dir / "progress.csv").open("w", newline="") as handle:
-        columns = ["training_iteration", "env_runners/num_env_steps_sampled_lifetime", "time_total_s", "env_runners/episode_return_mean"]
+        columns = [
+            "training_iteration",
+            "env_runners/num_env_steps_sampled_lifetime",
+            "time_total_s",
+            "env_runners/episode_return_mean",
+        ]
         columns += [f"learners/default_policy/{m}" for m in TP_METRICS]
         writer = csv.writer(handle)
         writer.writerow(columns)
         for iteration in range(1, iterations + 1):
-            chunk = returns[(iteration - 1) * episodes_per_iteration: iteration * episodes_per_iteration]
+            chunk = returns[(iteration - 1) * episodes_per_iteration : iteration * episodes_per_iteration]
             tp = [1.0 / iteration, 0.5, 0.5, 20.0, 1 - 1.0 / iteration] if coeff else [float("nan")] * 5
             writer.writerow([iteration, iteration * steps_per_iteration, iteration * 1.5, float(np.mean(chunk)), *tp])
     return trial_dir
@@ -65,7 +70,7 @@ def make_study(tmp_path) -> Callable[..., Path]:
     study_dir = tmp_path / "results" / "synthetic"
     counter = iter(range(10_000))
 
-    def make(trials: Dict, **kwargs) -> Path:
+    def make(trials: dict, **kwargs) -> Path:
         study_dir.mkdir(parents=True, exist_ok=True)
         for (coeff, seed), returns in trials.items():
             write_trial(study_dir, next(counter), returns, coeff=coeff, seed=seed, **kwargs)

@@ -10,7 +10,6 @@ import json
 import re
 import shutil
 from pathlib import Path
-from typing import List, Tuple
 
 import numpy as np
 import pytest
@@ -20,7 +19,17 @@ from PIL import Image
 from rl_tp import evaluate
 from rl_tp.analysis import AnalysisError
 from rl_tp.analysis.evaluation import default_record_path, with_opponent
-from rl_tp.analysis.gif import BAR_MARGIN, BAR_TOP, BAR_WIDTH, CAPTION_HEIGHT, END_MS, FRAME_MS, TP_RGB, bar_rows, write_gif
+from rl_tp.analysis.gif import (
+    BAR_MARGIN,
+    BAR_TOP,
+    BAR_WIDTH,
+    CAPTION_HEIGHT,
+    END_MS,
+    FRAME_MS,
+    TP_RGB,
+    bar_rows,
+    write_gif,
+)
 from rl_tp.analysis.rollout import Agent, EpisodeRollout, play, restore
 from rl_tp.analysis.study import latest_checkpoint
 from tests.study_files import run_cli, trial_dirs, write_study
@@ -47,7 +56,9 @@ def study(tmp_path_factory) -> Path:
         "rllib": {"reporting": {"min_time_s_per_iteration": 1}},
     }
     path = write_study(folder, yaml.safe_dump(settings, sort_keys=False))
-    run = run_cli(path, "--storage-path", folder / "results", timeout=540)  # under pytest-timeout's 600 s, to show the output
+    run = run_cli(
+        path, "--storage-path", folder / "results", timeout=540
+    )  # under pytest-timeout's 600 s, to show the output
     assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
     return folder / "results" / "pommerman"
 
@@ -60,7 +71,7 @@ def checkpoint(study) -> Path:
     return found
 
 
-def gif_frames(path: Path) -> List[Tuple[np.ndarray, int]]:
+def gif_frames(path: Path) -> list[tuple[np.ndarray, int]]:
     """Each stored frame of a GIF as RGB pixels, with its duration (Pillow merges identical consecutive frames)."""
     image = Image.open(path)
     assert image.format == "GIF" and image.is_animated
@@ -74,14 +85,27 @@ def gif_frames(path: Path) -> List[Tuple[np.ndarray, int]]:
 def filled_rows(pixels: np.ndarray) -> int:
     """The rows of the TP bar painted in the TP colour, read in the middle column of the bar."""
     frame_height = pixels.shape[0] - CAPTION_HEIGHT
-    column = pixels[BAR_TOP:frame_height - BAR_MARGIN, pixels.shape[1] - BAR_WIDTH // 2]
+    column = pixels[BAR_TOP : frame_height - BAR_MARGIN, pixels.shape[1] - BAR_WIDTH // 2]
     return int((np.abs(column - np.array(TP_RGB)).sum(axis=1) < 30).sum())
 
 
 def test_evaluate_against_both_opponents_greedy_and_sampled(study, checkpoint, monkeypatch, capsys):
     monkeypatch.chdir(study.parent)  # every path relative, as a user types them
-    argv = [study.name, "--episodes", str(GAMES), "--opponent", "static", "rule_based", "--mode", "greedy", "sampled",
-            "--out", "eval/pommerman.json", "--gif", "eval/agent.gif"]
+    argv = [
+        study.name,
+        "--episodes",
+        str(GAMES),
+        "--opponent",
+        "static",
+        "rule_based",
+        "--mode",
+        "greedy",
+        "sampled",
+        "--out",
+        "eval/pommerman.json",
+        "--gif",
+        "eval/agent.gif",
+    ]
     assert evaluate.main(argv) == 0
     out = capsys.readouterr().out
     assert f"checkpoint: {checkpoint}" in out
@@ -92,26 +116,48 @@ def test_evaluate_against_both_opponents_greedy_and_sampled(study, checkpoint, m
     printed = [tuple(map(float, rates)) for rates in RATES.findall(out)]
     assert len(printed) == 4
     for rates in printed:
-        assert all(0.0 <= rate <= 1.0 for rate in rates) and sum(rates) == pytest.approx(1.0, abs=0.015)  # each rounded to 2 places
+        assert all(0.0 <= rate <= 1.0 for rate in rates) and sum(rates) == pytest.approx(
+            1.0, abs=0.015
+        )  # each rounded to 2 places
 
     record = json.loads((study.parent / "eval" / "pommerman.json").read_text())
     assert record["checkpoint"] == str(checkpoint) and record["algorithm"] == "A3C" and record["tp_head"] is True
     assert record["env"] == "rl_tp/MiniPommerman-v0" and record["env_config"] == ENV_CONFIG  # what it trained on
     assert record["seed"] == 0 and [(s["opponent"], s["mode"]) for s in record["settings"]] == settings
-    for setting, rates in zip(record["settings"], printed):
+    for setting, rates in zip(record["settings"], printed, strict=True):
         assert setting["episodes"] == GAMES
         exact = (setting["win_rate"], setting["loss_rate"], setting["tie_rate"])
         assert all(0.0 <= rate <= 1.0 and rate * GAMES == round(rate * GAMES) for rate in exact)
         assert sum(exact) == pytest.approx(1.0) and rates == tuple(round(rate, 2) for rate in exact)
         assert setting["return_min"] <= setting["return_mean"] <= setting["return_max"] and setting["length_min"] >= 1
-    assert f"wrote {study.parent / 'eval' / 'pommerman.json'}" in out and f"wrote {study.parent / 'eval' / 'agent.gif'}" in out
+    assert (
+        f"wrote {study.parent / 'eval' / 'pommerman.json'}" in out
+        and f"wrote {study.parent / 'eval' / 'agent.gif'}" in out
+    )
 
 
 def test_the_gif_shows_the_first_game_with_its_tp_prediction_as_the_bar(study, checkpoint, tmp_path, capsys):
     gif = tmp_path / "agent.gif"
-    assert evaluate.main([str(checkpoint), "--episodes", "2", "--opponent", "rule_based", "--gif", str(gif), "--out", str(tmp_path / "e.json")]) == 0
+    assert (
+        evaluate.main(
+            [
+                str(checkpoint),
+                "--episodes",
+                "2",
+                "--opponent",
+                "rule_based",
+                "--gif",
+                str(gif),
+                "--out",
+                str(tmp_path / "e.json"),
+            ]
+        )
+        == 0
+    )
     capsys.readouterr()
-    game = play(with_opponent(restore(checkpoint), "rule_based"), 1, seed=0, record_first=True)[0]  # the same game again
+    game = play(with_opponent(restore(checkpoint), "rule_based"), 1, seed=0, record_first=True)[
+        0
+    ]  # the same game again
     assert len(game.frames) == game.length + 1 and game.tp_predictions.shape == (game.length,)
     frames = gif_frames(gif)
     assert len(frames) > 1
@@ -135,11 +181,14 @@ def test_defaults_the_trained_opponent_200_games_greedy_and_the_json_beside_the_
     assert latest_checkpoint(checkpoint.parent) == checkpoint  # the record is not taken for a checkpoint
 
 
-@pytest.mark.parametrize("argv, error", [
-    (["--opponent", "nobody"], "error: --opponent: unknown opponent 'nobody'; allowed: random, rule_based, static"),
-    (["--mode", "best"], "error: --mode: unknown mode 'best'; allowed: greedy, sampled"),
-    (["--episodes", "0"], "error: --episodes: must be >= 1, got 0"),
-])
+@pytest.mark.parametrize(
+    "argv, error",
+    [
+        (["--opponent", "nobody"], "error: --opponent: unknown opponent 'nobody'; allowed: random, rule_based, static"),
+        (["--mode", "best"], "error: --mode: unknown mode 'best'; allowed: greedy, sampled"),
+        (["--episodes", "0"], "error: --episodes: must be >= 1, got 0"),
+    ],
+)
 def test_bad_options_are_one_line_before_any_game(checkpoint, tmp_path, capsys, argv, error):
     assert evaluate.main([str(checkpoint), *argv, "--out", str(tmp_path / "e.json")]) == 2
     assert capsys.readouterr().err == error + "\n"
@@ -148,12 +197,17 @@ def test_bad_options_are_one_line_before_any_game(checkpoint, tmp_path, capsys, 
 
 def test_only_pommerman_has_opponents():
     agent = Agent(module=None, env_id="CartPole-v1", env_config={}, algorithm="PPO", has_tp_head=True)
-    with pytest.raises(AnalysisError, match=r"^--opponent: only Mini Pommerman \(rl_tp/MiniPommerman-v0\) has opponents; this checkpoint plays CartPole-v1$"):
+    with pytest.raises(
+        AnalysisError,
+        match=r"^--opponent: only Mini Pommerman \(rl_tp/MiniPommerman-v0\) has opponents; "
+        r"this checkpoint plays CartPole-v1$",
+    ):
         with_opponent(agent, "static")
 
 
 def test_a_study_checkpoint_restores_when_its_pickled_algorithm_class_does_not(checkpoint, tmp_path):
-    """Ray pickles the algorithm class with the project's methods by name: a renamed method breaks the pickle, not params.json."""
+    """Ray pickles the algorithm class with the project's methods by name: a renamed method breaks the
+    pickle, not params.json."""
     copy = tmp_path / "trial" / checkpoint.name
     shutil.copytree(checkpoint, copy)
     (copy / "class_and_ctor_args.pkl").write_bytes(b"not a pickle")
@@ -161,7 +215,12 @@ def test_a_study_checkpoint_restores_when_its_pickled_algorithm_class_does_not(c
         restore(copy)
     shutil.copy(checkpoint.parent / "params.json", copy.parent / "params.json")
     agent = restore(copy)
-    assert (agent.algorithm, agent.env_id, agent.env_config, agent.has_tp_head) == ("A3C", "rl_tp/MiniPommerman-v0", ENV_CONFIG, True)
+    assert (agent.algorithm, agent.env_id, agent.env_config, agent.has_tp_head) == (
+        "A3C",
+        "rl_tp/MiniPommerman-v0",
+        ENV_CONFIG,
+        True,
+    )
 
 
 def test_the_bar_is_the_prediction_from_empty_to_full(tmp_path):
@@ -169,5 +228,12 @@ def test_the_bar_is_the_prediction_from_empty_to_full(tmp_path):
     rollout = EpisodeRollout(0.0, 3, np.array([0.0, 0.5, 1.0]), {}, frames)
     pixels = gif_frames(write_gif(rollout, tmp_path / "bar.gif"))
     height = pixels[0][0].shape[0] - CAPTION_HEIGHT
-    assert [filled_rows(p) for p, _ in pixels] == [0, bar_rows(0.5, height), bar_rows(1.0, height), bar_rows(1.0, height)]
-    assert bar_rows(1.0, height) == height - BAR_MARGIN - BAR_TOP and [d for _, d in pixels] == [FRAME_MS] * 3 + [END_MS]
+    assert [filled_rows(p) for p, _ in pixels] == [
+        0,
+        bar_rows(0.5, height),
+        bar_rows(1.0, height),
+        bar_rows(1.0, height),
+    ]
+    assert bar_rows(1.0, height) == height - BAR_MARGIN - BAR_TOP and [d for _, d in pixels] == [FRAME_MS] * 3 + [
+        END_MS
+    ]

@@ -23,6 +23,10 @@ def test_pommerman_outcomes_are_from_the_learners_side():
     assert pommerman_outcome({"learner_id": 1, "winners": [1]}) == "win"
     assert pommerman_outcome({"learner_id": 0, "winners": [1]}) == "loss"
     assert pommerman_outcome({"learner_id": 0}) == "tie"  # double death or the step limit
-    games = [rollout(1.0, 50, {"learner_id": 0, "winners": [0]}), rollout(-1.0, 60, {"learner_id": 1, "winners": [0]}),
-             rollout(1.0, 70, {"learner_id": 1, "winners": [1]}), rollout(-1.0, 800, {"learner_id": 0})]
+    games = [
+        rollout(1.0, 50, {"learner_id": 0, "winners": [0]}),
+        rollout(-1.0, 60, {"learner_id": 1, "winners": [0]}),
+        rollout(1.0, 70, {"learner_id": 1, "winners": [1]}),
+        rollout(-1.0, 800, {"learner_id": 0}),
+    ]
     assert evaluation_lines(games)[-1] == "win rate: 0.50, loss rate: 0.25, tie rate: 0.25"

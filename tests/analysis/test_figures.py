@@ -77,7 +77,12 @@ def test_aggregate_figure_needs_five_environments(make_study, tmp_path):
 def test_analyze_writes_figures_and_summary(two_envs, tmp_path, capsys):
     out = tmp_path / "out"
     assert analyze.main([str(two_envs), "--out", str(out), "--window", "5", "--resamples", "500"]) == 0
-    assert sorted(p.name for p in out.iterdir()) == ["learning_curves.png", "summary.csv", "summary.md", "tp_diagnostics.png"]
+    assert sorted(p.name for p in out.iterdir()) == [
+        "learning_curves.png",
+        "summary.csv",
+        "summary.md",
+        "tp_diagnostics.png",
+    ]
     assert png(out / "learning_curves.png") == expected_size(2, 2)
     summary = (out / "summary.md").read_text()
     assert "Too few seeds" not in summary and summary.count("| A3C ") == 4
@@ -87,12 +92,17 @@ def test_analyze_writes_figures_and_summary(two_envs, tmp_path, capsys):
 def test_analyze_refuses_a_folder_without_a_study_in_one_line(tmp_path, capsys):
     assert analyze.main([str(tmp_path)]) == 2
     captured = capsys.readouterr()
-    assert captured.err == f"error: {tmp_path}: holds no study: no trial folder with params.json (expected a Tune study folder, <storage>/<name>/)\n"
+    assert (
+        captured.err == f"error: {tmp_path}: holds no study: no trial folder with params.json "
+        "(expected a Tune study folder, <storage>/<name>/)\n"
+    )
     assert captured.out == ""
 
 
 def test_analyze_refuses_a_study_without_episodes(make_study, capsys):
     study_dir = make_study({(0.0, 0): [1.0]})
-    (next(study_dir.iterdir()) / "episodes.csv").write_text("trial,training_iteration,env_steps,wall_time_s,episode_return,episode_length\n")
+    (next(study_dir.iterdir()) / "episodes.csv").write_text(
+        "trial,training_iteration,env_steps,wall_time_s,episode_return,episode_length\n"
+    )
     assert analyze.main([str(study_dir)]) == 2
     assert capsys.readouterr().err == f"error: {study_dir}: no trial has reported an episode yet (nothing to analyse)\n"

@@ -24,8 +24,12 @@ def outcome_study(make_study):
     """
 
     def make(trials, **kwargs):
-        study_dir = make_study({key: [RETURNS[c] for c in games] for key, games in trials.items()},
-                               env_id=POMMERMAN, episodes_per_iteration=2, **kwargs)
+        study_dir = make_study(
+            {key: [RETURNS[c] for c in games] for key, games in trials.items()},
+            env_id=POMMERMAN,
+            episodes_per_iteration=2,
+            **kwargs,
+        )
         for trial_dir in (p.parent for p in study_dir.glob("*/params.json")):
             params = json.loads((trial_dir / "params.json").read_text())
             games = trials.get((params["tp"]["coeff"], params["seed"]))
@@ -37,7 +41,7 @@ def outcome_study(make_study):
             with path.open("w", newline="") as handle:
                 writer = csv.writer(handle)
                 writer.writerow(EPISODE_COLUMNS)
-                writer.writerows(row + [NAMES[c]] for row, c in zip(rows, games))
+                writer.writerows(row + [NAMES[c]] for row, c in zip(rows, games, strict=True))
         return study_dir
 
     return make
@@ -96,7 +100,9 @@ def test_probability_of_improvement_agrees_with_rliable():
 
     rng = np.random.default_rng(0)
     x, y = rng.integers(0, 5, 7).astype(float), rng.integers(0, 5, 6).astype(float)  # many ties
-    assert stats.probability_of_improvement(x, y) == pytest.approx(metrics.probability_of_improvement(x[:, None], y[:, None]))
+    assert stats.probability_of_improvement(x, y) == pytest.approx(
+        metrics.probability_of_improvement(x[:, None], y[:, None])
+    )
 
 
 def test_bootstrap_intervals_contain_their_estimates():
@@ -111,8 +117,14 @@ def test_bootstrap_intervals_contain_their_estimates():
 def test_tp_against_the_baseline(outcome_study):
     # Final win rates (last 2 of 20 games): baseline 0, 0.5, 0; TP 1, 0.5, 1.
     head = "L" * 18
-    trials = {(0.0, 0): head + "LL", (0.0, 1): head + "WL", (0.0, 2): head + "LL",
-              (0.5, 0): head + "WW", (0.5, 1): head + "WL", (0.5, 2): head + "WW"}
+    trials = {
+        (0.0, 0): head + "LL",
+        (0.0, 1): head + "WL",
+        (0.0, 2): head + "LL",
+        (0.5, 0): head + "WW",
+        (0.5, 1): head + "WL",
+        (0.5, 2): head + "WW",
+    }
     table = outcomes.study_win_rates(load_study(outcome_study(trials)), window=4, resamples=2000)
     baseline, tp = table.iloc[0], table.iloc[1]
     assert (baseline["tp_coeff"], tp["tp_coeff"]) == (0.0, 0.5)
@@ -120,10 +132,18 @@ def test_tp_against_the_baseline(outcome_study):
     assert tp["final_win_rate_mean"] == pytest.approx(2.5 / 3) and tp["final_win_rate_diff"] == pytest.approx(2 / 3)
     assert tp["final_win_rate_diff_ci_low"] <= tp["final_win_rate_diff"] <= tp["final_win_rate_diff_ci_high"]
     assert tp["final_win_rate_p_improvement"] == pytest.approx(8.5 / 9)  # only the 0.5-vs-0.5 pair is a tie
-    assert tp["final_win_rate_p_improvement_ci_low"] <= tp["final_win_rate_p_improvement"] <= tp["final_win_rate_p_improvement_ci_high"]
+    assert (
+        tp["final_win_rate_p_improvement_ci_low"]
+        <= tp["final_win_rate_p_improvement"]
+        <= tp["final_win_rate_p_improvement_ci_high"]
+    )
     assert np.isnan(baseline["final_win_rate_p_improvement"]) and np.isnan(baseline["final_win_rate_diff"])
     # Only the TP seeds ending W, W reach 50% over a full window (games 17-20: L, L, W, W), at game 20.
-    assert (baseline["reached_win_rate_50"], tp["reached_win_rate_50"], tp["reached_win_rate_80"]) == ("0/3", "2/3", "0/3")
+    assert (baseline["reached_win_rate_50"], tp["reached_win_rate_50"], tp["reached_win_rate_80"]) == (
+        "0/3",
+        "2/3",
+        "0/3",
+    )
     assert tp["steps_to_win_rate_50_mean"] == 1000 and tp["steps_to_win_rate_50_std"] == 0
 
 
@@ -138,7 +158,9 @@ def test_a_study_with_outcomes_gets_the_figure_and_the_table(outcome_study, tmp_
         rows = list(csv.DictReader(handle))
     assert [float(r["final_win_rate_mean"]) for r in rows] == [0.0, 0.5]  # the last 2 of 20 games: L, L and L, W
     text = (report.out / "summary.md").read_text()
-    assert "## Win rate" in text and text.count("\n| A3C rl_tp/MiniPommerman-v0 |") == 4  # 2 return rows, 2 win-rate rows
+    assert (
+        "## Win rate" in text and text.count("\n| A3C rl_tp/MiniPommerman-v0 |") == 4
+    )  # 2 return rows, 2 win-rate rows
 
 
 def test_old_episode_tables_without_outcomes_load_and_report_as_before(make_study, tmp_path):

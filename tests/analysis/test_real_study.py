@@ -17,7 +17,12 @@ NOTEBOOK = REPO / "notebooks" / "analysis.ipynb"
 def test_load_study_reads_every_trial_of_the_real_run(tiny_study):
     study = load_study(tiny_study)
     assert study.problems == []
-    assert sorted(zip(study.trials["tp_coeff"], study.trials["seed"])) == [(0.0, 0), (0.0, 1), (0.5, 0), (0.5, 1)]
+    assert sorted(zip(study.trials["tp_coeff"], study.trials["seed"], strict=True)) == [
+        (0.0, 0),
+        (0.0, 1),
+        (0.5, 0),
+        (0.5, 1),
+    ]
     assert set(study.trials["setting"]) == {"A3C CartPole-v1"} and study.trials["checkpoint"].notna().all()
     iterations = set(study.iterations["training_iteration"])
     assert iterations == set(range(1, max(iterations) + 1)) and max(iterations) >= 2
@@ -39,11 +44,25 @@ def test_the_notebook_executes_top_to_bottom(tiny_study, tmp_path, monkeypatch):
     monkeypatch.setenv("RL_TP_CALIBRATION_EPISODES", "2")
     notebook = nbformat.read(NOTEBOOK, as_version=4)
     assert all(not cell.get("outputs") for cell in notebook.cells if cell.cell_type == "code")  # committed clean
-    NotebookClient(notebook, timeout=240, kernel_name="python3", resources={"metadata": {"path": str(NOTEBOOK.parent)}}).execute()
-    images = [o for cell in notebook.cells if cell.cell_type == "code" for o in cell.outputs if "image/png" in o.get("data", {})]
+    NotebookClient(
+        notebook, timeout=240, kernel_name="python3", resources={"metadata": {"path": str(NOTEBOOK.parent)}}
+    ).execute()
+    images = [
+        o
+        for cell in notebook.cells
+        if cell.cell_type == "code"
+        for o in cell.outputs
+        if "image/png" in o.get("data", {})
+    ]
     assert len(images) == 2  # learning curves and TP diagnostics (no sweep, one environment)
     assert base64.b64decode(images[0]["data"]["image/png"]) == (out / "learning_curves.png").read_bytes()
-    markdown = [o["data"]["text/markdown"] for cell in notebook.cells if cell.cell_type == "code" for o in cell.outputs if "text/markdown" in o.get("data", {})]
+    markdown = [
+        o["data"]["text/markdown"]
+        for cell in notebook.cells
+        if cell.cell_type == "code"
+        for o in cell.outputs
+        if "text/markdown" in o.get("data", {})
+    ]
     assert "too few seeds to conclude anything" in markdown[0].lower()
 
 

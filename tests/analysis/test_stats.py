@@ -74,5 +74,7 @@ def test_welch_p_value_matches_the_textbook_formula_and_scipy():
     expected = 2 * scipy_stats.t.sf(abs(t), df)
     assert stats.welch_p_value(a, b) == pytest.approx(expected, rel=1e-10)
     assert stats.welch_p_value(a, b) == pytest.approx(scipy_stats.ttest_ind(a, b, equal_var=False).pvalue)
-    assert stats.welch_p_value(a, b) == pytest.approx(0.021, abs=1e-3)  # Wikipedia's Welch example 1: t = -2.46, p = 0.021
+    assert stats.welch_p_value(a, b) == pytest.approx(
+        0.021, abs=1e-3
+    )  # Wikipedia's Welch example 1: t = -2.46, p = 0.021
     assert np.isnan(stats.welch_p_value([1.0], [2.0, 3.0]))

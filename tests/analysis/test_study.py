@@ -20,15 +20,22 @@ def test_episodes_and_iterations_are_tidy_and_in_order(make_study):
     assert tp["episode"].tolist() == list(range(1, 8))
     assert tp["env_steps"].tolist() == [100.0] * 5 + [200.0] * 2
     assert set(study.episodes["setting"]) == {"A3C CartPole-v1"}
-    assert sorted(study.iterations.loc[study.iterations["tp_coeff"] == 0.5, "tp_loss"].dropna()) == pytest.approx([0.5, 0.5, 1, 1])
+    assert sorted(study.iterations.loc[study.iterations["tp_coeff"] == 0.5, "tp_loss"].dropna()) == pytest.approx(
+        [0.5, 0.5, 1, 1]
+    )
 
 
 def test_settings_split_by_environment_config_but_not_by_coefficient_or_seed(make_study):
     make_study({(0.0, 0): [1, 2], (0.5, 0): [3, 4]}, env_id="rl_tp/PaperAtari-v0", env_config={"game": "Pong"})
-    study_dir = make_study({(0.0, 0): [5, 6], (0.5, 0): [7, 8]}, env_id="rl_tp/PaperAtari-v0", env_config={"game": "Breakout"})
+    study_dir = make_study(
+        {(0.0, 0): [5, 6], (0.5, 0): [7, 8]}, env_id="rl_tp/PaperAtari-v0", env_config={"game": "Breakout"}
+    )
     study = load_study(study_dir)
     assert study.environments == ["rl_tp/PaperAtari-v0 config.game=Breakout", "rl_tp/PaperAtari-v0 config.game=Pong"]
-    assert study.settings == ["A3C rl_tp/PaperAtari-v0 config.game=Breakout", "A3C rl_tp/PaperAtari-v0 config.game=Pong"]
+    assert study.settings == [
+        "A3C rl_tp/PaperAtari-v0 config.game=Breakout",
+        "A3C rl_tp/PaperAtari-v0 config.game=Pong",
+    ]
     assert study.trials.groupby("setting")["tp_coeff"].apply(sorted).tolist() == [[0.0, 0.5], [0.0, 0.5]]
 
 
@@ -45,15 +52,26 @@ def test_a_running_study_with_partial_files_is_read_without_error(make_study):
     assert len(study.episodes) == 20  # the half row, the empty file and the broken trial add none
     assert len(study.iterations[study.iterations["trial"] == trials[2].name]) == 0
     joined = " ".join(study.problems)
-    assert "episodes.csv is empty" in joined and "params.json unreadable" in joined and "no iteration results yet" in joined
+    assert (
+        "episodes.csv is empty" in joined
+        and "params.json unreadable" in joined
+        and "no iteration results yet" in joined
+    )
 
 
 def test_plain_rllib_params_are_understood(make_study):
     study_dir = make_study({(0.0, 0): [1, 2]})
     trial = next(study_dir.iterdir())
-    (trial / "params.json").write_text(json.dumps({"env": "CartPole-v1", "seed": 7, "learner_config_dict": {"tp_coeff": 0.25}}))
+    (trial / "params.json").write_text(
+        json.dumps({"env": "CartPole-v1", "seed": 7, "learner_config_dict": {"tp_coeff": 0.25}})
+    )
     study = load_study(study_dir)
-    assert study.trials[["algorithm", "environment", "tp_coeff", "seed"]].iloc[0].tolist() == ["A3C", "CartPole-v1", 0.25, 7]
+    assert study.trials[["algorithm", "environment", "tp_coeff", "seed"]].iloc[0].tolist() == [
+        "A3C",
+        "CartPole-v1",
+        0.25,
+        7,
+    ]
 
 
 @pytest.mark.parametrize(

@@ -9,7 +9,9 @@ SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "a3c_scaling.py"
 
 
 def test_quick_a3c_scaling_prints_one_line_per_worker_count():
-    out = subprocess.run([sys.executable, str(SCRIPT), "--quick"], capture_output=True, text=True, timeout=300, check=True).stdout
+    out = subprocess.run(
+        [sys.executable, str(SCRIPT), "--quick"], capture_output=True, text=True, timeout=300, check=True
+    ).stdout
     records = [json.loads(line) for line in out.splitlines() if line.startswith("{")]
     assert [r["config"]["workers"] for r in records] == [1, 2]
     for record in records:

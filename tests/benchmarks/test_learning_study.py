@@ -44,8 +44,9 @@ def write_study(storage: Path, name: str) -> Path:
 def test_a_finished_study_is_reported_by_win_rate_per_arm_and_per_seed(tmp_path):
     study_file = write_study(tmp_path / "results", "tiny_pommerman")
     out = subprocess.run(
-        [sys.executable, str(SCRIPT), "--study", str(study_file), "--analyse-only", "--storage-path", str(tmp_path / "results"),
-         "--window", "4", "--target", "0.5", "--results-dir", str(tmp_path / "json")],
+        [sys.executable, str(SCRIPT), "--study", str(study_file), "--analyse-only",
+         "--storage-path", str(tmp_path / "results"), "--window", "4", "--target", "0.5",
+         "--results-dir", str(tmp_path / "json")],
         capture_output=True, text=True, timeout=300, check=True,
     ).stdout  # fmt: skip
     arms = [json.loads(line) for line in out.splitlines() if line.startswith("{")]
@@ -85,10 +86,12 @@ def test_a_study_without_outcomes_is_refused_in_one_line(tmp_path):
         with episodes.open("w", newline="") as handle:
             csv.writer(handle).writerows(row[:-1] for row in rows)  # Drop the outcome column (e.g. CartPole).
     run = subprocess.run(
-        [sys.executable, str(SCRIPT), "--study", str(study_file), "--analyse-only", "--storage-path", str(tmp_path / "results"),
-         "--results-dir", str(tmp_path / "json")],
+        [sys.executable, str(SCRIPT), "--study", str(study_file), "--analyse-only",
+         "--storage-path", str(tmp_path / "results"), "--results-dir", str(tmp_path / "json")],
         capture_output=True, text=True, timeout=300,
     )  # fmt: skip
     assert run.returncode != 0
-    assert run.stderr.strip().splitlines() == [f"learning.py: {tmp_path / 'results' / 'no_outcomes'} has no episodes with a win/loss/tie outcome to report"]
+    assert run.stderr.strip().splitlines() == [
+        f"learning.py: {tmp_path / 'results' / 'no_outcomes'} has no episodes with a win/loss/tie outcome to report"
+    ]
     assert not (tmp_path / "json").exists()

@@ -24,7 +24,9 @@ TRAINING_FIGURES = {
 
 
 def test_quick_throughput_benchmark_prints_complete_json():
-    out = subprocess.run([sys.executable, str(SCRIPT), "--quick"], capture_output=True, text=True, timeout=600, check=True).stdout
+    out = subprocess.run(
+        [sys.executable, str(SCRIPT), "--quick"], capture_output=True, text=True, timeout=600, check=True
+    ).stdout
     records = [json.loads(line) for line in out.splitlines() if line.startswith("{")]
     by_name = {}
     for record in records:
@@ -46,7 +48,13 @@ def test_quick_throughput_benchmark_prints_complete_json():
     assert training["config"]["algorithm"] == "A3C"
     assert TRAINING_FIGURES <= set(training["figures"])
     # Where the time goes: cores busy in the learner's process and the EnvRunners, and A3C's own split.
-    breakdown = {"learner_process_cpu_cores", "env_runners_cpu_cores", "idle_or_other_cores", "a3c_worker_sample_s", "a3c_worker_gradient_s"}
+    breakdown = {
+        "learner_process_cpu_cores",
+        "env_runners_cpu_cores",
+        "idle_or_other_cores",
+        "a3c_worker_sample_s",
+        "a3c_worker_gradient_s",
+    }
     assert {f"time_{key}_tp_on" for key in breakdown} <= set(training["figures"])
     assert training["figures"]["time_idle_or_other_cores_tp_on"] <= training["machine"]["cores"]
     assert "on/off" in out  # The human-readable table follows the JSON.

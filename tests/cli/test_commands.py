@@ -5,7 +5,6 @@ import pytest
 from rl_tp._extras import MissingExtra, require
 from rl_tp.cli import main
 from rl_tp.cli.evaluate import resolve_checkpoint
-from tests.analysis.conftest import make_study  # noqa: F401  (the fixture)
 
 
 def test_a_failing_analysis_leaves_no_half_written_folder(make_study, monkeypatch, capsys):
@@ -26,7 +25,9 @@ def test_analyze_takes_a_relative_path(make_study, monkeypatch, capsys):
     study_dir = make_study({(0.0, 0): [1.0] * 10, (0.5, 0): [2.0] * 10})
     monkeypatch.chdir(study_dir.parent)
     assert main(["analyze", study_dir.name, "--resamples", "50", "--window", "3"]) == 0
-    assert (study_dir / "analysis" / "summary.csv").exists() and (study_dir / "analysis" / "learning_curves.png").exists()
+    assert (study_dir / "analysis" / "summary.csv").exists() and (
+        study_dir / "analysis" / "learning_curves.png"
+    ).exists()
 
 
 def test_evaluate_refuses_a_trial_without_checkpoints(make_study):

@@ -31,7 +31,14 @@ NOISE = [
 def fresh_shell(command: str, cwd: Path, timeout: int = 300) -> subprocess.CompletedProcess:
     """`command` in a new login-less bash with a bare environment: no activated virtualenv, no PYTHONPATH."""
     env = {"PATH": "/usr/local/bin:/usr/bin:/bin", "HOME": os.environ.get("HOME", "/root"), "LANG": "C.UTF-8"}
-    return subprocess.run(["bash", "--noprofile", "--norc", "-c", command], cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout)
+    return subprocess.run(
+        ["bash", "--noprofile", "--norc", "-c", command],
+        cwd=cwd,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
 
 
 @pytest.fixture(scope="module")
@@ -72,14 +79,20 @@ def test_the_printed_next_command_works_in_a_fresh_shell(analysed, run):
     _, result = analysed
     _, study_dir = run
     assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
-    assert {"learning_curves.png", "tp_diagnostics.png", "summary.csv", "summary.md"} <= {p.name for p in (study_dir / "analysis").iterdir()}
+    assert {"learning_curves.png", "tp_diagnostics.png", "summary.csv", "summary.md"} <= {
+        p.name for p in (study_dir / "analysis").iterdir()
+    }
     assert not [p for p in study_dir.iterdir() if p.name.endswith(".partial")]
 
 
 def test_make_notebook_executes_the_notebook(analysed, run):
     _, study_dir = run
     # -o: the stamps count as up to date (the suite's virtualenv already has every extra).
-    result = fresh_shell(f"make -o .venv/.installed -o .venv/.extra-notebook notebook STUDY={shlex.quote(str(study_dir))}", REPO, timeout=400)
+    result = fresh_shell(
+        f"make -o .venv/.installed -o .venv/.extra-notebook notebook STUDY={shlex.quote(str(study_dir))}",
+        REPO,
+        timeout=400,
+    )
     assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
     import nbformat
 

@@ -1,4 +1,5 @@
-"""The quickstart study (A3C vs A3C-TP on CartPole), shrunk to a few thousand env steps per trial, through the real CLI."""
+"""The quickstart study (A3C vs A3C-TP on CartPole), shrunk to a few thousand env steps per trial,
+through the real CLI."""
 
 import pytest
 
@@ -42,5 +43,7 @@ def test_quickstart_summary_has_both_arms(quickstart):
     run, study_dir = quickstart
     rows = read_csv(study_dir / "analysis" / "summary.csv")
     assert [(float(r["tp_coeff"]), int(r["seeds"])) for r in rows] == [(0.0, 2), (0.5, 2)]
-    assert float(rows[1]["final_return_diff"]) == pytest.approx(float(rows[1]["final_return_mean"]) - float(rows[0]["final_return_mean"]))
+    assert float(rows[1]["final_return_diff"]) == pytest.approx(
+        float(rows[1]["final_return_mean"]) - float(rows[0]["final_return_mean"])
+    )
     assert rows[1]["verdict"].startswith("too few seeds to conclude anything")

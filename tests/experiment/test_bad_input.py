@@ -11,7 +11,10 @@ from rl_tp.tune import main
 from tests.study_files import run_cli, tiny_study, write_study
 
 FILE_LEVEL_FORMAT = re.compile(r"^error: (?P<file>[^:]+): (?P<message>[^;]+); allowed: (?P<allowed>.+)$")
-LINE_FORMAT = re.compile(r"^error: (?P<file>[^:]+): (?P<key>.+?)(?: \(line (?P<line>\d+)\))?: (?P<message>.+?)(?:; allowed: (?P<allowed>.+))?$")
+LINE_FORMAT = re.compile(
+    r"^error: (?P<file>[^:]+): (?P<key>.+?)(?: \(line (?P<line>\d+)\))?: "
+    r"(?P<message>.+?)(?:; allowed: (?P<allowed>.+))?$"
+)
 
 VALID = tiny_study()
 """A valid 4-trial study; the tests below read its line numbers (tp.coeff on 6, seeds 7, cpus_per_trial 12)."""
@@ -136,14 +139,23 @@ def test_stop_criterion_that_is_not_positive(tmp_path, capsys):
 
 def test_more_cpus_per_trial_than_the_machine_has(tmp_path, capsys):
     storage = tmp_path / "results"
-    error = refused(capsys, [str(write(tmp_path, VALID)), "--storage-path", str(storage), "--set", "resources.cpus_per_trial=4096"])
+    error = refused(
+        capsys, [str(write(tmp_path, VALID)), "--storage-path", str(storage), "--set", "resources.cpus_per_trial=4096"]
+    )
     assert error["key"] == "resources.cpus_per_trial (from --set)"
     assert "4096 CPUs per trial, but this machine has" in error["message"]
     assert not storage.exists()
 
 
 def test_more_cpus_per_trial_than_the_machine_has_names_the_line(tmp_path, capsys):
-    error = refused(capsys, [str(write(tmp_path, VALID.replace("cpus_per_trial: 1", "cpus_per_trial: 4096"))), "--storage-path", str(tmp_path / "r")])
+    error = refused(
+        capsys,
+        [
+            str(write(tmp_path, VALID.replace("cpus_per_trial: 1", "cpus_per_trial: 4096"))),
+            "--storage-path",
+            str(tmp_path / "r"),
+        ],
+    )
     assert (error["key"], error["line"]) == ("resources.cpus_per_trial", "12")
 
 
@@ -167,7 +179,9 @@ def test_rllib_setting_owned_by_a_study_key(tmp_path, capsys):
 
 
 def test_study_level_key_cannot_be_swept(tmp_path, capsys):
-    error = refused(capsys, [str(write(tmp_path, VALID)), "--dry-run", "--set", "stop.iterations={grid_search: [1, 2]}"])
+    error = refused(
+        capsys, [str(write(tmp_path, VALID)), "--dry-run", "--set", "stop.iterations={grid_search: [1, 2]}"]
+    )
     assert "cannot be swept" in error["message"]
 
 
@@ -211,8 +225,13 @@ def test_as_a_subprocess_no_traceback_and_no_ray_started(tmp_path):
     """The real command: exit 2, one stderr line, and no Ray session directory is created."""
     bad = write(tmp_path, VALID.replace("seeds: [0, 1]", "seeds: [0, 0]"))
     temp_dir = tmp_path / "ray_tmp"
-    result = run_cli(bad, "--storage-path", tmp_path / "r", env={**os.environ, "RAY_TMPDIR": str(temp_dir)}, timeout=120)
+    result = run_cli(
+        bad, "--storage-path", tmp_path / "r", env={**os.environ, "RAY_TMPDIR": str(temp_dir)}, timeout=120
+    )
     assert result.returncode == 2
     assert result.stdout == ""
-    assert result.stderr == f"error: {bad}: seeds[1] (line 7): seed 0 repeats seeds[0]; allowed: a non-empty list of distinct integers, e.g. [0, 1, 2]\n"
+    assert (
+        result.stderr == f"error: {bad}: seeds[1] (line 7): seed 0 repeats seeds[0]; "
+        "allowed: a non-empty list of distinct integers, e.g. [0, 1, 2]\n"
+    )
     assert not temp_dir.exists()

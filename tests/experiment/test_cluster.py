@@ -43,10 +43,19 @@ def test_trials_are_spread_over_both_nodes(cluster, tmp_path):
 def test_trial_larger_than_the_cluster_is_refused(cluster, tmp_path):
     config = tmp_path / "two_nodes.yaml"
     config.write_text(STUDY)
-    run = cli(config, "--address", cluster.address, "--storage-path", tmp_path / "shared", "--set", "resources.cpus_per_trial=3")
+    run = cli(
+        config,
+        "--address",
+        cluster.address,
+        "--storage-path",
+        tmp_path / "shared",
+        "--set",
+        "resources.cpus_per_trial=3",
+    )
     assert run.returncode == 2
     assert run.stderr.strip().splitlines() == [
-        f"error: {config}: resources.cpus_per_trial (from --set): 3 CPUs per trial, but the cluster at {cluster.address} has 2; "
+        f"error: {config}: resources.cpus_per_trial (from --set): 3 CPUs per trial, "
+        f"but the cluster at {cluster.address} has 2; "
         "allowed: at most 2 (shrink with --set resources.cpus_per_trial=... resources.env_runners=...)"
     ]
     assert not (tmp_path / "shared").exists()

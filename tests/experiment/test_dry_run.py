@@ -58,7 +58,16 @@ def test_atari_trials_cover_every_game_coefficient_and_seed(capsys):
 
 
 def test_set_shrinks_a_study(capsys):
-    lines = dry_run(capsys, CONFIGS / "atari.yaml", "--set", "seeds=[0]", "--set", "env.config.game=Pong", "--set", "stop.wall_time_s=600")
+    lines = dry_run(
+        capsys,
+        CONFIGS / "atari.yaml",
+        "--set",
+        "seeds=[0]",
+        "--set",
+        "env.config.game=Pong",
+        "--set",
+        "stop.wall_time_s=600",
+    )
     assert lines[-1] == "2 trials"
     assert lines[0] == "trial 1: algorithm=A3C env=rl_tp/PaperAtari-v0 tp.coeff=0 seed=0"
 

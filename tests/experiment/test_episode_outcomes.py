@@ -91,8 +91,12 @@ def trial(ray_session, tmp_path):
 
 
 def _report(callback, trial, iteration, episodes):
-    result = {"training_iteration": iteration, "time_total_s": 1.5 * iteration,
-              "env_runners": {"num_env_steps_sampled_lifetime": 100 * iteration}, EPISODES_KEY: episodes}
+    result = {
+        "training_iteration": iteration,
+        "time_total_s": 1.5 * iteration,
+        "env_runners": {"num_env_steps_sampled_lifetime": 100 * iteration},
+        EPISODES_KEY: episodes,
+    }
     callback.on_trial_result(iteration=iteration, trials=[trial], trial=trial, result=result)
 
 
@@ -131,11 +135,19 @@ def pommerman_study(tmp_path_factory):
     """One real A3C-TP trial on the tiny board through `python -m rl_tp.tune`: (the finished run, the study folder)."""
     folder = tmp_path_factory.mktemp("pommerman")
     text = tiny_study(
-        "pommerman", algorithm="A3C", env_id=POMMERMAN_ENV_ID, env_config=TINY_BOARD, coeff=0.5, seeds="[0]",
-        stop={"env_steps": 3000}, rllib={"training": {"t_max": 20}, "reporting": {"min_time_s_per_iteration": 1}},
+        "pommerman",
+        algorithm="A3C",
+        env_id=POMMERMAN_ENV_ID,
+        env_config=TINY_BOARD,
+        coeff=0.5,
+        seeds="[0]",
+        stop={"env_steps": 3000},
+        rllib={"training": {"t_max": 20}, "reporting": {"min_time_s_per_iteration": 1}},
         extra="network: paper_pommerman\n",
     )
-    run = run_cli(write_study(folder, text), "--storage-path", folder / "results", "--set", "resources.env_runners=1", timeout=420)
+    run = run_cli(
+        write_study(folder, text), "--storage-path", folder / "results", "--set", "resources.env_runners=1", timeout=420
+    )
     return run, folder / "results" / "pommerman"
 
 
@@ -155,5 +167,7 @@ def test_a_real_a3c_run_is_reported_by_win_rate(pommerman_study, tmp_path):
     _, study_dir = pommerman_study
     summary = read_csv(study_dir / "analysis" / "summary.csv")  # written by the runner when the study ended
     assert 0.0 <= float(summary[0]["final_win_rate_mean"]) <= 1.0 and int(summary[0]["games"]) >= 20
-    report = write_report(load_study(study_dir), tmp_path / "analysis", window=10, calibration_episodes=0, resamples=200)
+    report = write_report(
+        load_study(study_dir), tmp_path / "analysis", window=10, calibration_episodes=0, resamples=200
+    )
     assert (report.out / WIN_RATE_PNG).exists() and "## Win rate" in (report.out / "summary.md").read_text()

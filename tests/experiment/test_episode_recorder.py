@@ -41,10 +41,16 @@ def test_throughput_of_the_first_result_after_a_start_is_its_own_iteration(algo)
     recorder.on_train_result(algorithm=algo, result=no_count)
     assert no_count[THROUGHPUT_KEY] != no_count[THROUGHPUT_KEY]  # NaN: nothing to measure yet
     # A resumed trial's first result: lifetime steps restored from the checkpoint, no earlier mark.
-    first = {"env_runners": {"num_env_steps_sampled_lifetime": 10_000, "num_env_steps_sampled": 400}, "time_this_iter_s": 2.0}
+    first = {
+        "env_runners": {"num_env_steps_sampled_lifetime": 10_000, "num_env_steps_sampled": 400},
+        "time_this_iter_s": 2.0,
+    }
     recorder.on_train_result(algorithm=algo, result=first)
     assert first[THROUGHPUT_KEY] == pytest.approx(200.0)
     # Later results measure between step counts (here: 500 more steps, in a positive time).
-    later = {"env_runners": {"num_env_steps_sampled_lifetime": 10_500, "num_env_steps_sampled": 500}, "time_this_iter_s": 1.0}
+    later = {
+        "env_runners": {"num_env_steps_sampled_lifetime": 10_500, "num_env_steps_sampled": 500},
+        "time_this_iter_s": 1.0,
+    }
     recorder.on_train_result(algorithm=algo, result=later)
     assert later[THROUGHPUT_KEY] > 0 and later[THROUGHPUT_KEY] != pytest.approx(500.0)

@@ -28,7 +28,10 @@ def report(callback, trial, iteration, episodes):
 
 def rows(trial):
     with open(f"{trial.local_path}/episodes.csv", newline="") as handle:
-        return [(int(r["training_iteration"]), float(r["episode_return"]), int(r["episode_length"]), float(r["env_steps"])) for r in csv.DictReader(handle)]
+        return [
+            (int(r["training_iteration"]), float(r["episode_return"]), int(r["episode_length"]), float(r["env_steps"]))
+            for r in csv.DictReader(handle)
+        ]
 
 
 def test_rows_are_appended_and_the_key_leaves_the_result(trial):

@@ -58,11 +58,23 @@ def head():
     temp_dir = tempfile.mkdtemp(prefix="rtjob", dir="/tmp")  # Short: Ray's socket paths must fit 107 bytes.
     port, dashboard, agent = free_port(), free_port(), free_port()
     process = subprocess.Popen(
-        [str(BIN / "ray"), "start", "--head", "--block", f"--port={port}", "--node-ip-address=127.0.0.1",
-         "--dashboard-host=127.0.0.1", f"--dashboard-port={dashboard}", "--num-cpus=2", f"--temp-dir={temp_dir}",
-         "--disable-usage-stats", "--include-dashboard=true",
-         f"--dashboard-agent-listen-port={agent}"],  # Not the default 52365: another Ray on this machine may hold it.
-        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        [
+            str(BIN / "ray"),
+            "start",
+            "--head",
+            "--block",
+            f"--port={port}",
+            "--node-ip-address=127.0.0.1",
+            "--dashboard-host=127.0.0.1",
+            f"--dashboard-port={dashboard}",
+            "--num-cpus=2",
+            f"--temp-dir={temp_dir}",
+            "--disable-usage-stats",
+            "--include-dashboard=true",
+            f"--dashboard-agent-listen-port={agent}",
+        ],  # Not the default 52365: another Ray on this machine may hold it.
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
     )
     address = f"http://127.0.0.1:{dashboard}"
     try:
@@ -92,9 +104,21 @@ def test_a_study_submitted_as_a_ray_job_runs_on_the_cluster(head, tmp_path):
     deadline = time.time() + 120
     while True:  # The head's job agent starts a little after its HTTP API: "No available agent", try again.
         submitted = ray_cli(
-            "job", "submit", "--address", head, "--no-wait", "--submission-id", "rl_tp_tiny",
-            "--runtime-env-json", json.dumps(runtime_env), "--",
-            BIN / "rl-tp", "tune", config, "--storage-path", storage,
+            "job",
+            "submit",
+            "--address",
+            head,
+            "--no-wait",
+            "--submission-id",
+            "rl_tp_tiny",
+            "--runtime-env-json",
+            json.dumps(runtime_env),
+            "--",
+            BIN / "rl-tp",
+            "tune",
+            config,
+            "--storage-path",
+            storage,
         )
         if submitted.returncode == 0 or "No available agent" not in submitted.stderr or time.time() > deadline:
             break

@@ -11,13 +11,17 @@ def _late_columns_trainable(config):
     """Iteration 1 reports before any EnvRunner did, as a trial on a busy machine can; 2 and 3 bring more keys."""
     tune.report({"steps": 0})
     tune.report({"steps": 100, "env_runners": {"episode_return_mean": 21.5}})
-    tune.report({"steps": 200, "env_runners": {"episode_return_mean": 30.0}, "learners": {"default_policy": {"tp_loss": 0.25}}})
+    tune.report(
+        {"steps": 200, "env_runners": {"episode_return_mean": 30.0}, "learners": {"default_policy": {"tp_loss": 0.25}}}
+    )
 
 
 def test_columns_that_appear_after_the_first_row_are_kept(ray_session, tmp_path):
     tuner = tune.Tuner(
         _late_columns_trainable,
-        run_config=tune.RunConfig(name="late", storage_path=str(tmp_path), callbacks=[ResumableCSVLoggerCallback()], verbose=0),
+        run_config=tune.RunConfig(
+            name="late", storage_path=str(tmp_path), callbacks=[ResumableCSVLoggerCallback()], verbose=0
+        ),
     )
     assert not tuner.fit().errors
     (progress,) = tmp_path.glob("late/*/progress.csv")

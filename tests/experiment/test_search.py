@@ -24,7 +24,14 @@ search:
 
 def search_study(**changes) -> str:
     rllib = {"training": {"lr": {"loguniform": [1.0e-5, 1.0e-3]}, **small_batches(128, 64)["training"]}}
-    options = {"coeff": "{grid_search: [0.0, 0.5]}", "seeds": "[0]", "stop": {"iterations": 3}, "rllib": rllib, "extra": SEARCH, **changes}
+    options = {
+        "coeff": "{grid_search: [0.0, 0.5]}",
+        "seeds": "[0]",
+        "stop": {"iterations": 3},
+        "rllib": rllib,
+        "extra": SEARCH,
+        **changes,
+    }
     return tiny_study("search", **options)
 
 
@@ -56,7 +63,9 @@ def test_dry_run_lists_num_samples_of_every_grid_combination(tmp_path, capsys):
 
 def test_choice_and_uniform_on_tp_options(tmp_path, capsys):
     text = search_study(coeff="{uniform: [0.25, 1.0]}").replace("seeds: [0]", "seeds: [0, 1]")
-    text = text.replace("  coeff: {uniform: [0.25, 1.0]}\n", "  coeff: {uniform: [0.25, 1.0]}\n  estimator: {choice: [mean, ema]}\n")
+    text = text.replace(
+        "  coeff: {uniform: [0.25, 1.0]}\n", "  coeff: {uniform: [0.25, 1.0]}\n  estimator: {choice: [mean, ema]}\n"
+    )
     lines = dry_run_lines(capsys, write_study(tmp_path, text))
     assert lines[-1] == "6 trials"  # 3 samples x 2 seeds
     trials = [fields(line) for line in lines[:-1]]
@@ -74,7 +83,9 @@ def test_the_dry_run_list_is_what_tune_generates(tmp_path):
     study = load_study(str(write_study(tmp_path, search_study())), [])
     kwargs = study.tune_config_kwargs()
     generator = kwargs["search_alg"]
-    generator.add_configurations([Experiment("search", run=lambda config: None, config=study.param_space(), num_samples=kwargs["num_samples"])])
+    generator.add_configurations(
+        [Experiment("search", run=lambda config: None, config=study.param_space(), num_samples=kwargs["num_samples"])]
+    )
     generated = []
     while (trial := generator.next_trial()) is not None:
         generated.append(trial.config)
@@ -84,7 +95,10 @@ def test_the_dry_run_list_is_what_tune_generates(tmp_path):
 def test_asha_scheduler_is_built_from_the_study_file(tmp_path):
     from ray.tune.schedulers import ASHAScheduler
 
-    study = load_study(str(write_study(tmp_path, search_study())), ["search.scheduler.time_attr=env_steps", "search.scheduler.mode=min"])
+    study = load_study(
+        str(write_study(tmp_path, search_study())),
+        ["search.scheduler.time_attr=env_steps", "search.scheduler.mode=min"],
+    )
     scheduler = study.tune_config_kwargs()["scheduler"]
     assert isinstance(scheduler, ASHAScheduler)
     assert (scheduler.metric, scheduler._mode) == ("env_runners/episode_return_mean", "min")
@@ -102,14 +116,39 @@ def test_without_search_section_the_grid_is_the_default(tmp_path):
 @pytest.mark.parametrize(
     "change, key, message, allowed",
     [
-        ("tp.window={uniform: [1, 10]}", "tp.window", "uniform samples real numbers", "grid_search or choice of its values"),
-        ("tp.coeff={uniform: [0.5, 0.1]}", "tp.coeff.uniform", "the low bound 0.5 is not below the high bound 0.1", "[low, high] with low < high"),
+        (
+            "tp.window={uniform: [1, 10]}",
+            "tp.window",
+            "uniform samples real numbers",
+            "grid_search or choice of its values",
+        ),
+        (
+            "tp.coeff={uniform: [0.5, 0.1]}",
+            "tp.coeff.uniform",
+            "the low bound 0.5 is not below the high bound 0.1",
+            "[low, high] with low < high",
+        ),
         ("tp.coeff={uniform: [-1, 0.5]}", "tp.coeff.uniform[0]", "must be >= 0, got -1", "a number >= 0"),
-        ("rllib.training.lr={loguniform: [0, 0.1]}", "rllib.training.lr.loguniform[0]", "loguniform needs bounds > 0", "numbers > 0, e.g. [1.0e-5, 1.0e-3]"),
-        ("tp.estimator={choice: [mean, emma]}", "tp.estimator.choice[1]", "unknown value 'emma' (did you mean 'ema'?)", "mean, ema"),
+        (
+            "rllib.training.lr={loguniform: [0, 0.1]}",
+            "rllib.training.lr.loguniform[0]",
+            "loguniform needs bounds > 0",
+            "numbers > 0, e.g. [1.0e-5, 1.0e-3]",
+        ),
+        (
+            "tp.estimator={choice: [mean, emma]}",
+            "tp.estimator.choice[1]",
+            "unknown value 'emma' (did you mean 'ema'?)",
+            "mean, ema",
+        ),
         ("search.num_samples=0", "search.num_samples", "must be >= 1, got 0", "an integer >= 1"),
         ("search.scheduler.type=hyperband", "search.scheduler.type", "unknown value 'hyperband'", "asha"),
-        ("search.scheduler.mode=maximum", "search.scheduler.mode", "unknown value 'maximum' (did you mean 'max'?)", "max, min"),
+        (
+            "search.scheduler.mode=maximum",
+            "search.scheduler.mode",
+            "unknown value 'maximum' (did you mean 'max'?)",
+            "max, min",
+        ),
         ("search.scheduler.grace_period=5", "search.scheduler.grace_period", "5 is past max_t 3", "a number in (0, 3]"),
         ("stop.iterations={choice: [1, 2]}", "stop.iterations", "cannot be swept", "a single value"),
     ],
@@ -147,7 +186,7 @@ def test_a_tiny_asha_search_runs_the_dry_run_trials(tmp_path, capsys):
     trials = trial_dirs(tmp_path / "results" / "search")
     assert len(trials) == 2
     ran = sorted(json.loads((d / "params.json").read_text())["rllib"]["training"]["lr"] for d in trials)
-    assert all(math.isclose(a, b, rel_tol=1e-12) for a, b in zip(ran, planned)), (ran, planned)
+    assert all(math.isclose(a, b, rel_tol=1e-12) for a, b in zip(ran, planned, strict=False)), (ran, planned)
     for trial_dir in trials:
         iterations = [int(r["training_iteration"]) for r in read_csv(trial_dir / "progress.csv")]
         assert iterations == list(range(1, len(iterations) + 1)) and 1 <= len(iterations) <= 3

@@ -19,7 +19,16 @@ from pathlib import Path
 
 import pytest
 
-from tests.study_files import CliProcess, finished_progress, finished_trials, read_csv, run_cli, small_batches, tiny_study, write_study
+from tests.study_files import (
+    CliProcess,
+    finished_progress,
+    finished_trials,
+    read_csv,
+    run_cli,
+    small_batches,
+    tiny_study,
+    write_study,
+)
 from tests.waiting import Deadline, wait_until
 
 REPO = Path(__file__).resolve().parents[2]
@@ -87,11 +96,16 @@ def study(tmp_path_factory):
         deadline = Deadline(SECONDS_TO_FIRST_FINISHED_TRIAL)
         facts["url"] = wait_until(
             lambda: next((line.split()[-1] for line in list(cli.lines) if line.startswith("Ray dashboard: ")), None),
-            deadline, "the runner to print the dashboard address", process=cli.process,
+            deadline,
+            "the runner to print the dashboard address",
+            process=cli.process,
         )
         facts["actor_names"] = wait_until(
             lambda: if_any(dashboard_actor_names(facts["url"]), lambda name: name.startswith("tp_tracker_")),
-            deadline, "a tp_tracker_ actor in the dashboard's actor list", interval_s=1, process=cli.process,
+            deadline,
+            "a tp_tracker_ actor in the dashboard's actor list",
+            interval_s=1,
+            process=cli.process,
         )
         # Not required, and bounded: the gauges are looked for only until the first trial finishes
         # (a slow metrics agent fails only the gauge test, with what was seen), so that the
@@ -105,12 +119,17 @@ def study(tmp_path_factory):
             return any("ray_rl_tp_tp_loss{" in line for line in seen_gauges)
 
         wait_until(
-            gauges_or_a_finished_trial, min(deadline.remaining(), SECONDS_FOR_GAUGES),
-            "a ray_rl_tp_tp_loss gauge on the node's metrics endpoint", interval_s=0.5, process=cli.process,
+            gauges_or_a_finished_trial,
+            min(deadline.remaining(), SECONDS_FOR_GAUGES),
+            "a ray_rl_tp_tp_loss gauge on the node's metrics endpoint",
+            interval_s=0.5,
+            process=cli.process,
             required=False,
         )
         facts["gauges"] = seen_gauges
-        wait_until(lambda: finished_trials(study_dir), deadline, "a finished trial", interval_s=0.3, process=cli.process)
+        wait_until(
+            lambda: finished_trials(study_dir), deadline, "a finished trial", interval_s=0.3, process=cli.process
+        )
         facts["finished_before_interrupt"] = finished_progress(study_dir)
         cli.process.send_signal(signal.SIGINT)
         facts["interrupted_status"] = cli.wait(timeout=180)
@@ -144,7 +163,9 @@ def test_tp_metrics_are_ray_gauges_on_the_metrics_endpoint(study):
 
 def test_interrupt_stops_with_a_resume_hint(study):
     assert study["interrupted_status"] == 1, study["interrupted_output"][-3000:]
-    rl_tp = Path(os.path.relpath(Path(sys.executable).parent / "rl-tp", REPO))  # The exact command, for a fresh shell in REPO.
+    rl_tp = Path(
+        os.path.relpath(Path(sys.executable).parent / "rl-tp", REPO)
+    )  # The exact command, for a fresh shell in REPO.
     assert f"{rl_tp} tune {study['config']} --resume --storage-path {study['storage']}" in study["interrupted_output"]
     assert 1 <= len(study["finished_before_interrupt"]) < TRIALS, "the interrupt must leave unfinished trials"
 
@@ -167,9 +188,19 @@ def test_resume_reruns_nothing_that_had_finished(study):
 def test_episodes_csv_records_every_episode_once(study):
     for trial_dir in study["trial_dirs"]:
         episodes = read_csv(trial_dir / "episodes.csv")
-        assert list(episodes[0]) == ["trial", "training_iteration", "env_steps", "wall_time_s", "episode_return", "episode_length", "outcome"]
+        assert list(episodes[0]) == [
+            "trial",
+            "training_iteration",
+            "env_steps",
+            "wall_time_s",
+            "episode_return",
+            "episode_length",
+            "outcome",
+        ]
         assert {row["outcome"] for row in episodes} == {""}  # CartPole reports no winner
-        assert {row["trial"] for row in episodes} == {episodes[0]["trial"]} and trial_dir.name.startswith(episodes[0]["trial"])
+        assert {row["trial"] for row in episodes} == {episodes[0]["trial"]} and trial_dir.name.startswith(
+            episodes[0]["trial"]
+        )
         iterations = [int(row["training_iteration"]) for row in episodes]
         assert iterations == sorted(iterations), "a replayed iteration's episodes were written twice"
         assert set(iterations) <= set(range(1, ITERATIONS + 1))
@@ -192,7 +223,13 @@ def test_tp_metrics_reach_tunes_results(study):
     for trial_dir in with_tp:
         rows = read_csv(trial_dir / "progress.csv")
         last = rows[-1]
-        for metric in ("tp_loss", "tp_prediction_mean", "tp_target_mean", "tp_episode_len_mean", "tp_prediction_target_corr"):
+        for metric in (
+            "tp_loss",
+            "tp_prediction_mean",
+            "tp_target_mean",
+            "tp_episode_len_mean",
+            "tp_prediction_target_corr",
+        ):
             assert last[f"learners/default_policy/{metric}"] != "", metric
         assert 0.0 <= float(last["learners/default_policy/tp_prediction_mean"]) <= 1.0
         assert float(last["learners/default_policy/tp_episode_len_mean"]) > 1.0

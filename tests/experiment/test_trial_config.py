@@ -19,7 +19,14 @@ def trial_settings(name, *overrides):
 
 
 def test_trial_settings_become_the_rllib_config():
-    _, trials = trial_settings("quickstart.yaml", "algorithm=PPO", "rllib={training: {lr: 0.002}}", "resources.env_runners=2", "resources.cpus_per_trial=3", "resources.envs_per_env_runner=4")
+    _, trials = trial_settings(
+        "quickstart.yaml",
+        "algorithm=PPO",
+        "rllib={training: {lr: 0.002}}",
+        "resources.env_runners=2",
+        "resources.cpus_per_trial=3",
+        "resources.envs_per_env_runner=4",
+    )
     config = build_algorithm_config(trials[3])
     assert (trials[3]["tp"]["coeff"], trials[3]["seed"]) == (0.5, 1)
     assert config.seed == 1
@@ -42,7 +49,13 @@ def test_baseline_arm_has_tp_coeff_zero():
     [(2, 3, [{"CPU": 1.0}, {"CPU": 1.0}, {"CPU": 1.0}]), (1, 1, [{"CPU": 0.5}, {"CPU": 0.5}]), (0, 2, [{"CPU": 2.0}])],
 )
 def test_tune_reserves_cpus_per_trial(env_runners, cpus_per_trial, bundles):
-    study, trials = trial_settings("quickstart.yaml", "algorithm=PPO", "rllib={}", f"resources.env_runners={env_runners}", f"resources.cpus_per_trial={cpus_per_trial}")
+    study, trials = trial_settings(
+        "quickstart.yaml",
+        "algorithm=PPO",
+        "rllib={}",
+        f"resources.env_runners={env_runners}",
+        f"resources.cpus_per_trial={cpus_per_trial}",
+    )
     request = study_trainable("PPO").default_resource_request(trials[0])
     assert request.bundles == bundles
     assert sum(b["CPU"] for b in request.bundles) == cpus_per_trial
@@ -68,7 +81,11 @@ def test_trainable_is_named_after_the_algorithm():
         ("impala_atari.yaml", [], 10.0),  # + IMPALA's learner process
         ("pommerman_static.yaml", [], 25.0),
         ("bipedalwalker.yaml", [], 9.0),
-        ("impala_atari.yaml", ["seeds=[0]", "resources.env_runners=1", "resources.cpus_per_trial=2", "rllib.learners.num_learners=0"], 2.0),
+        (
+            "impala_atari.yaml",
+            ["seeds=[0]", "resources.env_runners=1", "resources.cpus_per_trial=2", "rllib.learners.num_learners=0"],
+            2.0,
+        ),
     ],
 )
 def test_cpus_a_trial_reserves_match_the_config_comments(name, overrides, cpus):

@@ -28,7 +28,11 @@ SPACES = {
         gym.spaces.Box(-1.0, 1.0, (4,), np.float32),
         PaperBipedalCatalog,
     ),
-    "paper_pommerman": (gym.spaces.Box(0.0, 1.0, (22, 8, 8), np.float32), gym.spaces.Discrete(6), PaperPommermanCatalog),
+    "paper_pommerman": (
+        gym.spaces.Box(0.0, 1.0, (22, 8, 8), np.float32),
+        gym.spaces.Discrete(6),
+        PaperPommermanCatalog,
+    ),
 }
 
 
@@ -101,7 +105,10 @@ def test_preset_keeps_a_user_module_class():
 
 @pytest.mark.parametrize(
     "module_settings",
-    [{"model_config": {"vf_share_layers": False}}, {"rl_module_spec": RLModuleSpec(model_config={"vf_share_layers": False})}],
+    [
+        {"model_config": {"vf_share_layers": False}},
+        {"rl_module_spec": RLModuleSpec(model_config={"vf_share_layers": False})},
+    ],
 )
 def test_preset_refuses_separate_trunks(module_settings):
     config = base_config(PPOConfig, "paper_pommerman").rl_module(**module_settings)

@@ -74,7 +74,9 @@ def test_paper_pommerman_preset_trains_with_terminal_prediction():
 def test_paper_atari_preset_trains_its_lstm_on_pong():
     register_atari_envs()
     ppo = tiny_ppo(PAPER_ATARI_ENV_ID, {"game": "Pong", "max_episode_steps": 30}, 40)
-    config = with_terminal_prediction(apply_network_preset(ppo.rl_module(model_config={"max_seq_len": 20}), "paper_atari"))
+    config = with_terminal_prediction(
+        apply_network_preset(ppo.rl_module(model_config={"max_seq_len": 20}), "paper_atari")
+    )
     result, module = train_two_iterations(config)
     assert module.is_stateful() and module.encoder.encoder.lstm.hidden_size == 128
     assert_tp_trained(result)

@@ -151,9 +151,10 @@ def test_paper_pommerman_layers_and_forward_on_feature_planes():
     module = build_tp_module(PaperPommermanCatalog, space, gym.spaces.Discrete(6))
 
     assert not module.is_stateful()
-    assert conv_shapes(module, torch.nn.Conv2d) == [(22, 32, (3, 3), (1, 1), "same")] + [
-        (32, 32, (3, 3), (1, 1), "same")
-    ] * 3
+    assert (
+        conv_shapes(module, torch.nn.Conv2d)
+        == [(22, 32, (3, 3), (1, 1), "same")] + [(32, 32, (3, 3), (1, 1), "same")] * 3
+    )
     assert layers(module, torch.nn.MaxPool2d) == [] and layers(module, torch.nn.LSTM) == []
     convs = module.encoder.encoder.net[:8]
     assert convs(torch.zeros(1, 22, 8, 8)).shape == (1, 32, 8, 8)  # Padding 1 keeps the 8x8 board.

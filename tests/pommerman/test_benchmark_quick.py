@@ -9,10 +9,16 @@ SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "pommerman_speed.p
 
 
 def test_quick_benchmark_prints_complete_json_lines():
-    out = subprocess.run([sys.executable, str(SCRIPT), "--quick"], capture_output=True, text=True, timeout=120, check=True).stdout
+    out = subprocess.run(
+        [sys.executable, str(SCRIPT), "--quick"], capture_output=True, text=True, timeout=120, check=True
+    ).stdout
     records = [json.loads(line) for line in out.splitlines() if line.startswith("{")]
     assert {(r["benchmark"], r["config"].get("opponent")) for r in records} == {
-        ("env_step", "static"), ("env_step", "random"), ("env_step", "rule_based"), ("env_reset", None)}
+        ("env_step", "static"),
+        ("env_step", "random"),
+        ("env_step", "rule_based"),
+        ("env_reset", None),
+    }
     for r in records:
         assert set(r) == {"benchmark", "config", "figures", "machine", "versions"}
         assert r["figures"] and all(v > 0 for v in r["figures"].values())

@@ -31,7 +31,7 @@ def boards():
 
 def test_every_board_is_symmetric_with_exact_counts(boards):
     room = sorted(breathing_room(8))
-    for board, items in boards:
+    for board, _items in boards:
         walls = np.where(board >= 10, 0, board)
         assert np.array_equal(walls, walls.T)  # terrain mirrors across the main diagonal
         counts = Counter(board.ravel().tolist())

@@ -2,8 +2,8 @@
 
 import pytest
 
-from tests.pommerman.pommerman_builders import board_text, make_state
 from rl_tp.envs.pommerman import Result, observe, state_to_json, step
+from tests.pommerman.pommerman_builders import board_text, make_state
 
 STOP, UP, DOWN, LEFT, RIGHT, BOMB = range(6)
 
@@ -34,6 +34,7 @@ def flames_at(state, r, c):
 
 
 # §6.2 / §2 bomb timer ---------------------------------------------------------------------
+
 
 def test_bomb_shows_life_9_then_explodes_in_tenth_step():
     s = step(make_state(OPEN), [BOMB, STOP])[0]
@@ -69,6 +70,7 @@ def test_invalid_action_of_a_living_agent_raises_but_a_dead_one_is_ignored():
 
 # §6.10 blast shape, walls and chain reactions ---------------------------------------------
 
+
 def test_blast_strength_reaches_strength_minus_one_cells():
     s = make_state(OPEN, agents={0: {"position": [7, 0]}}, bombs=[{"position": [3, 3], "life": 1, "blast_strength": 3}])
     s.board[1, 1] = 0
@@ -85,8 +87,11 @@ def test_rigid_stops_blast_unmarked_and_wood_is_marked_and_stops_it():
 
 
 def test_chain_reaction_detonates_bombs_in_the_blast_the_same_step():
-    s = make_state(OPEN, agents={0: {"position": [7, 0], "ammo": 0}, 1: {"ammo": 0}},
-                   bombs=[{"position": [3, 2], "life": 1}, {"position": [3, 3], "life": 8, "bomber_id": 1, "blast_strength": 3}])
+    s = make_state(
+        OPEN,
+        agents={0: {"position": [7, 0], "ammo": 0}, 1: {"ammo": 0}},
+        bombs=[{"position": [3, 2], "life": 1}, {"position": [3, 3], "life": 8, "bomber_id": 1, "blast_strength": 3}],
+    )
     s.board[1, 1] = 0
     s = step(s, [STOP, STOP])[0]
     assert bombs(s) == []
@@ -103,12 +108,15 @@ def test_wood_destroyed_this_step_still_blocks_other_bombs():
 
 def test_old_flames_do_not_block_a_blast():
     rows = ["........", ".0......", "........", "..o*....", "........", "........", "......1.", "........"]
-    s = make_state(rows, bombs=[{"position": [3, 2], "life": 1, "blast_strength": 3}], flames=[{"position": [3, 3], "life": 1}])
+    s = make_state(
+        rows, bombs=[{"position": [3, 2], "life": 1, "blast_strength": 3}], flames=[{"position": [3, 3], "life": 1}]
+    )
     s = step(s, [STOP, STOP])[0]
     assert board_text(s)[3] == "*****..."
 
 
 # §6.1 / §6.12 flames ---------------------------------------------------------------------
+
 
 def test_flames_visible_for_three_states_with_life_2_1_0():
     s = make_state(OPEN, agents={0: {"position": [7, 0]}}, bombs=[{"position": [3, 3], "life": 1}])
@@ -152,6 +160,7 @@ def test_walking_into_flames_kills():
 
 
 # §6.2-§6.8 movement, swaps, contested cells, kicks ---------------------------------------
+
 
 def test_agents_swapping_cells_both_bounce():
     rows = ["........", ".01.....", "........", "........", "........", "........", "........", "........"]
@@ -203,14 +212,21 @@ def test_kick_fails_into_wood_and_both_stay():
 
 def test_bomb_kicked_onto_flames_explodes_that_step():
     rows = ["........", ".0o*....", "........", "........", "........", "........", "......1.", "........"]
-    s = make_state(rows, agents={0: {"can_kick": True}}, bombs=[{"position": [1, 2], "life": 7}], flames=[{"position": [1, 3], "life": 2}])
+    s = make_state(
+        rows,
+        agents={0: {"can_kick": True}},
+        bombs=[{"position": [1, 2], "life": 7}],
+        flames=[{"position": [1, 3], "life": 2}],
+    )
     s, rewards, done, _ = step(s, [RIGHT, STOP])
     assert bombs(s) == [] and not s.agents[0, 2] and rewards == [-1, 1]  # kicker stood in the blast
 
 
 def test_moving_bomb_stops_before_a_power_up_and_against_a_standing_agent():
     rows = ["........", ".0.ok...", "........", "...o....", "...1....", "........", "........", "........"]
-    s = make_state(rows, bombs=[{"position": [1, 3], "moving_direction": RIGHT}, {"position": [3, 3], "moving_direction": DOWN}])
+    s = make_state(
+        rows, bombs=[{"position": [1, 3], "moving_direction": RIGHT}, {"position": [3, 3], "moving_direction": DOWN}]
+    )
     s = step(s, [STOP, STOP])[0]
     assert [b["position"] for b in bombs(s)] == [[1, 3], [3, 3]]
     assert [b["moving_direction"] for b in bombs(s)] == [None, None]
@@ -242,6 +258,7 @@ def test_kick_geometry_reverses_a_bomb_rolling_at_the_kicker():
 
 # §6.8 pick-ups, §6.11 ammo ----------------------------------------------------------------
 
+
 @pytest.mark.parametrize("item, column, value", [("b", 3, 2), ("r", 4, 3), ("k", 5, 1)])
 def test_power_up_pick_up(item, column, value):
     rows = list(OPEN)
@@ -262,7 +279,9 @@ def test_power_ups_are_capped_at_10():
 
 def test_ammo_returns_when_the_bomb_explodes_even_to_a_dead_owner():
     rows = list(OPEN)
-    s = make_state(rows, agents={0: {"ammo": 0, "is_alive": False, "position": [0, 0]}}, bombs=[{"position": [4, 4], "life": 1}])
+    s = make_state(
+        rows, agents={0: {"ammo": 0, "is_alive": False, "position": [0, 0]}}, bombs=[{"position": [4, 4], "life": 1}]
+    )
     s.board[1, 1] = 0
     s = step(s, [STOP, STOP])[0]
     assert s.agents[0, 3] == 1
@@ -278,10 +297,10 @@ def test_new_bomb_can_be_laid_the_step_after_the_refund():
 
 # §6.13 rewards and the step limit ---------------------------------------------------------
 
+
 def _blast_both(step_count):
     rows = ["........", "........", "...01...", "........", "........", "........", "........", "........"]
-    return make_state(rows, bombs=[{"position": [2, 3], "life": 1}], step_count=step_count,
-                      agents={0: {"ammo": 0}})
+    return make_state(rows, bombs=[{"position": [2, 3], "life": 1}], step_count=step_count, agents={0: {"ammo": 0}})
 
 
 @pytest.mark.parametrize(
@@ -309,9 +328,12 @@ def test_reward_table(case, expected_rewards, expected_done, expected_result):
         rows = ["........", "........", "...0.1..", "........", "........", "........", "........", "........"]
         victim = 1 if case in ("agent1_dies", "agent0_survives_800") else 0
         pos = [2, 5] if victim == 1 else [2, 3]
-        s = make_state(rows, bombs=[{"position": pos, "life": 1, "bomber_id": victim}],
-                       step_count=799 if case == "agent0_survives_800" else 10,
-                       agents={victim: {"ammo": 0}})
+        s = make_state(
+            rows,
+            bombs=[{"position": pos, "life": 1, "bomber_id": victim}],
+            step_count=799 if case == "agent0_survives_800" else 10,
+            agents={victim: {"ammo": 0}},
+        )
         joint = [STOP, STOP]
     s, rewards, done, info = step(s, joint)
     assert rewards == expected_rewards and done == expected_done and info["result"] == expected_result

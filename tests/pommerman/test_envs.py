@@ -36,6 +36,7 @@ def test_seeded_episodes_are_reproducible():
             if term or trunc:
                 break
         return np.stack(out)
+
     assert np.array_equal(episode(3), episode(3))
     assert not np.array_equal(episode(3), episode(4))
 
@@ -86,10 +87,15 @@ def test_truncated_at_the_800_step_limit():
 
 def test_observation_planes_from_the_learners_view():
     rows = ["........", ".0o.....", "...*....", "..k.#+..", "........", "........", "......1.", "........"]
-    s = make_state(rows, agents={1: {"ammo": 5, "blast_strength": 4, "can_kick": True}},
-                   bombs=[{"position": [1, 2], "life": 9, "blast_strength": 3, "moving_direction": 4},
-                          {"position": [6, 6], "life": 3, "bomber_id": 1}],
-                   flames=[{"position": [2, 3], "life": 1}])
+    s = make_state(
+        rows,
+        agents={1: {"ammo": 5, "blast_strength": 4, "can_kick": True}},
+        bombs=[
+            {"position": [1, 2], "life": 9, "blast_strength": 3, "moving_direction": 4},
+            {"position": [6, 6], "life": 3, "bomber_id": 1},
+        ],
+        flames=[{"position": [2, 3], "life": 1}],
+    )
     obs = observe(s, 0)
     assert obs.shape == (NUM_PLANES, 8, 8) and len(PLANE_NAMES) == 22
     assert obs.min() >= 0 and obs.max() <= 1
@@ -101,7 +107,9 @@ def test_observation_planes_from_the_learners_view():
     assert p["flames"][2, 3] == 1 and p["flame_life"][2, 3] == pytest.approx(2 / 3)
     assert p["kick"][3, 2] == 1 and p["rigid"][3, 4] == 1 and p["wood"][3, 5] == 1
     assert p["own_position"][1, 1] == 1 and p["enemy_position"][6, 6] == 1
-    assert np.all(p["enemy_ammo"] == 0.5) and np.all(p["enemy_blast_strength"] == 0.4) and np.all(p["enemy_can_kick"] == 1)
+    assert (
+        np.all(p["enemy_ammo"] == 0.5) and np.all(p["enemy_blast_strength"] == 0.4) and np.all(p["enemy_can_kick"] == 1)
+    )
     assert np.all(p["own_ammo"] == 0.1) and np.all(p["own_can_kick"] == 0)
     flipped = observe(s, 1)
     assert flipped[8, 6, 6] == 1 and flipped[20, 6, 6] == 1 and flipped[21, 1, 2] == 1

@@ -5,7 +5,16 @@ from pathlib import Path
 
 import pytest
 
-from rl_tp.envs.pommerman import RuleBasedAgent, load_game, play_game, reset, save_game, state_from_json, state_to_json, step
+from rl_tp.envs.pommerman import (
+    RuleBasedAgent,
+    load_game,
+    play_game,
+    reset,
+    save_game,
+    state_from_json,
+    state_to_json,
+    step,
+)
 from rl_tp.envs.pommerman.jsonio import STATE_KEYS, first_divergence
 
 DATA = Path(__file__).parent / "data"

@@ -2,8 +2,8 @@
 
 import pytest
 
-from tests.pommerman.pommerman_builders import make_state
 from rl_tp.envs.pommerman import RuleBasedAgent, StaticAgent, play_game
+from tests.pommerman.pommerman_builders import make_state
 
 STOP, UP, DOWN, LEFT, RIGHT, BOMB = range(6)
 EMPTY = ["........"] * 8
@@ -84,7 +84,10 @@ def test_approaches_an_enemy_within_three():
 
 def test_wander_avoids_bomb_lines():
     # a bomb far away (distance 4 > strength) whose lines cover column 5 and row 5
-    s = make_state(with_cells({(1, 4): "0", (7, 0): "1", (5, 5): "o"}), bombs=[{"position": [5, 5], "blast_strength": 10, "bomber_id": 1}])
+    s = make_state(
+        with_cells({(1, 4): "0", (7, 0): "1", (5, 5): "o"}),
+        bombs=[{"position": [5, 5], "blast_strength": 10, "bomber_id": 1}],
+    )
     seen = actions(s, 0, seeds=range(40))
     assert seen == {UP, DOWN, LEFT}  # Right, (1, 5), is in the bomb's column
     s2 = make_state(with_cells({(1, 1): "0", (7, 7): "1"}))
@@ -93,6 +96,7 @@ def test_wander_avoids_bomb_lines():
 
 def test_random_choices_come_from_its_seeded_generator():
     s = make_state(with_cells({(1, 1): "0", (7, 7): "1"}))
+
     def sequence(seed):
         agent = RuleBasedAgent(seed)
         out = []
@@ -100,6 +104,7 @@ def test_random_choices_come_from_its_seeded_generator():
             agent.reset()
             out.append(agent.act(s, 0))
         return out
+
     assert sequence(7) == sequence(7)
     assert sequence(7) != sequence(8)
     agent = RuleBasedAgent(7)

@@ -1,4 +1,5 @@
-"""`python -m tests.reliability.launch STUDY.yaml ...`: the real `python -m rl_tp.tune`, with the test envs registered."""
+"""`python -m tests.reliability.launch STUDY.yaml ...`: the real `python -m rl_tp.tune`, with the test
+envs registered."""
 
 import sys
 

@@ -42,8 +42,15 @@ def interrupted_and_resumed(tmp_path_factory):
         # Interrupt once a trial has finished and another is part-way (it has a checkpoint).
         # Not required: if the run ends first, the tests below say what was missing.
         wait_until(
-            lambda: study_dir.exists() and (done := finished_progress(study_dir)) and checkpointed_unfinished(study_dir, done),
-            240, "a finished trial and a checkpointed unfinished one", process=runner.process, required=False,
+            lambda: (
+                study_dir.exists()
+                and (done := finished_progress(study_dir))
+                and checkpointed_unfinished(study_dir, done)
+            ),
+            240,
+            "a finished trial and a checkpointed unfinished one",
+            process=runner.process,
+            required=False,
         )
         facts["finished_before"] = finished_progress(study_dir)
         runner.process.send_signal(signal.SIGINT)

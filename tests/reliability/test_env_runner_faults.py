@@ -32,7 +32,9 @@ def study_like(config):
 
 
 def pids(algo):
-    return dict(algo.env_runner_group.foreach_env_runner(lambda r: (r.worker_index, os.getpid()), local_env_runner=False))
+    return dict(
+        algo.env_runner_group.foreach_env_runner(lambda r: (r.worker_index, os.getpid()), local_env_runner=False)
+    )
 
 
 def runner_weights(algo, index):
@@ -131,7 +133,9 @@ def test_impala_worker_process_dies_and_rejoins_with_current_weights(ray_session
         def rejoined(results):
             # IMPALA broadcasts weights only to workers whose samples arrived: a growing
             # weights sequence number on the new process means it samples and learns along.
-            current = algo.env_runner_group.foreach_env_runner(lambda r: r._weights_seq_no, remote_worker_ids=[1], local_env_runner=False)[0]
+            current = algo.env_runner_group.foreach_env_runner(
+                lambda r: r._weights_seq_no, remote_worker_ids=[1], local_env_runner=False
+            )[0]
             if seq["first"] is None:
                 seq["first"] = current
                 return False

@@ -45,12 +45,20 @@ def node_loss(tmp_path_factory):
     def part_way_on_the_worker():
         # Remove the node once its trial has a checkpoint and is part-way through.
         candidates = study_dir.glob("*/") if study_dir.exists() else []
-        return next((d for d in candidates if len(rows_on(d, worker.node_id)) >= 2 and list(d.glob("checkpoint_*"))), None)
+        return next(
+            (d for d in candidates if len(rows_on(d, worker.node_id)) >= 2 and list(d.glob("checkpoint_*"))), None
+        )
 
     try:
         with start_runner(config, "--address", cluster.address, "--storage-path", storage) as runner:
             # Not required: the test below says so when no trial ran on the second node.
-            victim = wait_until(part_way_on_the_worker, 200, "a checkpointed trial part-way on the second node", process=runner.process, required=False)
+            victim = wait_until(
+                part_way_on_the_worker,
+                200,
+                "a checkpointed trial part-way on the second node",
+                process=runner.process,
+                required=False,
+            )
             facts["victim"] = victim
             if victim is not None:
                 facts["iterations_before_removal"] = len(read_csv(victim / "progress.csv"))

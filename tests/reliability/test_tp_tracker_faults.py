@@ -36,7 +36,9 @@ def pid_of(actor) -> int:
     """The actor's process id; waits (retrying timed-out calls) while Ray restarts it."""
     return wait_until(
         lambda: ray.get(actor.__ray_call__.remote(lambda self: os.getpid()), timeout=20),
-        120, "the actor's pid", transient=ray_transient(),
+        120,
+        "the actor's pid",
+        transient=ray_transient(),
     )
 
 
@@ -69,7 +71,12 @@ def test_killed_tracker_restarts_masks_targets_and_restores_from_checkpoint(ray_
         # request sent after the restart comes from the empty tracker, so N is None and every
         # TP mask is zero until new episodes are reported.
         client.latest_mean()
-        wait_until(lambda: ray.wait([client._pending], timeout=0)[0], 30, "the tracker's reply to the Learner's request", interval_s=0.05)
+        wait_until(
+            lambda: ray.wait([client._pending], timeout=0)[0],
+            30,
+            "the tracker's reply to the Learner's request",
+            interval_s=0.05,
+        )
         assert client.latest_mean() is None
         assert rl_tp.tp.targets.tp_targets([0, 5, 9], client.cached_mean)[1].sum() == 0
 
@@ -106,7 +113,10 @@ def test_episodes_that_never_end_log_one_inactive_warning(ray_session, caplog):
         algo.stop()
     warnings = _inactive_warnings(caplog)
     assert len(warnings) == 1, [r.getMessage() for r in caplog.records]
-    assert "Terminal Prediction is inactive: no episode has finished yet, so N is unknown and TP targets are masked" in INACTIVE_WARNING
+    assert (
+        "Terminal Prediction is inactive: no episode has finished yet, so N is unknown and TP targets are masked"
+        in INACTIVE_WARNING
+    )
 
 
 def test_no_inactive_warning_when_episodes_end_or_tp_is_off(ray_session, caplog):

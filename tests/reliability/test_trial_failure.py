@@ -22,7 +22,10 @@ def study(marker, max_failures):
         coeff=0.5,
         seeds=[0],
         stop={"env_steps": ENV_STEPS},
-        checkpoint={"frequency": 2, "keep": 2},  # The failure in iteration 4 rolls back to iteration 2: iteration 3 is replayed.
+        checkpoint={
+            "frequency": 2,
+            "keep": 2,
+        },  # The failure in iteration 4 rolls back to iteration 2: iteration 3 is replayed.
         failures={"max_failures": max_failures},
         rllib=small_batches(BATCH, 128),
     )

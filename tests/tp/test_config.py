@@ -11,7 +11,7 @@ from ray.rllib.connectors.learner import AddInfosFromEpisodesToTrainBatch
 
 from rl_tp import with_terminal_prediction
 from rl_tp.tp.callbacks import TerminalPredictionCallback
-from rl_tp.tp.learner import TPAPPOTorchLearner, TPIMPALATorchLearner, TPPPOTorchLearner, TerminalPredictionLearnerMixin
+from rl_tp.tp.learner import TerminalPredictionLearnerMixin, TPAPPOTorchLearner, TPIMPALATorchLearner, TPPPOTorchLearner
 from rl_tp.tp.module import TPAPPOTorchRLModule, TPPPOTorchRLModule
 from rl_tp.tp.targets import AddTerminalPredictionTargets
 
@@ -51,7 +51,9 @@ def test_keeps_user_settings_and_does_not_modify_the_input():
         .environment("CartPole-v1")
         .rl_module(model_config={"fcnet_hiddens": [17]})
         .callbacks(UserCallback)
-        .learners(learner_connector=lambda obs, act: AddInfosFromEpisodesToTrainBatch(), learner_config_dict={"mine": 1})
+        .learners(
+            learner_connector=lambda obs, act: AddInfosFromEpisodesToTrainBatch(), learner_config_dict={"mine": 1}
+        )
     )
     config = with_terminal_prediction(original, tp_coeff=0.25, estimator="ema", ema_decay=0.9, clip=False)
     assert config.model_config["fcnet_hiddens"] == [17]
@@ -66,7 +68,9 @@ def test_keeps_user_settings_and_does_not_modify_the_input():
     # Applying it twice does not stack a second TP piece or callback.
     twice = with_terminal_prediction(config)
     assert twice.callbacks_class.count(TerminalPredictionCallback) == 1
-    assert [type(p) for p in twice.build_learner_connector(None, None).connectors].count(AddTerminalPredictionTargets) == 1
+    assert [type(p) for p in twice.build_learner_connector(None, None).connectors].count(
+        AddTerminalPredictionTargets
+    ) == 1
 
 
 def test_user_learner_class_is_extended():

@@ -33,7 +33,11 @@ def test_ema_with_decay_099():
 
 @pytest.mark.parametrize(
     "kwargs, message",
-    [({"estimator": "median"}, "estimator must be one of"), ({"window": 0}, "window"), ({"estimator": "ema", "ema_decay": 1.0}, "ema_decay")],
+    [
+        ({"estimator": "median"}, "estimator must be one of"),
+        ({"window": 0}, "window"),
+        ({"estimator": "ema", "ema_decay": 1.0}, "ema_decay"),
+    ],
 )
 def test_bad_options_are_refused(kwargs, message):
     with pytest.raises(ValueError, match=message):

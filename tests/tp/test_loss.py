@@ -125,7 +125,9 @@ def test_tp_loss_is_masked_mean_squared_error():
     stats = statistics.summarise()
     assert stats["tp_loss"] == pytest.approx(loss.item())
     assert stats["tp_valid_fraction"] == pytest.approx(0.75)
-    assert stats["tp_prediction_target_corr"] == pytest.approx(np.corrcoef([0.5, 0.2, 0.9], [0.0, 0.2, 0.4])[0, 1], abs=1e-5)
+    assert stats["tp_prediction_target_corr"] == pytest.approx(
+        np.corrcoef([0.5, 0.2, 0.9], [0.0, 0.2, 0.4])[0, 1], abs=1e-5
+    )
     assert statistics.summarise() is None  # Nothing new since the last update.
     empty = tp_loss(predictions, targets, torch.zeros(4))
     empty_statistics = TPStatistics()

@@ -50,7 +50,8 @@ def test_client_never_blocks_and_restarted_tracker_masks_until_new_data():
     # The restarted tracker answers "unknown": the client masks TP instead of keeping a stale N.
     _eventually(
         lambda: client.latest_mean() is None and client.cached_mean is None and ray.get(tracker.mean.remote()) is None,
-        timeout_s=30, what="the restarted tracker to answer 'unknown'",
+        timeout_s=30,
+        what="the restarted tracker to answer 'unknown'",
     )
     client.report([30])
     assert _eventually(client.latest_mean, timeout_s=30) == pytest.approx(30.0)
@@ -68,7 +69,9 @@ def test_lengths_are_pooled_over_two_env_runners():
         assert set(state["lengths"]) == {5.0, 9.0}
         assert len(state["lengths"]) == min(100, state["total_reported"])
         # Inference-only EnvRunner copies carry no TP head.
-        assert algo.env_runner_group.foreach_env_runner(lambda er: hasattr(er.module, "tp_head"), local_env_runner=False) == [False, False]
+        assert algo.env_runner_group.foreach_env_runner(
+            lambda er: hasattr(er.module, "tp_head"), local_env_runner=False
+        ) == [False, False]
     finally:
         algo.stop()
 

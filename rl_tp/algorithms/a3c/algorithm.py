@@ -17,7 +17,7 @@ off-policy lag with V-trace.
 from __future__ import annotations
 
 import time
-from typing import Any, Dict, List, Optional
+from typing import Any
 
 import ray
 import torch
@@ -54,9 +54,11 @@ class A3C(Algorithm):
             torch.set_num_threads(config.num_torch_threads)
         super().setup(config)
         # The central learner is the LearnerGroup's local Learner (num_learners=0).
-        self._central_learner: Learner = self.learner_group.foreach_learner(lambda learner: learner).result_or_errors[0].get()
-        self._requests: Dict[ray.ObjectRef, int] = {}  # in-flight request -> worker index
-        self._weights_ref: Optional[ray.ObjectRef] = None
+        self._central_learner: Learner = (
+            self.learner_group.foreach_learner(lambda learner: learner).result_or_errors[0].get()
+        )
+        self._requests: dict[ray.ObjectRef, int] = {}  # in-flight request -> worker index
+        self._weights_ref: ray.ObjectRef | None = None
         self._weights_ref_version = -1
         self._rate_iteration = -1
         self._rate_start = 0.0
@@ -79,8 +81,8 @@ class A3C(Algorithm):
         if ready:
             # Also take whatever else is ready now, so no gradient waits for the next call.
             ready, _ = ray.wait(list(self._requests), num_returns=len(self._requests), timeout=0)
-        env_runner_metrics: List[Dict[str, Any]] = []
-        learner_metrics: List[Dict[str, Any]] = []
+        env_runner_metrics: list[dict[str, Any]] = []
+        learner_metrics: list[dict[str, Any]] = []
         for ref in ready:
             result = self._collect(ref)
             if result is not None:
@@ -92,7 +94,7 @@ class A3C(Algorithm):
             self.metrics.aggregate(learner_metrics, key=LEARNER_RESULTS)
         self._log_rates()
 
-    def _collect(self, ref: ray.ObjectRef) -> Optional[Dict[str, Any]]:
+    def _collect(self, ref: ray.ObjectRef) -> dict[str, Any] | None:
         """The worker's result, or None (worker marked unhealthy) if it failed and failures are tolerated."""
         worker_index = self._requests.pop(ref)
         try:
@@ -103,7 +105,7 @@ class A3C(Algorithm):
             mark_env_runner_unhealthy(self.env_runner_group, worker_index)
             return None
 
-    def _apply(self, result: Dict[str, Any]) -> None:
+    def _apply(self, result: dict[str, Any]) -> None:
         """One optimizer step with one worker's gradients; that worker gets the new weights and its next request."""
         version_after = self._central_learner.apply_named_gradients(result["gradients"])
         env_steps = result["env_steps"]
@@ -120,12 +122,16 @@ class A3C(Algorithm):
             reduce="item_series",
             window=self.config.update_log_window,
         )
-        self.metrics.log_value((UPDATES_KEY, "policy_lag"), version_after - 1 - result["weights_version"], reduce="mean", window=100)
+        self.metrics.log_value(
+            (UPDATES_KEY, "policy_lag"), version_after - 1 - result["weights_version"], reduce="mean", window=100
+        )
         self.metrics.log_value((UPDATES_KEY, "worker_sample_s"), result["sample_s"], reduce="mean", window=100)
         self.metrics.log_value((UPDATES_KEY, "worker_gradient_s"), result["gradient_s"], reduce="mean", window=100)
         self.metrics.log_value((UPDATES_KEY, "num_updates_lifetime"), 1, reduce="lifetime_sum")
         self.metrics.log_value((LEARNER_RESULTS, ALL_MODULES, NUM_ENV_STEPS_TRAINED), env_steps, reduce="sum")
-        self.metrics.log_value((LEARNER_RESULTS, ALL_MODULES, NUM_ENV_STEPS_TRAINED_LIFETIME), env_steps, reduce="lifetime_sum")
+        self.metrics.log_value(
+            (LEARNER_RESULTS, ALL_MODULES, NUM_ENV_STEPS_TRAINED_LIFETIME), env_steps, reduce="lifetime_sum"
+        )
         self._rate_updates += 1
         self._rate_env_steps += env_steps
 
@@ -147,7 +153,7 @@ class A3C(Algorithm):
         ref = actor.sample_and_compute_gradients.remote(weights=self._weights_ref, weights_version=version)
         self._requests[ref] = worker_index
 
-    def restore_env_runners(self, env_runner_group: EnvRunnerGroup) -> List[int]:
+    def restore_env_runners(self, env_runner_group: EnvRunnerGroup) -> list[int]:
         """Bring back crashed workers; they get the current weights with their next request."""
         if env_runner_group is not self.env_runner_group:
             return super().restore_env_runners(env_runner_group)

@@ -8,8 +8,6 @@ threads); the central learner lives on the driver (`num_learners = 0`).
 
 from __future__ import annotations
 
-from typing import Optional
-
 from ray.rllib.algorithms.algorithm_config import AlgorithmConfig, NotProvided
 from ray.rllib.connectors.learner import AddOneTsToEpisodesAndTruncate
 from ray.rllib.core.rl_module.rl_module import RLModuleSpec
@@ -64,17 +62,17 @@ class A3CConfig(AlgorithmConfig):
     def training(
         self,
         *,
-        t_max: Optional[int] = NotProvided,
-        vf_loss_coeff: Optional[float] = NotProvided,
-        entropy_coeff: Optional[float] = NotProvided,
-        optimizer: Optional[str] = NotProvided,
-        rmsprop_alpha: Optional[float] = NotProvided,
-        rmsprop_epsilon: Optional[float] = NotProvided,
-        wait_timeout_s: Optional[float] = NotProvided,
-        update_log_window: Optional[int] = NotProvided,
-        num_torch_threads: Optional[int] = NotProvided,
+        t_max: int | None = NotProvided,
+        vf_loss_coeff: float | None = NotProvided,
+        entropy_coeff: float | None = NotProvided,
+        optimizer: str | None = NotProvided,
+        rmsprop_alpha: float | None = NotProvided,
+        rmsprop_epsilon: float | None = NotProvided,
+        wait_timeout_s: float | None = NotProvided,
+        update_log_window: int | None = NotProvided,
+        num_torch_threads: int | None = NotProvided,
         **kwargs,
-    ) -> "A3CConfig":
+    ) -> A3CConfig:
         """A3C settings (plus `AlgorithmConfig.training`'s: `lr`, `gamma`, `grad_clip`, ...).
 
         Args:
@@ -116,21 +114,27 @@ class A3CConfig(AlgorithmConfig):
         if self.in_evaluation:
             return  # Evaluation EnvRunners only sample; the worker checks below do not apply.
         if self.num_env_runners < 1:
-            config_error(self, "A3C needs at least one remote EnvRunner (num_env_runners >= 1): workers compute the gradients")
+            config_error(
+                self, "A3C needs at least one remote EnvRunner (num_env_runners >= 1): workers compute the gradients"
+            )
         if self.num_learners != 0:
             config_error(self, "A3C's central learner runs on the driver: set num_learners=0")
         if not isinstance(self.num_envs_per_env_runner, int) or self.num_envs_per_env_runner < 1:
-            config_error(self, f"num_envs_per_env_runner (K) must be an integer >= 1, got {self.num_envs_per_env_runner!r}")
+            config_error(
+                self, f"num_envs_per_env_runner (K) must be an integer >= 1, got {self.num_envs_per_env_runner!r}"
+            )
         if any(factory is not None for factory in user_env_runner_connectors(self)):
             config_error(
                 self,
                 "A3C's lean sampler feeds observations straight to the module and actions straight to the env: "
-                "it runs no env-to-module or module-to-env connector; preprocess in the env (gymnasium wrappers)"
+                "it runs no env-to-module or module-to-env connector; preprocess in the env (gymnasium wrappers)",
             )
         if self.batch_mode != "truncate_episodes":
             config_error(self, "A3C rollouts are t_max-step fragments: batch_mode must be 'truncate_episodes'")
         if not isinstance(self.rollout_fragment_length, int) or self.rollout_fragment_length < 1:
-            config_error(self, f"t_max (rollout_fragment_length) must be an integer >= 1, got {self.rollout_fragment_length!r}")
+            config_error(
+                self, f"t_max (rollout_fragment_length) must be an integer >= 1, got {self.rollout_fragment_length!r}"
+            )
         if not issubclass(self.env_runner_cls or object, A3CEnvRunner):
             config_error(self, "A3C needs an A3CEnvRunner (sub)class as env_runner_cls: workers compute gradients")
         if self.wait_timeout_s <= 0:

@@ -25,7 +25,7 @@ driver-side EnvRunner keep RLlib's own `sample()`.
 from __future__ import annotations
 
 import time
-from typing import Any, Dict, List, Optional, Tuple
+from typing import Any
 
 import numpy as np
 import torch
@@ -62,7 +62,7 @@ class A3CEnvRunner(SingleAgentEnvRunner):
     def make_module(self) -> None:
         self.gradient_learner = None
         self._tracker_attached = None
-        self._observations: Optional[np.ndarray] = None
+        self._observations: np.ndarray | None = None
         if self.env is None:
             super().make_module()
             return
@@ -90,14 +90,14 @@ class A3CEnvRunner(SingleAgentEnvRunner):
         self._observations = None  # A new env starts every episode afresh,
         self._seed_next_reset = True  # seeded on its first reset, as RLlib's sampler does.
 
-    def set_module_weights(self, weights: Dict[str, Any], weights_version: int) -> None:
+    def set_module_weights(self, weights: dict[str, Any], weights_version: int) -> None:
         """Load the central learner's weights (all modules, numpy) and remember their version."""
         self.gradient_learner.module.set_state(weights)
         set_weights_seq_no(self, weights_version)
 
     def sample_and_compute_gradients(
-        self, weights: Optional[Dict[str, Any]] = None, weights_version: int = 0
-    ) -> Dict[str, Any]:
+        self, weights: dict[str, Any] | None = None, weights_version: int = 0
+    ) -> dict[str, Any]:
         """One A3C worker step: (take new weights,) sample `t_max` locksteps of K envs, compute gradients.
 
         Returns the gradients keyed by parameter name, the metadata the driver
@@ -126,7 +126,7 @@ class A3CEnvRunner(SingleAgentEnvRunner):
             "learner_metrics": self.gradient_learner.metrics.reduce(),
         }
 
-    def sample_rollout(self) -> Tuple[List[SingleAgentEpisode], int]:
+    def sample_rollout(self) -> tuple[list[SingleAgentEpisode], int]:
         """`t_max` locksteps of all K envs: the episode chunks (for the learner) and the env steps taken.
 
         If an env step fails and `restart_failed_sub_environments` is set, RLlib
@@ -141,7 +141,7 @@ class A3CEnvRunner(SingleAgentEnvRunner):
                 return rollout
 
     @override(SingleAgentEnvRunner)
-    def sample(self, **kwargs) -> List[SingleAgentEpisode]:
+    def sample(self, **kwargs) -> list[SingleAgentEpisode]:
         """RLlib's sampler (evaluation, or a caller that wants episodes); the next rollout then starts afresh."""
         self._observations = None  # RLlib's sampler moved the envs on under its own episodes.
         return super().sample(**kwargs)
@@ -154,7 +154,7 @@ class A3CEnvRunner(SingleAgentEnvRunner):
         self._resetting = np.zeros(self.num_envs, dtype=bool)  # True: this env's next step() is its autoreset
         self._state = None if self._initial_state is None else self._batched_initial_state(self.num_envs)
 
-    def _try_rollout(self) -> Optional[Tuple[List[SingleAgentEpisode], int]]:
+    def _try_rollout(self) -> tuple[list[SingleAgentEpisode], int] | None:
         request_initial_reset(self)  # RLlib's own sampler shares these envs: it must reset before its next use.
         env_step = env_step_function(self)
         t_max, num_envs = self.config.t_max, self.num_envs
@@ -167,10 +167,11 @@ class A3CEnvRunner(SingleAgentEnvRunner):
             max_rows, self._observations, self.env.single_observation_space, self.env.single_action_space, self._state
         )
         # The open segment of every env; none for an env whose first step here is its autoreset.
-        open_segments: List[Optional[Segment]] = [
-            None if self._resetting[k] else Segment(k, 0, 0, episode, episode.t) for k, episode in enumerate(self._episodes)
+        open_segments: list[Segment | None] = [
+            None if self._resetting[k] else Segment(k, 0, 0, episode, episode.t)
+            for k, episode in enumerate(self._episodes)
         ]
-        finished: List[Segment] = []
+        finished: list[Segment] = []
         env_steps = 0
         rows = 0
         while env_steps < target_steps:
@@ -200,7 +201,7 @@ class A3CEnvRunner(SingleAgentEnvRunner):
                 self._episodes[k] = OngoingEpisode()
                 open_segments[k] = Segment(k, t + 1, t + 1, self._episodes[k], 0)
                 if state_out is not None:
-                    tree.map_structure(lambda s, init: s.__setitem__(k, init), state_out, self._initial_state)
+                    tree.map_structure(lambda s, init, k=k: s.__setitem__(k, init), state_out, self._initial_state)
             self._resetting = done
             self._observations = observations
             self._state = state_out
@@ -210,10 +211,10 @@ class A3CEnvRunner(SingleAgentEnvRunner):
         self,
         buffer: RolloutBuffer,
         rows: int,
-        finished: List[Segment],
-        open_segments: List[Optional[Segment]],
+        finished: list[Segment],
+        open_segments: list[Segment | None],
         env_steps: int,
-    ) -> List[SingleAgentEpisode]:
+    ) -> list[SingleAgentEpisode]:
         """Cut the chunks, run the episode-end callbacks and metrics, carry unfinished episodes on."""
         ongoing = [s for s in open_segments if s is not None]
         for segment in ongoing:
@@ -253,7 +254,7 @@ class A3CEnvRunner(SingleAgentEnvRunner):
             ),
         )
 
-    def _act(self, observations: np.ndarray, state: Any) -> Tuple[np.ndarray, Any]:
+    def _act(self, observations: np.ndarray, state: Any) -> tuple[np.ndarray, Any]:
         """One batched exploration forward pass over the K observations: actions (and the next state)."""
         obs = torch.from_numpy(observations)
         if obs.dtype == torch.float64:
@@ -286,7 +287,11 @@ class A3CEnvRunner(SingleAgentEnvRunner):
         # With TP on, the driver pushes the run's episode-length tracker to every
         # EnvRunner (rl_tp.tp.callbacks); the local Learner's TP targets need it too.
         client = env_runner_tracker(self)
-        if client is None or client is self._tracker_attached or not hasattr(self.gradient_learner, "attach_tp_tracker"):
+        if (
+            client is None
+            or client is self._tracker_attached
+            or not hasattr(self.gradient_learner, "attach_tp_tracker")
+        ):
             return
         self.gradient_learner.attach_tp_tracker(client.handle)
         self._tracker_attached = client

@@ -11,7 +11,7 @@ adds the Terminal Prediction loss through the shared `rl_tp.tp` mixin.
 
 from __future__ import annotations
 
-from typing import Any, Dict, List, Tuple
+from typing import Any
 
 import numpy as np
 import torch
@@ -24,7 +24,7 @@ from rl_tp._seams.rllib import learner_connector, set_weights_seq_no, weights_se
 from rl_tp.algorithms.a3c.returns import value_targets
 from rl_tp.tp.learner import TerminalPredictionLearnerMixin
 
-NamedGradients = Dict[str, np.ndarray]
+NamedGradients = dict[str, np.ndarray]
 
 
 def a3c_loss_terms(
@@ -33,7 +33,7 @@ def a3c_loss_terms(
     values: torch.Tensor,
     value_targets: torch.Tensor,
     mask: torch.Tensor,
-) -> Dict[str, torch.Tensor]:
+) -> dict[str, torch.Tensor]:
     """The three A3C loss terms, averaged over the valid steps of the rollout.
 
     policy  = -mean(log pi(a_t|s_t) * A_t), with A_t = R_t - V(s_t) held constant
@@ -64,7 +64,7 @@ class A3CTorchLearner(TorchLearner):
             optimizer = torch.optim.Adam(params)
         self.register_optimizer(module_id=module_id, optimizer=optimizer, params=params, lr_or_lr_schedule=config.lr)
 
-    def compute_loss_for_module(self, *, module_id: ModuleID, config, batch: Dict[str, Any], fwd_out: Dict[str, Any]):
+    def compute_loss_for_module(self, *, module_id: ModuleID, config, batch: dict[str, Any], fwd_out: dict[str, Any]):
         module = self.module[module_id].unwrapped()
         action_dist = module.get_train_action_dist_cls().from_logits(fwd_out[Columns.ACTION_DIST_INPUTS])
         values = module.compute_values(batch, embeddings=fwd_out.get(Columns.EMBEDDINGS))
@@ -79,13 +79,15 @@ class A3CTorchLearner(TorchLearner):
         self.metrics.log_dict({k: v.detach() for k, v in terms.items()}, key=module_id, window=1)
         return terms["policy_loss"] + config.vf_loss_coeff * terms["vf_loss"] - config.entropy_coeff * terms["entropy"]
 
-    def compute_gradients_from_episodes(self, episodes: List[EpisodeType]) -> NamedGradients:
+    def compute_gradients_from_episodes(self, episodes: list[EpisodeType]) -> NamedGradients:
         """Worker side: the (clipped) gradients of the A3C loss on `episodes`, by parameter name.
 
         The loss terms go to this learner's metrics. The episodes are consumed:
         the learner connector elongates them in place.
         """
-        batch = learner_connector(self)(rl_module=self.module, batch={}, episodes=episodes, shared_data={}, metrics=self.metrics)
+        batch = learner_connector(self)(
+            rl_module=self.module, batch={}, episodes=episodes, shared_data={}, metrics=self.metrics
+        )
         fwd_out = self.module.forward_train(batch)
         loss_per_module = self.compute_losses(fwd_out=fwd_out, batch=batch)
         for module_id, loss in loss_per_module.items():
@@ -113,7 +115,7 @@ class A3CTorchLearner(TorchLearner):
         set_weights_seq_no(self, version)  # RLlib's own count of updates, checkpointed with the learner.
         return version
 
-    def named_parameters(self) -> List[Tuple[str, torch.nn.Parameter]]:
+    def named_parameters(self) -> list[tuple[str, torch.nn.Parameter]]:
         """`(module_id/param_name, param)` for every parameter of every module."""
         return [
             (f"{module_id}/{name}", param)

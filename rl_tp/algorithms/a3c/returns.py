@@ -17,7 +17,7 @@ piece, nothing is normalised.
 
 from __future__ import annotations
 
-from typing import Any, Dict, List, Optional, Tuple
+from typing import Any
 
 import numpy as np
 import torch
@@ -52,8 +52,8 @@ def n_step_returns(rewards: np.ndarray, bootstrap_value: float, gamma: float) ->
 
 
 def affine_returns_for_elongated_chunks(
-    rewards: np.ndarray, terminateds: np.ndarray, lengths: List[int], gamma: float
-) -> Tuple[np.ndarray, np.ndarray]:
+    rewards: np.ndarray, terminateds: np.ndarray, lengths: list[int], gamma: float
+) -> tuple[np.ndarray, np.ndarray]:
     """`(G, d)` with `n_step_returns(chunk, V(s_T)) == G + d * V(s_T)` for consecutive elongated chunks.
 
     Each chunk's last entry is its artificial bootstrap slot; the entry before
@@ -65,7 +65,9 @@ def affine_returns_for_elongated_chunks(
         last_real, slot = start + length - 2, start + length - 1
         sums.append(n_step_returns(rewards[start:slot], 0.0, gamma))
         steps_to_slot = np.arange(slot - start, 0, -1, dtype=np.float32)
-        discounts.append(np.zeros(slot - start, np.float32) if terminateds[last_real] else (gamma**steps_to_slot).astype(np.float32))
+        discounts.append(
+            np.zeros(slot - start, np.float32) if terminateds[last_real] else (gamma**steps_to_slot).astype(np.float32)
+        )
         sums.append(np.zeros(1, np.float32))
         discounts.append(np.ones(1, np.float32))
         start += length
@@ -74,7 +76,7 @@ def affine_returns_for_elongated_chunks(
     return np.concatenate(sums), np.concatenate(discounts)
 
 
-def bootstrap_slot_indices(lengths: List[int], max_seq_len: Optional[int] = None) -> np.ndarray:
+def bootstrap_slot_indices(lengths: list[int], max_seq_len: int | None = None) -> np.ndarray:
     """For every entry of every chunk, the flat batch position of its chunk's slot.
 
     Feed-forward batches concatenate the chunks; recurrent ones zero-pad each
@@ -87,7 +89,7 @@ def bootstrap_slot_indices(lengths: List[int], max_seq_len: Optional[int] = None
     return np.concatenate(out) if out else np.zeros(0, np.int64)
 
 
-def value_targets(batch: Dict[str, Any], values: torch.Tensor) -> torch.Tensor:
+def value_targets(batch: dict[str, Any], values: torch.Tensor) -> torch.Tensor:
     """The n-step returns of every step, `G + d * V(slot)`, from the loss's own (detached) values."""
     slot_values = values.detach().reshape(-1)[batch[BOOTSTRAP_INDEX].reshape(-1)].reshape(values.shape)
     return batch[REWARD_SUMS] + batch[BOOTSTRAP_DISCOUNTS] * slot_values
@@ -101,7 +103,7 @@ class AddNStepReturns(ConnectorV2):
         self.gamma = gamma
         self._to_tensor = None
 
-    def __call__(self, *, rl_module, episodes: List[EpisodeType], batch: Dict[str, Any], **kwargs) -> Any:
+    def __call__(self, *, rl_module, episodes: list[EpisodeType], batch: dict[str, Any], **kwargs) -> Any:
         sa_episodes = list(self.single_agent_episode_iterator(episodes, agents_that_stepped_only=False))
         device = None
         columns_per_module = {}
@@ -112,15 +114,23 @@ class AddNStepReturns(ConnectorV2):
             device = module_batch[Columns.REWARDS].device if torch.is_tensor(module_batch[Columns.REWARDS]) else None
             lengths = [len(e) for e in sa_episodes if e.module_id in (None, module_id)]
 
-            def flat(column):
+            def flat(column, lengths=lengths, module_batch=module_batch):
                 return unpad_data_if_necessary(lengths, convert_to_numpy(module_batch[column]))
 
-            sums, discounts = affine_returns_for_elongated_chunks(flat(Columns.REWARDS), flat(Columns.TERMINATEDS), lengths, self.gamma)
+            sums, discounts = affine_returns_for_elongated_chunks(
+                flat(Columns.REWARDS), flat(Columns.TERMINATEDS), lengths, self.gamma
+            )
             max_seq_len = module.model_config["max_seq_len"] if module.is_stateful() else None
-            columns = {REWARD_SUMS: sums, BOOTSTRAP_DISCOUNTS: discounts, BOOTSTRAP_INDEX: bootstrap_slot_indices(lengths, max_seq_len)}
+            columns = {
+                REWARD_SUMS: sums,
+                BOOTSTRAP_DISCOUNTS: discounts,
+                BOOTSTRAP_INDEX: bootstrap_slot_indices(lengths, max_seq_len),
+            }
             if max_seq_len is not None:
                 columns = {
-                    name: np.stack(split_and_zero_pad_n_episodes(data, episode_lens=lengths, max_seq_len=max_seq_len), axis=0)
+                    name: np.stack(
+                        split_and_zero_pad_n_episodes(data, episode_lens=lengths, max_seq_len=max_seq_len), axis=0
+                    )
                     for name, data in columns.items()
                 }
             columns_per_module[module_id] = columns

@@ -23,7 +23,7 @@ from __future__ import annotations
 import dataclasses
 import time
 import uuid
-from typing import Any, List, Optional
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -50,8 +50,8 @@ class OngoingEpisode:
     t: int = 0  # env steps since reset
     episode_return: float = 0.0
     start_time: float = dataclasses.field(default_factory=time.perf_counter)
-    last_step: Optional[LastStep] = None
-    earlier_chunks: List[SingleAgentEpisode] = dataclasses.field(default_factory=list)
+    last_step: LastStep | None = None
+    earlier_chunks: list[SingleAgentEpisode] = dataclasses.field(default_factory=list)
 
 
 @dataclasses.dataclass
@@ -65,7 +65,7 @@ class Segment:
     t_started: int
     terminated: bool = False
     truncated: bool = False
-    final_info: Optional[dict] = None  # the env's info of the episode's last step, once it ended here
+    final_info: dict | None = None  # the env's info of the episode's last step, once it ended here
 
 
 class RolloutBuffer:
@@ -86,9 +86,13 @@ class RolloutBuffer:
         self.observations[0] = observations
         self.actions = np.empty((max_rows, num_envs) + action_space.shape, dtype=action_space.dtype)
         self.rewards = np.zeros((max_rows, num_envs), dtype=np.float32)
-        self.state_outs = None if state is None else tree.map_structure(lambda s: np.empty((max_rows,) + s.shape, s.dtype), state)
+        self.state_outs = (
+            None if state is None else tree.map_structure(lambda s: np.empty((max_rows,) + s.shape, s.dtype), state)
+        )
 
-    def record(self, t: int, actions: np.ndarray, rewards: np.ndarray, next_observations: np.ndarray, state_out: Any) -> None:
+    def record(
+        self, t: int, actions: np.ndarray, rewards: np.ndarray, next_observations: np.ndarray, state_out: Any
+    ) -> None:
         """Row `t`: the actions taken, the rewards they earned, the observations they led to."""
         self.actions[t] = actions
         self.rewards[t] = rewards
@@ -101,7 +105,9 @@ class RolloutBuffer:
             observation=self.observations[row, env_index],
             action=self.actions[row, env_index],
             reward=float(self.rewards[row, env_index]),
-            state_out=None if self.state_outs is None else tree.map_structure(lambda buffer: buffer[row, env_index], self.state_outs),
+            state_out=None
+            if self.state_outs is None
+            else tree.map_structure(lambda buffer: buffer[row, env_index], self.state_outs),
         )
 
     def chunk(self, segment: Segment) -> SingleAgentEpisode:
@@ -117,7 +123,9 @@ class RolloutBuffer:
             actions = np.concatenate([np.asarray(lookback.action)[None], actions])
             rewards = np.concatenate([np.float32([lookback.reward]), rewards])
             if state_outs is not None:
-                state_outs = tree.map_structure(lambda prev, now: np.concatenate([prev[None], now]), lookback.state_out, state_outs)
+                state_outs = tree.map_structure(
+                    lambda prev, now: np.concatenate([prev[None], now]), lookback.state_out, state_outs
+                )
         extra = {} if state_outs is None else {Columns.STATE_OUT: state_outs}
         # Per-step infos are not kept (they cost a dict per step); only an ended episode's last step gets
         # its real info, which is where an env says how the episode ended (Mini Pommerman: who won).
@@ -143,4 +151,3 @@ class RolloutBuffer:
         if self.state_outs is None:
             return None
         return tree.map_structure(lambda buffer: buffer[start:end, env_index], self.state_outs)
-

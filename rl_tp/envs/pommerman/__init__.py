@@ -18,9 +18,24 @@ from .render import render_ansi, render_rgb, save_gif
 from .state import PommermanState
 
 __all__ = [
-    "MiniPommermanEnv", "MiniPommermanMultiAgentEnv", "PommermanState", "RandomAgent", "Result",
-    "RuleBasedAgent", "StaticAgent", "load_game", "observe", "play_game", "render_ansi",
-    "render_rgb", "reset", "save_game", "save_gif", "state_from_json", "state_to_json", "step",
+    "MiniPommermanEnv",
+    "MiniPommermanMultiAgentEnv",
+    "PommermanState",
+    "RandomAgent",
+    "Result",
+    "RuleBasedAgent",
+    "StaticAgent",
+    "load_game",
+    "observe",
+    "play_game",
+    "render_ansi",
+    "render_rgb",
+    "reset",
+    "save_game",
+    "save_gif",
+    "state_from_json",
+    "state_to_json",
+    "step",
 ]
 
 

@@ -12,9 +12,32 @@ import numpy as np
 from numba import njit
 
 from .constants import (
-    A_ALIVE, A_AMMO, A_BLAST, A_COL, A_ROW, AGENT0, B_BLAST, B_COL, B_ROW, BOMB, BOMB_ACTION,
-    C_NBOMBS, DOWN, EXTRA_BOMB, FLAMES, FOG, INCR_RANGE, KICK, LEFT, NUM_ACTIONS, PASSAGE,
-    RIGID, RIGHT, STOP, UP, WOOD,
+    A_ALIVE,
+    A_AMMO,
+    A_BLAST,
+    A_COL,
+    A_ROW,
+    AGENT0,
+    B_BLAST,
+    B_COL,
+    B_ROW,
+    BOMB,
+    BOMB_ACTION,
+    C_NBOMBS,
+    DOWN,
+    EXTRA_BOMB,
+    FLAMES,
+    FOG,
+    INCR_RANGE,
+    KICK,
+    LEFT,
+    NUM_ACTIONS,
+    PASSAGE,
+    RIGHT,
+    RIGID,
+    STOP,
+    UP,
+    WOOD,
 )
 from .state import PommermanState
 
@@ -52,8 +75,13 @@ def _choice(options, count, rng):
 
 @njit(cache=True, inline="always")
 def _passable(code, enemy):
-    return code == PASSAGE or code == EXTRA_BOMB or code == INCR_RANGE or code == KICK or (
-        code >= AGENT0 and code != enemy)
+    return (
+        code == PASSAGE
+        or code == EXTRA_BOMB
+        or code == INCR_RANGE
+        or code == KICK
+        or (code >= AGENT0 and code != enemy)
+    )
 
 
 @njit(cache=True)
@@ -323,8 +351,12 @@ def simple_agent_act(board, bombs, counts, agents, agent_id, recent, memory, rng
         d = _WANDER_ORDER[k]
         rr = my_r + _DR[d]
         cc = my_c + _DC[d]
-        if 0 <= rr < n and 0 <= cc < n and _passable(board[rr, cc], enemy) and not _in_bomb_line(
-                rr, cc, bomb_cells, bomb_strengths, nbombs, n):
+        if (
+            0 <= rr < n
+            and 0 <= cc < n
+            and _passable(board[rr, cc], enemy)
+            and not _in_bomb_line(rr, cc, bomb_cells, bomb_strengths, nbombs, n)
+        ):
             options[nopt] = d
             nopt += 1
     fresh = np.empty(5, np.int64)
@@ -419,8 +451,11 @@ class RuleBasedAgent:
             raise ValueError(f"agent_id must be 0 or 1; got {agent_id!r}")
         if state.agents[agent_id, A_ALIVE] == 0:
             return STOP
-        return int(simple_agent_act(state.board, state.bombs, state.counts, state.agents,
-                                    agent_id, self._recent, self._memory, self._rng))
+        return int(
+            simple_agent_act(
+                state.board, state.bombs, state.counts, state.agents, agent_id, self._recent, self._memory, self._rng
+            )
+        )
 
 
 OPPONENTS = {"static": StaticAgent, "random": RandomAgent, "rule_based": RuleBasedAgent}

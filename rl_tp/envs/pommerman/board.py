@@ -7,15 +7,31 @@ The reference draws from Python's global ``random``; here every draw comes from 
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 from numba import njit
 
 from .constants import (
-    A_ALIVE, A_AMMO, A_BLAST, A_COL, A_KICK, A_ROW, AGENT0, BOARD_SIZE, EXTRA_BOMB, KICK,
-    MAX_SEALED_PASSAGES, NUM_ITEMS, NUM_RIGID, NUM_WOOD, PASSAGE, RIGID, START_AMMO,
-    START_BLAST, WOOD,
+    A_ALIVE,
+    A_AMMO,
+    A_BLAST,
+    A_COL,
+    A_KICK,
+    A_ROW,
+    AGENT0,
+    BOARD_SIZE,
+    EXTRA_BOMB,
+    KICK,
+    MAX_SEALED_PASSAGES,
+    NUM_ITEMS,
+    NUM_RIGID,
+    NUM_WOOD,
+    PASSAGE,
+    RIGID,
+    START_AMMO,
+    START_BLAST,
+    WOOD,
 )
 from .state import PommermanState
 
@@ -50,12 +66,14 @@ def check_board_params(board_size: int, num_rigid: int, num_wood: int, num_items
         if not isinstance(value, (int, np.integer)) or value < 0 or value % 2:
             raise ValueError(f"{name} must be an even int >= 0 (walls come in mirror pairs); got {value!r}")
     if num_rigid + num_wood > room:
-        raise ValueError(f"num_rigid + num_wood must be <= {room} on a {board_size}x{board_size} board; got {num_rigid + num_wood}")
+        raise ValueError(
+            f"num_rigid + num_wood must be <= {room} on a {board_size}x{board_size} board; got {num_rigid + num_wood}"
+        )
     if not isinstance(num_items, (int, np.integer)) or not 0 <= num_items <= num_wood:
         raise ValueError(f"num_items must be an int in 0..num_wood ({num_wood}); got {num_items!r}")
 
 
-@lru_cache(maxsize=None)
+@cache
 def mirror_pairs(board_size: int) -> np.ndarray:
     """The wall candidates as (pairs, 2, 2) cells ``[(r, c), (c, r)]`` with r < c (§5.2)."""
     return np.array([[(r, c), (c, r)] for r, c in wall_candidates(board_size) if r < c], np.int64)
@@ -122,7 +140,7 @@ def generate_board(
         rows = rng.integers(board_size, size=64)
         cols = rng.integers(board_size, size=64)
         items_codes = rng.integers(EXTRA_BOMB, KICK + 1, size=64)
-        for r, c, code in zip(rows, cols, items_codes):
+        for r, c, code in zip(rows, cols, items_codes, strict=True):
             if board[r, c] == WOOD and items[r, c] == 0:
                 items[r, c] = code
                 placed += 1
@@ -174,7 +192,9 @@ def transform_state(state: PommermanState, symmetry: int) -> PommermanState:
     out.board[:] = _apply_symmetry(state.board, symmetry)
     out.items[:] = _apply_symmetry(state.items, symmetry)
     for i in range(state.agents.shape[0]):
-        out.agents[i, A_ROW], out.agents[i, A_COL] = map_cell(int(state.agents[i, A_ROW]), int(state.agents[i, A_COL]), n, symmetry)
+        out.agents[i, A_ROW], out.agents[i, A_COL] = map_cell(
+            int(state.agents[i, A_ROW]), int(state.agents[i, A_COL]), n, symmetry
+        )
     return out
 
 

@@ -7,17 +7,50 @@ published Pommerman results are only comparable on the exact same game.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from enum import IntEnum
-from typing import Sequence
 
 import numpy as np
 from numba import njit
 
 from .constants import (
-    A_ALIVE, A_AMMO, A_BLAST, A_COL, A_KICK, A_ROW, AGENT0, AMMO_CAP, B_BLAST, B_DIR,
-    B_COL, B_LIFE, B_OWNER, B_ROW, BLAST_CAP, BOMB, BOMB_ACTION, C_NBOMBS, C_NFLAMES,
-    C_STEP, DIR_COL, DIR_ROW, EXTRA_BOMB, F_COL, F_LIFE, F_ROW, FLAMES, INCR_RANGE, KICK,
-    MAX_STEPS, NEW_BOMB_LIFE, NEW_FLAME_LIFE, NUM_ACTIONS, NUM_AGENTS, PASSAGE, RIGID, WOOD,
+    A_ALIVE,
+    A_AMMO,
+    A_BLAST,
+    A_COL,
+    A_KICK,
+    A_ROW,
+    AGENT0,
+    AMMO_CAP,
+    B_BLAST,
+    B_COL,
+    B_DIR,
+    B_LIFE,
+    B_OWNER,
+    B_ROW,
+    BLAST_CAP,
+    BOMB,
+    BOMB_ACTION,
+    C_NBOMBS,
+    C_NFLAMES,
+    C_STEP,
+    DIR_COL,
+    DIR_ROW,
+    EXTRA_BOMB,
+    F_COL,
+    F_LIFE,
+    F_ROW,
+    FLAMES,
+    INCR_RANGE,
+    KICK,
+    MAX_STEPS,
+    NEW_BOMB_LIFE,
+    NEW_FLAME_LIFE,
+    NUM_ACTIONS,
+    NUM_AGENTS,
+    PASSAGE,
+    RIGID,
+    WOOD,
 )
 from .state import PommermanState
 
@@ -262,8 +295,13 @@ def step_inplace(board, items, agents, bombs, flames, counts, actions):
         ok = 0 <= tr < n and 0 <= tc < n
         if ok:
             code = board[tr, tc]
-            ok = (tally_a[tr, tc] == 0 and tally_b[tr, tc] == 0 and not _is_powerup(code)
-                  and code != RIGID and code != WOOD)
+            ok = (
+                tally_a[tr, tc] == 0
+                and tally_b[tr, tc] == 0
+                and not _is_powerup(code)
+                and code != RIGID
+                and code != WOOD
+            )
         if ok:
             tally_b[dr, dc] = 0
             bombs[b, B_DIR] = act
@@ -336,8 +374,7 @@ def step_inplace(board, items, agents, bombs, flames, counts, actions):
 
     # §6.8 movement is committed; power-ups are picked up.
     for b in range(nb):
-        if (claim_b[b, 0] == bombs[b, B_ROW] and claim_b[b, 1] == bombs[b, B_COL]
-                and kick_of_bomb[b] < 0):
+        if claim_b[b, 0] == bombs[b, B_ROW] and claim_b[b, 1] == bombs[b, B_COL] and kick_of_bomb[b] < 0:
             bombs[b, B_DIR] = 0
         else:
             bombs[b, B_ROW] = claim_b[b, 0]

@@ -8,7 +8,8 @@ import gymnasium as gym
 import numpy as np
 
 from .agents import OPPONENTS, make_opponent
-from .board import check_board_params, reset as new_game, transform_state
+from .board import check_board_params, transform_state
+from .board import reset as new_game
 from .constants import A_ALIVE, BOARD_SIZE, MAX_STEPS, NUM_ACTIONS, NUM_ITEMS, NUM_RIGID, NUM_WOOD
 from .core import ONGOING, info_of, rewards_of
 from .features import NUM_PLANES, observe, step_and_observe
@@ -51,7 +52,12 @@ class MiniPommermanEnv(gym.Env):
         check_board_params(board_size, num_rigid, num_wood, num_items)
         self.opponent_name = opponent
         self.start_corners = start_corners
-        self.board_params = {"board_size": board_size, "num_rigid": num_rigid, "num_wood": num_wood, "num_items": num_items}
+        self.board_params = {
+            "board_size": board_size,
+            "num_rigid": num_rigid,
+            "num_wood": num_wood,
+            "num_items": num_items,
+        }
         self.render_mode = render_mode
         self.observation_space = gym.spaces.Box(0.0, 1.0, (NUM_PLANES, board_size, board_size), np.float32)
         self.action_space = gym.spaces.Discrete(NUM_ACTIONS)
@@ -75,7 +81,11 @@ class MiniPommermanEnv(gym.Env):
     def step(self, action: int) -> tuple[np.ndarray, float, bool, bool, dict]:
         if self.state is None:
             raise RuntimeError("call reset() before step()")
-        if isinstance(action, (bool, np.bool_)) or not isinstance(action, (int, np.integer)) or not 0 <= action < NUM_ACTIONS:
+        if (
+            isinstance(action, (bool, np.bool_))
+            or not isinstance(action, (int, np.integer))
+            or not 0 <= action < NUM_ACTIONS
+        ):
             raise ValueError(f"action must be an action code in 0..{NUM_ACTIONS - 1}; got {action!r}")
         s = self.state
         me = self.learner_id

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from typing import Protocol, Sequence
+from collections.abc import Sequence
+from typing import Protocol
 
 import numpy as np
 
@@ -17,7 +18,9 @@ class Agent(Protocol):
     def act(self, state: PommermanState, agent_id: int) -> int: ...
 
 
-def play_game(agents: Sequence[Agent], seed: int | None = None) -> tuple[list[PommermanState], list[list[int]], list[int]]:
+def play_game(
+    agents: Sequence[Agent], seed: int | None = None
+) -> tuple[list[PommermanState], list[list[int]], list[int]]:
     """Play one game from a board seeded with ``seed`` (official corners) until done.
 
     Returns ``(states, actions, rewards)``; every state is kept so the game can be saved

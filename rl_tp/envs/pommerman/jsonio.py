@@ -3,14 +3,32 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
 from .constants import (
-    A_ALIVE, A_AMMO, A_BLAST, A_COL, A_KICK, A_ROW, B_BLAST, B_COL, B_DIR, B_LIFE, B_OWNER,
-    B_ROW, C_NBOMBS, C_NFLAMES, C_STEP, F_COL, F_LIFE, F_ROW, NUM_AGENTS,
+    A_ALIVE,
+    A_AMMO,
+    A_BLAST,
+    A_COL,
+    A_KICK,
+    A_ROW,
+    B_BLAST,
+    B_COL,
+    B_DIR,
+    B_LIFE,
+    B_OWNER,
+    B_ROW,
+    C_NBOMBS,
+    C_NFLAMES,
+    C_STEP,
+    F_COL,
+    F_LIFE,
+    F_ROW,
+    NUM_AGENTS,
 )
 from .core import step
 from .state import PommermanState
@@ -66,11 +84,23 @@ def state_from_json(data: dict[str, Any]) -> PommermanState:
     for i, a in enumerate(data["agents"]):
         if a["agent_id"] != i:
             raise ValueError(f"agents must be in id order; entry {i} has agent_id {a['agent_id']}")
-        state.agents[i] = (a["position"][0], a["position"][1], int(a["is_alive"]), a["ammo"],
-                           a["blast_strength"], int(a["can_kick"]))
+        state.agents[i] = (
+            a["position"][0],
+            a["position"][1],
+            int(a["is_alive"]),
+            a["ammo"],
+            a["blast_strength"],
+            int(a["can_kick"]),
+        )
     for i, b in enumerate(data["bombs"]):
-        state.bombs[i] = (b["position"][0], b["position"][1], b["bomber_id"], b["life"],
-                          b["blast_strength"], b["moving_direction"] or 0)
+        state.bombs[i] = (
+            b["position"][0],
+            b["position"][1],
+            b["bomber_id"],
+            b["life"],
+            b["blast_strength"],
+            b["moving_direction"] or 0,
+        )
     for i, f in enumerate(data["flames"]):
         state.flames[i] = (f["position"][0], f["position"][1], f["life"])
     for (r, c), code in data["items"]:

@@ -13,7 +13,8 @@ import gymnasium as gym
 import numpy as np
 from ray.rllib.env.multi_agent_env import MultiAgentEnv
 
-from .board import check_board_params, reset as new_game, transform_state
+from .board import check_board_params, transform_state
+from .board import reset as new_game
 from .constants import A_ALIVE, BOARD_SIZE, MAX_STEPS, NUM_ACTIONS, NUM_ITEMS, NUM_RIGID, NUM_WOOD
 from .core import ONGOING, info_of, rewards_of, step_inplace, validate_actions
 from .env import START_CORNERS
@@ -42,7 +43,9 @@ class MiniPommermanMultiAgentEnv(MultiAgentEnv):
             raise ValueError(f"start_corners must be one of {list(START_CORNERS)}; got {self.start_corners!r}")
         self.render_mode = config.get("render_mode")
         if self.render_mode is not None and self.render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None; got {self.render_mode!r}")
+            raise ValueError(
+                f"render_mode must be one of {self.metadata['render_modes']} or None; got {self.render_mode!r}"
+            )
         self.board_params = {
             "board_size": config.get("board_size", BOARD_SIZE),
             "num_rigid": config.get("num_rigid", NUM_RIGID),

@@ -9,7 +9,7 @@ Scripted agents only: a trained agent's game, with its TP prediction as a bar, i
 from __future__ import annotations
 
 import argparse
-from typing import Sequence
+from collections.abc import Sequence
 
 from .agents import OPPONENTS, make_opponent
 from .game import play_game

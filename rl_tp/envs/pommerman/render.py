@@ -6,28 +6,64 @@ green, IncrRange yellow, Kick purple), flames orange, wood brown, rigid walls da
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 
 from .constants import (
-    AGENT0, BOMB, EXTRA_BOMB, FLAMES, FOG, INCR_RANGE, KICK, PASSAGE, RIGID, WOOD, AGENT_DUMMY,
+    AGENT0,
+    AGENT_DUMMY,
+    BOMB,
+    EXTRA_BOMB,
+    FLAMES,
+    FOG,
+    INCR_RANGE,
+    KICK,
+    PASSAGE,
+    RIGID,
+    WOOD,
 )
 from .state import PommermanState
 
-_ANSI = {PASSAGE: ".", RIGID: "#", WOOD: "+", BOMB: "o", FLAMES: "*", FOG: "?",
-         EXTRA_BOMB: "b", INCR_RANGE: "r", KICK: "k", AGENT_DUMMY: "d", AGENT0: "0", AGENT0 + 1: "1"}
+_ANSI = {
+    PASSAGE: ".",
+    RIGID: "#",
+    WOOD: "+",
+    BOMB: "o",
+    FLAMES: "*",
+    FOG: "?",
+    EXTRA_BOMB: "b",
+    INCR_RANGE: "r",
+    KICK: "k",
+    AGENT_DUMMY: "d",
+    AGENT0: "0",
+    AGENT0 + 1: "1",
+}
 
 _COLOURS = {
-    PASSAGE: (200, 200, 180), RIGID: (70, 70, 80), WOOD: (150, 100, 50), BOMB: (200, 200, 180),
-    FLAMES: (250, 120, 20), FOG: (120, 120, 120), EXTRA_BOMB: (200, 200, 180),
-    INCR_RANGE: (200, 200, 180), KICK: (200, 200, 180), AGENT_DUMMY: (200, 200, 180),
-    AGENT0: (200, 200, 180), AGENT0 + 1: (200, 200, 180),
+    PASSAGE: (200, 200, 180),
+    RIGID: (70, 70, 80),
+    WOOD: (150, 100, 50),
+    BOMB: (200, 200, 180),
+    FLAMES: (250, 120, 20),
+    FOG: (120, 120, 120),
+    EXTRA_BOMB: (200, 200, 180),
+    INCR_RANGE: (200, 200, 180),
+    KICK: (200, 200, 180),
+    AGENT_DUMMY: (200, 200, 180),
+    AGENT0: (200, 200, 180),
+    AGENT0 + 1: (200, 200, 180),
 }
 # Codes drawn as a disc on the floor colour: bombs, power-ups, agents.
-_DISCS = {BOMB: (20, 20, 20), EXTRA_BOMB: (40, 160, 40), INCR_RANGE: (220, 200, 0),
-          KICK: (160, 60, 200), AGENT0: (40, 90, 230), AGENT0 + 1: (220, 40, 40)}
+_DISCS = {
+    BOMB: (20, 20, 20),
+    EXTRA_BOMB: (40, 160, 40),
+    INCR_RANGE: (220, 200, 0),
+    KICK: (160, 60, 200),
+    AGENT0: (40, 90, 230),
+    AGENT0 + 1: (220, 40, 40),
+}
 AGENT_COLOUR_NAMES = ("blue", "red")
 """Agent 0's and agent 1's disc colours in words, for captions that say which one is the learner."""
 

@@ -55,7 +55,7 @@ class PommermanState:
         """View of the live flame rows, in list order."""
         return self.flames[: self.counts[2]]
 
-    def copy(self) -> "PommermanState":
+    def copy(self) -> PommermanState:
         new = PommermanState.__new__(PommermanState)
         for name in self.__slots__:
             setattr(new, name, getattr(self, name).copy())
