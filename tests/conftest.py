@@ -1,11 +1,12 @@
-"""Shared fixtures: a real local Ray session per test module, and one real tiny study for the suite."""
+"""Shared fixtures: a real local Ray session per test module, and two real tiny studies for the suite."""
 
 from pathlib import Path
 
 import pytest
 import ray
+import yaml
 
-from tests.study_files import run_cli
+from tests.study_files import run_cli, write_study
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -14,12 +15,12 @@ def pytest_collection_modifyitems(config, items) -> None:
     """Keep what shares a fixture on one pytest-xdist worker (`make test` runs `-n 2 --dist loadgroup`).
 
     A module's tests share module-scoped fixtures (a Ray session, a study run once), so each
-    module is one group; every test that uses the session-wide quickstart study joins one group,
-    so that study runs once, not once per worker. Without xdist the marks change nothing.
+    module is one group; every test that uses one of the session-wide studies joins that study's
+    group, so it runs once, not once per worker. Without xdist the marks change nothing.
     """
     for item in items:
-        group = "quickstart_study" if "quickstart_study" in item.fixturenames else item.nodeid.split("::")[0]
-        item.add_marker(pytest.mark.xdist_group(group))
+        shared = [name for name in SESSION_STUDIES if name in item.fixturenames]
+        item.add_marker(pytest.mark.xdist_group(shared[0] if shared else item.nodeid.split("::")[0]))
 
 
 @pytest.fixture(scope="module")
@@ -29,6 +30,9 @@ def ray_session():
     yield
     ray.shutdown()
 
+
+SESSION_STUDIES = ("quickstart_study", "pommerman_study")
+"""The session-scoped study fixtures below (each one real run through the CLI, shared across modules)."""
 
 QUICKSTART_ENV_STEPS = 1500
 """Per trial; a step budget (not an iteration count) keeps the study independent of machine load."""
@@ -57,3 +61,32 @@ def quickstart_study(tmp_path_factory):
         timeout=420,
     )
     return run, storage / "tiny"
+
+
+POMMERMAN_ENV_CONFIG = {"opponent": "static", "board_size": 6, "num_rigid": 4, "num_wood": 4, "num_items": 2}
+
+
+@pytest.fixture(scope="session")
+def pommerman_study(tmp_path_factory):
+    """One real A3C-TP (lambda 0.5) trial on Mini Pommerman vs Static, 6x6 board, through the CLI.
+
+    Three iterations of at least 2 s with one EnvRunner and a checkpoint every iteration: enough
+    games for the outcome tests and checkpoints for `rl-tp evaluate`. Returns the finished process
+    and the study folder.
+    """
+    folder = tmp_path_factory.mktemp("pommerman_study")
+    settings = {
+        "name": "pommerman",
+        "algorithm": "A3C",
+        "env": {"id": "rl_tp/MiniPommerman-v0", "config": POMMERMAN_ENV_CONFIG},
+        "network": "paper_pommerman",
+        "tp": {"coeff": 0.5},
+        "seeds": [0],
+        "stop": {"iterations": 3},
+        "resources": {"env_runners": 1, "cpus_per_trial": 1},
+        "checkpoint": {"frequency": 1},
+        "rllib": {"training": {"t_max": 20}, "reporting": {"min_time_s_per_iteration": 2}},
+    }
+    path = write_study(folder, yaml.safe_dump(settings, sort_keys=False))
+    run = run_cli(path, "--storage-path", folder / "results", timeout=540)  # under pytest-timeout's 600 s
+    return run, folder / "results" / "pommerman"

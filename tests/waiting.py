@@ -32,6 +32,11 @@ def ray_transient() -> tuple[type[BaseException], ...]:
     return (GetTimeoutError, ActorUnavailableError)
 
 
+ACTOR_START_S = 240
+"""Budget for waiting on something that needs a fresh Ray actor (a restarted EnvRunner, the TP
+tracker): a new process that imports RLlib takes tens of seconds on a busy 2-core machine."""
+
+
 class Deadline:
     """One time budget shared by several waits (`wait_until(..., deadline, ...)`)."""
 

@@ -13,6 +13,7 @@ import rl_tp
 from rl_tp._seams.rllib import env_runner_actor
 from rl_tp.algorithms import A3C
 from rl_tp.tp.learner import TRACKER_STATE_KEY
+from tests.waiting import ACTOR_START_S, Deadline
 
 
 def _central(algo):
@@ -30,7 +31,8 @@ def test_a3c_tp_checkpoint_restores_and_training_continues(ray_session, cartpole
     try:
         saved = algo.train()
         # Save once the tracker holds completed episodes (its actor starts asynchronously).
-        while ray.get(algo._rl_tp_tracker.num_reported.remote()) == 0 and saved["training_iteration"] < 6:
+        deadline = Deadline(ACTOR_START_S)
+        while ray.get(algo._rl_tp_tracker.num_reported.remote()) == 0 and deadline.remaining() > 0:
             saved = algo.train()
         path = algo.save(str(tmp_path / "ckpt")).checkpoint.path
         saved_weights, saved_version = _weights(algo), _central(algo).weights_version
@@ -73,7 +75,8 @@ def test_worker_crash_is_survived_and_the_restarted_worker_gets_current_weights(
         ray.kill(env_runner_actor(algo.env_runner_group, 1), no_restart=False)
         # Training goes on with worker 2 while Ray restarts worker 1 (which takes seconds).
         after, results = [], []
-        while not after and len(results) < 15:
+        deadline = Deadline(ACTOR_START_S)
+        while not after and deadline.remaining() > 0:
             results.append(algo.train())
             # Worker 1's rollouts on weights newer than the crash come from the restarted
             # actor (a fresh actor that got no weights would report version 0).

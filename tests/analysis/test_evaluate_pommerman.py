@@ -13,7 +13,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import yaml
 from PIL import Image
 
 from rl_tp import evaluate
@@ -32,35 +31,19 @@ from rl_tp.analysis.gif import (
 )
 from rl_tp.analysis.rollout import Agent, EpisodeRollout, play, restore
 from rl_tp.analysis.study import latest_checkpoint
-from tests.study_files import run_cli, trial_dirs, write_study
+from tests.conftest import POMMERMAN_ENV_CONFIG as ENV_CONFIG
+from tests.study_files import trial_dirs
 
-ENV_CONFIG = {"opponent": "static", "board_size": 6, "num_rigid": 4, "num_wood": 4, "num_items": 2}
 GAMES = 10
 RATES = re.compile(r"^win rate: ([\d.]+), loss rate: ([\d.]+), tie rate: ([\d.]+)$", re.M)
 
 
 @pytest.fixture(scope="module")
-def study(tmp_path_factory) -> Path:
-    """A3C-TP (lambda 0.5) on Mini Pommerman vs Static, 3 iterations, one EnvRunner, a checkpoint per iteration."""
-    folder = tmp_path_factory.mktemp("pommerman_study")
-    settings = {
-        "name": "pommerman",
-        "algorithm": "A3C",
-        "env": {"id": "rl_tp/MiniPommerman-v0", "config": ENV_CONFIG},
-        "network": "paper_pommerman",
-        "tp": {"coeff": 0.5},
-        "seeds": [0],
-        "stop": {"iterations": 3},
-        "resources": {"env_runners": 1, "cpus_per_trial": 1},
-        "checkpoint": {"frequency": 1},
-        "rllib": {"reporting": {"min_time_s_per_iteration": 1}},
-    }
-    path = write_study(folder, yaml.safe_dump(settings, sort_keys=False))
-    run = run_cli(
-        path, "--storage-path", folder / "results", timeout=540
-    )  # under pytest-timeout's 600 s, to show the output
+def study(pommerman_study) -> Path:
+    """The suite's A3C-TP Mini Pommerman study (tests/conftest.py): 3 iterations, a checkpoint each."""
+    run, study_dir = pommerman_study
     assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
-    return folder / "results" / "pommerman"
+    return study_dir
 
 
 @pytest.fixture(scope="module")

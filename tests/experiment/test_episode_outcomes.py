@@ -2,7 +2,7 @@
 
 Checked on A3C's lean sampler and on RLlib's own sampler (both in-process, on a
 tiny board), on old episodes.csv files without the column (they are brought up
-to date and keep their rows), and on a real short A3C study through the CLI,
+to date and keep their rows), and on the suite's real short A3C-TP study through the CLI (tests/conftest.py),
 whose outcomes must agree with the returns: a win pays +1, a loss -1, a tie 0
 (both died) or -1 (the step limit).
 """
@@ -24,7 +24,7 @@ from rl_tp.experiment.episodes import BUFFER_ATTR, EPISODES_KEY, EpisodeRecord, 
 from rl_tp.experiment.outcomes import OUTCOMES, episode_outcome
 from rl_tp.experiment.tables import EPISODE_COLUMNS, conform_columns, read_table
 from rl_tp.models import apply_network_preset
-from tests.study_files import read_csv, run_cli, tiny_study, trial_dirs, write_study
+from tests.study_files import read_csv, trial_dirs
 
 TINY_BOARD = {"opponent": "static", "board_size": 6, "num_rigid": 4, "num_wood": 4, "num_items": 2}
 RETURNS = {"win": {1.0}, "loss": {-1.0}, "tie": {0.0, -1.0}}
@@ -128,27 +128,6 @@ def test_conform_columns_moves_values_by_name_and_leaves_a_current_file_alone(tm
     before = path.stat().st_mtime_ns
     conform_columns(path, EPISODE_COLUMNS)
     assert path.stat().st_mtime_ns == before
-
-
-@pytest.fixture(scope="module")
-def pommerman_study(tmp_path_factory):
-    """One real A3C-TP trial on the tiny board through `python -m rl_tp.tune`: (the finished run, the study folder)."""
-    folder = tmp_path_factory.mktemp("pommerman")
-    text = tiny_study(
-        "pommerman",
-        algorithm="A3C",
-        env_id=POMMERMAN_ENV_ID,
-        env_config=TINY_BOARD,
-        coeff=0.5,
-        seeds="[0]",
-        stop={"env_steps": 3000},
-        rllib={"training": {"t_max": 20}, "reporting": {"min_time_s_per_iteration": 1}},
-        extra="network: paper_pommerman\n",
-    )
-    run = run_cli(
-        write_study(folder, text), "--storage-path", folder / "results", "--set", "resources.env_runners=1", timeout=420
-    )
-    return run, folder / "results" / "pommerman"
 
 
 def test_a_real_a3c_run_writes_outcomes_that_agree_with_the_returns(pommerman_study):

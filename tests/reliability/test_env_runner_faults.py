@@ -19,9 +19,9 @@ from rl_tp.experiment.build import build_algorithm_config
 from rl_tp.experiment.episodes import EPISODES_KEY, EpisodeRecorder
 from rl_tp.experiment.runner import load_study
 from rl_tp.experiment.trials import expand_trials
+from tests.waiting import ACTOR_START_S, Deadline
 
 REPO = Path(__file__).resolve().parents[2]
-MAX_ITERATIONS = 25
 
 
 def study_like(config):
@@ -45,13 +45,14 @@ def runner_weights(algo, index):
 
 
 def _kill_and_train(algo, rejoined, on_kill=lambda: None):
-    """Train once, kill worker 1's process, then train until `rejoined(results)`; return what happened."""
+    """Train once, kill worker 1, then train until `rejoined(results)` or a deadline; return what happened."""
     before = pids(algo)
     initial_weights = runner_weights(algo, 1)
     results = [algo.train()]
     on_kill()
     os.kill(before[1], signal.SIGKILL)
-    while len(results) < MAX_ITERATIONS:
+    deadline = Deadline(ACTOR_START_S)
+    while deadline.remaining() > 0:
         results.append(algo.train())
         now = pids(algo) if algo.env_runner_group.num_healthy_remote_env_runners() == 2 else {}
         if now.get(1, before[1]) != before[1] and rejoined(results):

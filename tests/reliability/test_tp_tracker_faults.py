@@ -17,7 +17,7 @@ import rl_tp
 from rl_tp.tp.callbacks import INACTIVE_WARNING
 from rl_tp.tp.learner import TRACKER_STATE_KEY
 from tests.reliability.envs import NeverEndingEnv
-from tests.waiting import ray_transient, wait_until
+from tests.waiting import ACTOR_START_S, Deadline, ray_transient, wait_until
 
 
 def ppo_tp(env="CartPole-v1", tp_coeff=0.5):
@@ -50,7 +50,8 @@ def test_killed_tracker_restarts_masks_targets_and_restores_from_checkpoint(ray_
     algo = ppo_tp().build_algo()
     try:
         tracker = algo._rl_tp_tracker
-        for _ in range(6):
+        deadline = Deadline(ACTOR_START_S)
+        while deadline.remaining() > 0:
             algo.train()
             if ray.get(tracker.num_reported.remote()) > 0 and local_learner(algo)._tp_client.cached_mean is not None:
                 break
@@ -81,7 +82,8 @@ def test_killed_tracker_restarts_masks_targets_and_restores_from_checkpoint(ray_
         assert rl_tp.tp.targets.tp_targets([0, 5, 9], client.cached_mean)[1].sum() == 0
 
         # Training goes on; N is rebuilt from episodes reported after the restart only.
-        for _ in range(6):
+        deadline = Deadline(ACTOR_START_S)
+        while deadline.remaining() > 0:
             result = algo.train()
             if ray.get(tracker.num_reported.remote()) > 0:
                 break

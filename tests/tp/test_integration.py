@@ -7,6 +7,7 @@ from ray.rllib.algorithms.impala import IMPALAConfig
 from ray.rllib.algorithms.ppo import PPOConfig
 
 from rl_tp import with_terminal_prediction
+from tests.waiting import ACTOR_START_S, Deadline
 
 pytestmark = pytest.mark.usefixtures("ray_session")
 
@@ -42,7 +43,8 @@ def test_tp_trains_reports_metrics_and_n_matches_rllib(config_class):
     algo = with_terminal_prediction(_config(config_class), tp_coeff=0.5).build_algo()
     try:
         # Asynchronous learners report their first results an iteration or two late.
-        for _ in range(8):
+        deadline = Deadline(ACTOR_START_S)
+        while deadline.remaining() > 0:
             result = algo.train()
             learner = result.get("learners", {}).get("default_policy", {})
             if "tp_episode_len_mean" in learner and "tp_prediction_target_corr" in learner:
