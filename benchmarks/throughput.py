@@ -51,11 +51,15 @@ NUM_ENV_RUNNERS = 2
 # variant -> (config class, envs per EnvRunner)
 VARIANTS = {
     "A3C": (A3CConfig, 1),
+    "A3C_2IF": (A3CConfig, 1),  # two requests in flight per worker: no idle round trip
     "A3C_K8": (A3CConfig, 8),
+    "A3C_K8_2IF": (A3CConfig, 8),  # two requests in flight per worker: no idle round trip
     "IMPALA": (IMPALAConfig, 8),
     "APPO": (APPOConfig, 8),
     "PPO": (PPOConfig, 8),
 }
+REQUESTS_IN_FLIGHT = {"A3C_2IF": 2, "A3C_K8_2IF": 2}
+"""Variants that keep more than RLlib's default one request in flight per EnvRunner."""
 SB3_PRESETS = ("default", "paper_pommerman")  # Networks SB3's A2C can express.
 # environment -> (env id, env config, network preset)
 ENVIRONMENTS = {
@@ -76,7 +80,11 @@ def build_config(algorithm: str, environment: str, tp_on: bool, iteration_s: flo
     config = (
         config_class()
         .environment(env_id, env_config=env_config)
-        .env_runners(num_env_runners=NUM_ENV_RUNNERS, num_envs_per_env_runner=num_envs)
+        .env_runners(
+            num_env_runners=NUM_ENV_RUNNERS,
+            num_envs_per_env_runner=num_envs,
+            max_requests_in_flight_per_env_runner=REQUESTS_IN_FLIGHT.get(algorithm, 1),
+        )
         .learners(num_learners=0)
         .reporting(min_time_s_per_iteration=iteration_s)
     )

@@ -74,3 +74,34 @@ def test_tp_metrics_appear_only_with_tp_on(ray_session, cartpole_config):
     assert stats["tp_episode_len_mean"] > 0
     assert 0 < stats["tp_target_mean"] <= 1
     assert results[-1]["a3c"]["updates_per_s"] > 0
+
+
+def test_two_requests_in_flight_keep_each_worker_queued_and_send_weights_only_when_new(ray_session, cartpole_config):
+    config = cartpole_config(seconds_per_iteration=1.0).env_runners(max_requests_in_flight_per_env_runner=2)
+    algo = config.build_algo()
+    try:
+        results = [algo.train() for _ in range(2)]
+        # Every worker holds its current and its next request.
+        assert sorted(algo._requests.values()) == [1, 1, 2, 2]
+    finally:
+        algo.stop()
+    updates = [u for r in results for u in r["a3c"]["updates"]]
+    assert {worker for worker, _, _, _, _ in updates} == {1, 2}
+    versions_after = [after for _, _, after, _, _ in updates]
+    assert versions_after == list(range(versions_after[0], versions_after[0] + len(updates)))
+    # Each worker's two first requests were sent with the initial weights: the queued one ran on
+    # the weights the worker already held (it was sent none), so both report version 0.
+    for worker in (1, 2):
+        used = [used for w, used, _, _, _ in updates if w == worker]
+        assert used[:2] == [0, 0]
+        assert used == sorted(used) and used[-1] > 0  # later requests bring newer weights
+    # The price: a queued request's weights miss at least the worker's own last update.
+    lags = [after - 1 - used for _, used, after, _, _ in updates]
+    assert min(lags) >= 0 and np.mean(lags) >= 1
+
+
+@pytest.mark.parametrize("bad", [0, 1.5, True])
+def test_requests_in_flight_must_be_a_positive_integer(cartpole_config, bad):
+    config = cartpole_config().env_runners(max_requests_in_flight_per_env_runner=bad)
+    with pytest.raises(ValueError, match="max_requests_in_flight_per_env_runner must be an integer >= 1"):
+        config.validate()

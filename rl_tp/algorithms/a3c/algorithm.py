@@ -3,11 +3,18 @@
 Data flow: every EnvRunner (worker) holds its own copy of the network, samples
 `t_max` steps, computes the A3C loss and its gradients locally and sends the
 gradients, keyed by parameter name, to the central learner on the driver. The
-driver keeps exactly one request in flight per healthy worker. Whenever any
-worker's gradients arrive, the central learner applies them alone (one
-optimizer step, no batching across workers, no waiting for the others) and
-sends the new weights to that worker only, together with its next request.
-Workers therefore act on slightly stale weights, as in the paper.
+driver keeps one request in flight per healthy worker (the paper's A3C; see
+below for more). Whenever any worker's gradients arrive, the central learner
+applies them alone (one optimizer step, no batching across workers, no waiting
+for the others) and sends the new weights to that worker only, together with
+its next request. Workers therefore act on slightly stale weights, as in the
+paper.
+
+With `env_runners(max_requests_in_flight_per_env_runner=2)` a worker also holds
+its next request while it works on the current one, so it never waits for the
+round trip to the driver (gradients out, the update, new weights back); the
+price is one more update of policy lag per worker. A queued request whose
+weights the worker already holds carries none.
 
 This differs from IMPALA, which ships trajectories (not gradients) to the
 learner, batches several workers' rollouts into one update and corrects the
@@ -17,6 +24,7 @@ off-policy lag with V-trace.
 from __future__ import annotations
 
 import time
+from collections import Counter
 from typing import Any
 
 import ray
@@ -58,6 +66,7 @@ class A3C(Algorithm):
             self.learner_group.foreach_learner(lambda learner: learner).result_or_errors[0].get()
         )
         self._requests: dict[ray.ObjectRef, int] = {}  # in-flight request -> worker index
+        self._sent_version: dict[int, int] = {}  # worker index -> weights version last sent to it
         self._weights_ref: ray.ObjectRef | None = None
         self._weights_ref_version = -1
         self._rate_iteration = -1
@@ -136,21 +145,25 @@ class A3C(Algorithm):
         self._rate_env_steps += env_steps
 
     def _dispatch_to_idle_workers(self) -> None:
-        """Give every healthy worker without a request (new, restarted, restored) one, with current weights."""
-        busy = set(self._requests.values())
+        """Top up every healthy worker (new, restarted, restored) to its requests in flight, with current weights."""
+        in_flight = Counter(self._requests.values())
         for worker_index in self.env_runner_group.healthy_env_runner_ids():
-            if worker_index not in busy:
+            for _ in range(self.config.max_requests_in_flight_per_env_runner - in_flight[worker_index]):
                 self._dispatch(worker_index)
 
     def _dispatch(self, worker_index: int) -> None:
         version = self._central_learner.weights_version
-        if self._weights_ref_version != version:
-            self._weights_ref = ray.put(convert_to_numpy(self._central_learner.module.get_state()))
-            self._weights_ref_version = version
+        weights = None  # The worker already holds (or is sent, with an earlier request) this version.
+        if self._sent_version.get(worker_index) != version:
+            if self._weights_ref_version != version:
+                self._weights_ref = ray.put(convert_to_numpy(self._central_learner.module.get_state()))
+                self._weights_ref_version = version
+            weights = self._weights_ref
+            self._sent_version[worker_index] = version
         # The worker's own actor handle, so the driver can wait on whichever worker finishes
         # first (`rl_tp._seams.rllib.env_runner_actor` says why not the group's async requests).
         actor = env_runner_actor(self.env_runner_group, worker_index)
-        ref = actor.sample_and_compute_gradients.remote(weights=self._weights_ref, weights_version=version)
+        ref = actor.sample_and_compute_gradients.remote(weights=weights, weights_version=version)
         self._requests[ref] = worker_index
 
     def restore_env_runners(self, env_runner_group: EnvRunnerGroup) -> list[int]:
@@ -160,14 +173,17 @@ class A3C(Algorithm):
         restored = env_runner_group.probe_unhealthy_env_runners()
         if restored:
             count_restored_env_runners(self, len(restored))
-            # Results still pending from the crashed actors can never arrive.
+            # Results still pending from the crashed actors can never arrive; the new processes hold no weights.
             self._requests = {ref: w for ref, w in self._requests.items() if w not in restored}
+            for worker_index in restored:
+                self._sent_version.pop(worker_index, None)
         return restored
 
     def set_state(self, state) -> None:
         super().set_state(state)
         # Gradients in flight were computed from the pre-restore weights: drop them.
         self._requests = {}
+        self._sent_version = {}
         self._weights_ref_version = -1
 
     def _start_rate_window_if_new_iteration(self) -> None:

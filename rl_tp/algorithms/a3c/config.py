@@ -137,6 +137,13 @@ class A3CConfig(AlgorithmConfig):
             )
         if not issubclass(self.env_runner_cls or object, A3CEnvRunner):
             config_error(self, "A3C needs an A3CEnvRunner (sub)class as env_runner_cls: workers compute gradients")
+        requests = self.max_requests_in_flight_per_env_runner
+        if not isinstance(requests, int) or isinstance(requests, bool) or requests < 1:
+            config_error(
+                self,
+                "A3C's max_requests_in_flight_per_env_runner must be an integer >= 1 (1: the paper's A3C; "
+                f"2: a worker holds its next request, no idle round trip), got {requests!r}",
+            )
         if self.wait_timeout_s <= 0:
             config_error(self, "wait_timeout_s must be > 0 (0 would busy-spin the driver)")
 
