@@ -2,20 +2,10 @@
 
 import sys
 
+from rl_tp.cli import python_m
 from rl_tp.cli.common import BAD_INPUT as BAD_INPUT_EXIT
-from rl_tp.cli.tune import build_parser as _build_parser
-from rl_tp.cli.tune import main as _main
 
-PROG = "python -m rl_tp.tune"
-
-
-def build_parser():
-    return _build_parser(PROG)
-
-
-def main(argv: list[str] | None = None) -> int:
-    return _main(argv, prog=PROG)
-
+build_parser, main = python_m("tune")
 
 __all__ = ["BAD_INPUT_EXIT", "build_parser", "main"]
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import importlib
 import sys
+from collections.abc import Callable
 
 from rl_tp.cli.common import BAD_INPUT, OK
 
@@ -44,3 +45,21 @@ def main(argv: list[str] | None = None) -> int:
         return BAD_INPUT
     module = importlib.import_module(f"rl_tp.cli.{command}")
     return module.main(rest, prog=f"rl-tp {command}")
+
+
+def python_m(command: str) -> tuple[Callable, Callable]:
+    """`build_parser()` and `main(argv)` of `python -m rl_tp.COMMAND`: the `rl-tp COMMAND` ones under that name.
+
+    `rl_tp/tune.py`, `analyze.py` and `evaluate.py` are only these two, so the
+    three spellings of a command cannot drift apart.
+    """
+    prog = f"python -m rl_tp.{command}"
+    module = importlib.import_module(f"rl_tp.cli.{command}")
+
+    def build_parser():
+        return module.build_parser(prog)
+
+    def main(argv: list[str] | None = None) -> int:
+        return module.main(argv, prog=prog)
+
+    return build_parser, main
