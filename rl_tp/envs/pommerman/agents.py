@@ -24,6 +24,8 @@ from .constants import (
     BOMB,
     BOMB_ACTION,
     C_NBOMBS,
+    DIR_COL,
+    DIR_ROW,
     DOWN,
     EXTRA_BOMB,
     FLAMES,
@@ -44,8 +46,8 @@ from .state import PommermanState
 _INF = 1 << 40
 _DEPTH = 10
 _MEMORY = 6  # recently visited positions kept by rule 8
-_DR = np.array([0, -1, 1, 0, 0], np.int64)
-_DC = np.array([0, 0, 0, -1, 1], np.int64)
+_DR = np.array(DIR_ROW, np.int64)
+_DC = np.array(DIR_COL, np.int64)
 _SEARCH_ORDER = np.array([UP, DOWN, LEFT, RIGHT], np.int64)
 _WANDER_ORDER = np.array([STOP, LEFT, RIGHT, UP, DOWN], np.int64)
 _POWERUPS = np.array([EXTRA_BOMB, INCR_RANGE, KICK], np.int64)
