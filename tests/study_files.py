@@ -5,6 +5,7 @@
 - `run_cli(...)` runs `python -m rl_tp.tune` to the end; `CliProcess` starts it and collects its output while the
   test watches it (with `tests.waiting.wait_until`).
 - `read_csv`, `finished_trials`, `finished_progress` read a study folder, tolerating files that are being written.
+- `stub_trial` and `report_result` drive a driver-side Tune callback (e.g. `EpisodesCsvCallback`) without a study.
 """
 
 import csv
@@ -17,7 +18,10 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+from ray.train._internal.storage import StorageContext
+from ray.tune.experiment import Trial
 
+from rl_tp.experiment.episodes import EPISODES_KEY
 from tests.waiting import wait_for_exit
 
 REPO = Path(__file__).resolve().parents[1]
@@ -80,6 +84,16 @@ def write_study(folder: Path, text: str, name: str = "study.yaml") -> Path:
     path = Path(folder) / name
     path.write_text(text)
     return path
+
+
+def study_in_tmp(tmp_path_factory, text: str, name: str, storage: str = "results") -> tuple[Path, Path, Path]:
+    """`NAME.yaml` holding `text` in a fresh folder: (the file, its `--storage-path`, the study folder a run writes).
+
+    `name` is the study's `name:` in `text`, which names the study folder under the storage path.
+    """
+    root = tmp_path_factory.mktemp(name)
+    config = write_study(root, text, f"{name}.yaml")
+    return config, root / storage, root / storage / name
 
 
 # --- running the CLI ----------------------------------------------------------
@@ -184,3 +198,26 @@ def finished_trials(study_dir: Path) -> list:
 def finished_progress(study_dir: Path) -> dict:
     """Each finished trial's `progress.csv` text, by trial folder name (to check a resume left it alone)."""
     return {p.name: (p / "progress.csv").read_text() for p in finished_trials(study_dir)}
+
+
+# --- a trial without a study ----------------------------------------------------
+
+
+def stub_trial(storage_path: Path, algorithm: str) -> Trial:
+    """A stub Tune `Trial` of `algorithm` whose folder is `STORAGE_PATH/study/ALGORITHM_trial`; it starts nothing."""
+    storage = StorageContext(
+        storage_path=str(storage_path), experiment_dir_name="study", trial_dir_name=f"{algorithm}_trial"
+    )
+    return Trial(algorithm, config={}, stub=True, storage=storage, trial_id="abc_00000")
+
+
+def report_result(callback, trial: Trial, iteration: int, episodes: list) -> dict:
+    """Hand `callback` the result of `trial`'s `iteration` holding `episodes`, as the Tune driver does; the result."""
+    result = {
+        "training_iteration": iteration,
+        "time_total_s": 1.5 * iteration,
+        "env_runners": {"num_env_steps_sampled_lifetime": 100 * iteration},
+        EPISODES_KEY: episodes,
+    }
+    callback.on_trial_result(iteration=iteration, trials=[trial], trial=trial, result=result)
+    return result

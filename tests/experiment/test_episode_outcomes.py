@@ -12,19 +12,17 @@ import json
 from pathlib import Path
 
 import pytest
-from ray.train._internal.storage import StorageContext
-from ray.tune.experiment import Trial
 
 from rl_tp.algorithms import A3CConfig
 from rl_tp.algorithms.a3c.env_runner import A3CEnvRunner
 from rl_tp.analysis import load_study
 from rl_tp.analysis.report import WIN_RATE_PNG, write_report
 from rl_tp.envs import POMMERMAN_ENV_ID
-from rl_tp.experiment.episodes import BUFFER_ATTR, EPISODES_KEY, EpisodeRecord, EpisodeRecorder, EpisodesCsvCallback
+from rl_tp.experiment.episodes import BUFFER_ATTR, EpisodeRecord, EpisodeRecorder, EpisodesCsvCallback
 from rl_tp.experiment.outcomes import OUTCOMES, episode_outcome
 from rl_tp.experiment.tables import EPISODE_COLUMNS, conform_columns, read_table
 from rl_tp.models import apply_network_preset
-from tests.study_files import read_csv, trial_dirs
+from tests.study_files import read_csv, report_result, stub_trial, trial_dirs
 
 TINY_BOARD = {"opponent": "static", "board_size": 6, "num_rigid": 4, "num_wood": 4, "num_items": 2}
 RETURNS = {"win": {1.0}, "loss": {-1.0}, "tie": {0.0, -1.0}}
@@ -86,18 +84,7 @@ def test_rllibs_own_sampler_records_who_won_each_game():
 
 @pytest.fixture
 def trial(ray_session, tmp_path):
-    storage = StorageContext(storage_path=str(tmp_path), experiment_dir_name="study", trial_dir_name="A3C_trial")
-    return Trial("A3C", config={}, stub=True, storage=storage, trial_id="abc_00000")
-
-
-def _report(callback, trial, iteration, episodes):
-    result = {
-        "training_iteration": iteration,
-        "time_total_s": 1.5 * iteration,
-        "env_runners": {"num_env_steps_sampled_lifetime": 100 * iteration},
-        EPISODES_KEY: episodes,
-    }
-    callback.on_trial_result(iteration=iteration, trials=[trial], trial=trial, result=result)
+    return stub_trial(tmp_path, "A3C")
 
 
 def _write_old_file(path, rows):
@@ -112,8 +99,8 @@ def test_an_old_episodes_file_is_brought_up_to_date_and_resumes(trial):
     path = Path(trial.local_path) / "episodes.csv"
     _write_old_file(path, [["A3C_trial", 1, 100, 1.5, -1.0, 30], ["A3C_trial", 2, 200, 3.0, 1.0, 40]])
     callback = EpisodesCsvCallback()  # a driver of this version resuming a study of an older one
-    _report(callback, trial, 3, [EpisodeRecord(1.0, 25, "win")])
-    _report(callback, trial, 2, [EpisodeRecord(-1.0, 800, "tie")])  # replayed from the checkpoint of iteration 1
+    report_result(callback, trial, 3, [EpisodeRecord(1.0, 25, "win")])
+    report_result(callback, trial, 2, [EpisodeRecord(-1.0, 800, "tie")])  # replayed from the checkpoint of iteration 1
     header, rows = read_table(path)
     assert header == list(EPISODE_COLUMNS)
     assert rows[0] == ["A3C_trial", "1", "100", "1.5", "-1.0", "30", ""]

@@ -26,8 +26,8 @@ from tests.study_files import (
     read_csv,
     run_cli,
     small_batches,
+    study_in_tmp,
     tiny_study,
-    write_study,
 )
 from tests.waiting import Deadline, wait_until
 
@@ -84,10 +84,7 @@ def if_any(items: list, condition) -> list:
 
 @pytest.fixture(scope="module")
 def study(tmp_path_factory):
-    root = tmp_path_factory.mktemp("study")
-    config = write_study(root, STUDY, "tiny.yaml")
-    storage = root / "results"
-    study_dir = storage / "tiny"
+    config, storage, study_dir = study_in_tmp(tmp_path_factory, STUDY, "tiny")
     argv = [config, "--storage-path", storage]
     facts = {"study_dir": study_dir, "config": config, "storage": storage}
     with CliProcess(*argv) as cli:

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from tests.reliability.conftest import check_no_gaps_no_duplicates, run_runner, start_runner
-from tests.study_files import finished_progress, small_batches, tiny_study, trial_dirs, write_study
+from tests.study_files import finished_progress, small_batches, study_in_tmp, tiny_study, trial_dirs
 from tests.waiting import wait_until
 
 BATCH = 256
@@ -33,10 +33,7 @@ def checkpointed_unfinished(study_dir: Path, done: dict) -> list:
 
 @pytest.fixture(scope="module")
 def interrupted_and_resumed(tmp_path_factory):
-    root = tmp_path_factory.mktemp("interrupt")
-    config = write_study(root, STUDY, "interrupted.yaml")
-    storage = root / "results"
-    study_dir = storage / "interrupted"
+    config, storage, study_dir = study_in_tmp(tmp_path_factory, STUDY, "interrupted")
     facts = {"study_dir": study_dir}
     with start_runner(config, "--storage-path", storage) as runner:
         # Interrupt once a trial has finished and another is part-way (it has a checkpoint).

@@ -10,7 +10,7 @@ import pytest
 from ray.cluster_utils import Cluster
 
 from tests.reliability.conftest import check_no_gaps_no_duplicates, start_runner
-from tests.study_files import read_csv, small_batches, tiny_study, trial_dirs, write_study
+from tests.study_files import read_csv, small_batches, study_in_tmp, tiny_study, trial_dirs
 from tests.waiting import wait_until
 
 BATCH = 256
@@ -33,10 +33,7 @@ def rows_on(trial_dir, node_id):
 
 @pytest.fixture(scope="module")
 def node_loss(tmp_path_factory):
-    root = tmp_path_factory.mktemp("node_loss")
-    config = write_study(root, STUDY, "node_loss.yaml")
-    storage = root / "shared"
-    study_dir = storage / "node_loss"
+    config, storage, study_dir = study_in_tmp(tmp_path_factory, STUDY, "node_loss", storage="shared")
     cluster = Cluster(initialize_head=True, head_node_args={"num_cpus": 1})
     worker = cluster.add_node(num_cpus=1)
     cluster.wait_for_nodes()
