@@ -197,16 +197,9 @@ class Checker:
     study_keys = False
     """Whether a field that cannot be swept says so ("applies to the whole study") when given a sweep."""
 
-    def fail(
-        self,
-        key: str,
-        message: str,
-        allowed: str | None = None,
-        *,
-        expected: str | None = None,
-        value: Any = _NOTHING,
-    ) -> Exception:
-        return OptionError(key, message, allowed, expected=expected, value=value)
+    def fail(self, key: str, message: str, allowed: str | None = None, **details: Any) -> Exception:
+        """The error for `key`; `details` are OptionError's keyword-only `expected` and `value`."""
+        return OptionError(key, message, allowed, **details)
 
     # Groups of options.
 
