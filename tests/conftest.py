@@ -18,9 +18,19 @@ def pytest_collection_modifyitems(config, items) -> None:
     module is one group; every test that uses one of the session-wide studies joins that study's
     group, so it runs once, not once per worker. Without xdist the marks change nothing.
     """
+    groups = {}
     for item in items:
         shared = [name for name in SESSION_STUDIES if name in item.fixturenames]
-        item.add_marker(pytest.mark.xdist_group(shared[0] if shared else item.nodeid.split("::")[0]))
+        groups[item.nodeid] = shared[0] if shared else item.nodeid.split("::")[0]
+        item.add_marker(pytest.mark.xdist_group(groups[item.nodeid]))
+    # The slowest groups first (stable: a group's tests keep their order), so that neither worker
+    # is left with a minute-long test at the end while the other idles. `make test` passes
+    # --no-loadscope-reorder, which keeps this order (xdist would put the largest groups first).
+    items.sort(
+        key=lambda item: (
+            SLOWEST_FIRST.index(groups[item.nodeid]) if groups[item.nodeid] in SLOWEST_FIRST else len(SLOWEST_FIRST)
+        )
+    )
 
 
 @pytest.fixture(scope="module")
@@ -30,6 +40,23 @@ def ray_session():
     yield
     ray.shutdown()
 
+
+SLOWEST_FIRST = [
+    "tests/a3c/test_checkpoint_and_faults.py",
+    "tests/benchmarks/test_learning_quick.py",
+    "tests/experiment/test_study_run.py",
+    "tests/benchmarks/test_throughput_quick.py",
+    "quickstart_study",
+    "tests/tp/test_integration.py",
+    "tests/reliability/test_driver_interrupt.py",
+    "tests/a3c/test_learning.py",
+    "tests/reliability/test_node_loss.py",
+    "tests/reliability/test_env_runner_faults.py",
+    "pommerman_study",
+    "tests/reliability/test_trial_failure.py",
+    "tests/benchmarks/test_a3c_scaling_quick.py",
+]
+"""Test groups that take the longest here (`pytest --durations`), slowest first; the rest follow."""
 
 SESSION_STUDIES = ("quickstart_study", "pommerman_study")
 """The session-scoped study fixtures below (each one real run through the CLI, shared across modules)."""
