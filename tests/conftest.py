@@ -26,11 +26,8 @@ def pytest_collection_modifyitems(config, items) -> None:
     # The slowest groups first (stable: a group's tests keep their order), so that neither worker
     # is left with a minute-long test at the end while the other idles. `make test` passes
     # --no-loadscope-reorder, which keeps this order (xdist would put the largest groups first).
-    items.sort(
-        key=lambda item: (
-            SLOWEST_FIRST.index(groups[item.nodeid]) if groups[item.nodeid] in SLOWEST_FIRST else len(SLOWEST_FIRST)
-        )
-    )
+    rank = {group: position for position, group in enumerate(SLOWEST_FIRST)}
+    items.sort(key=lambda item: rank.get(groups[item.nodeid], len(rank)))
 
 
 @pytest.fixture(scope="module")

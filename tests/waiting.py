@@ -52,6 +52,20 @@ class WaitTimeout(AssertionError):
     """A wait ran past its deadline (an AssertionError, so pytest reports it as a failure)."""
 
 
+def train_until(algo, done: Callable[[list], bool], seconds: float = ACTOR_START_S) -> list:
+    """Train `algo` once, then again until `done(results)` or `seconds` pass; the results, in order.
+
+    For what arrives with training (a restarted worker's updates, the TP tracker's first
+    episodes). Reaching the deadline is not a failure by itself: the caller's assertions on the
+    results say what was missing.
+    """
+    deadline = Deadline(seconds)
+    results = [algo.train()]
+    while not done(results) and deadline.remaining() > 0:
+        results.append(algo.train())
+    return results
+
+
 def wait_until(
     predicate: Callable[[], Any],
     deadline: float | Deadline,

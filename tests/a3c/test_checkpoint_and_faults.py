@@ -13,7 +13,7 @@ import rl_tp
 from rl_tp._seams.rllib import env_runner_actor
 from rl_tp.algorithms import A3C
 from rl_tp.tp.learner import TRACKER_STATE_KEY
-from tests.waiting import ACTOR_START_S, Deadline
+from tests.waiting import train_until
 
 
 def _central(algo):
@@ -29,11 +29,8 @@ def test_a3c_tp_checkpoint_restores_and_training_continues(ray_session, cartpole
     config = cartpole_config(seconds_per_iteration=1.0).env_runners(num_envs_per_env_runner=num_envs)
     algo = rl_tp.with_terminal_prediction(config, tp_coeff=0.5).build_algo()
     try:
-        saved = algo.train()
         # Save once the tracker holds completed episodes (its actor starts asynchronously).
-        deadline = Deadline(ACTOR_START_S)
-        while ray.get(algo._rl_tp_tracker.num_reported.remote()) == 0 and deadline.remaining() > 0:
-            saved = algo.train()
+        saved = train_until(algo, lambda _: ray.get(algo._rl_tp_tracker.num_reported.remote()) > 0)[-1]
         path = algo.save(str(tmp_path / "ckpt")).checkpoint.path
         saved_weights, saved_version = _weights(algo), _central(algo).weights_version
     finally:
@@ -73,14 +70,15 @@ def test_worker_crash_is_survived_and_the_restarted_worker_gets_current_weights(
         algo.train()
         crash_version = _central(algo).weights_version
         ray.kill(env_runner_actor(algo.env_runner_group, 1), no_restart=False)
+
         # Training goes on with worker 2 while Ray restarts worker 1 (which takes seconds).
-        after, results = [], []
-        deadline = Deadline(ACTOR_START_S)
-        while not after and deadline.remaining() > 0:
-            results.append(algo.train())
+        def restarted_updates(result):
             # Worker 1's rollouts on weights newer than the crash come from the restarted
             # actor (a fresh actor that got no weights would report version 0).
-            after = [u for u in results[-1]["a3c"]["updates"] if u[0] == 1 and u[1] > crash_version]
+            return [u for u in result["a3c"]["updates"] if u[0] == 1 and u[1] > crash_version]
+
+        results = train_until(algo, lambda results: restarted_updates(results[-1]))
+        after = restarted_updates(results[-1])
         assert algo.env_runner_group.num_healthy_remote_env_runners() == 2
         assert any(u[0] == 2 for r in results for u in r["a3c"]["updates"])
         assert after, "the restarted worker was not put back to work"

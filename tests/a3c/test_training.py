@@ -6,7 +6,7 @@ import pytest
 import rl_tp
 from rl_tp.algorithms import A3C
 from rl_tp.algorithms.a3c.learner import TPA3CTorchLearner
-from tests.waiting import ACTOR_START_S, Deadline
+from tests.waiting import train_until
 
 T_MAX = 20
 
@@ -60,10 +60,7 @@ def test_tp_metrics_appear_only_with_tp_on(ray_session, cartpole_config):
     algo = config.build_algo()
     try:
         # N becomes known once the tracker actor is up and episodes have finished.
-        results = [algo.train()]
-        deadline = Deadline(ACTOR_START_S)
-        while results[-1]["learners"]["default_policy"]["tp_valid_fraction"] == 0 and deadline.remaining() > 0:
-            results.append(algo.train())
+        results = train_until(algo, lambda results: results[-1]["learners"]["default_policy"]["tp_valid_fraction"] > 0)
         central = algo.learner_group.foreach_learner(lambda learner: learner).result_or_errors[0].get()
         assert hasattr(central.module["default_policy"], "tp_head")
     finally:

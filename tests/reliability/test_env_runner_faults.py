@@ -19,7 +19,7 @@ from rl_tp.experiment.build import build_algorithm_config
 from rl_tp.experiment.episodes import EPISODES_KEY, EpisodeRecorder
 from rl_tp.experiment.runner import load_study
 from rl_tp.experiment.trials import expand_trials
-from tests.waiting import ACTOR_START_S, Deadline
+from tests.waiting import train_until
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -51,12 +51,12 @@ def _kill_and_train(algo, rejoined, on_kill=lambda: None):
     results = [algo.train()]
     on_kill()
     os.kill(before[1], signal.SIGKILL)
-    deadline = Deadline(ACTOR_START_S)
-    while deadline.remaining() > 0:
-        results.append(algo.train())
+
+    def restarted_and_rejoined(new_results):
         now = pids(algo) if algo.env_runner_group.num_healthy_remote_env_runners() == 2 else {}
-        if now.get(1, before[1]) != before[1] and rejoined(results):
-            break
+        return now.get(1, before[1]) != before[1] and rejoined(results + new_results)
+
+    results += train_until(algo, restarted_and_rejoined)
     return before, initial_weights, results
 
 

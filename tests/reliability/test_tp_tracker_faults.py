@@ -17,7 +17,7 @@ import rl_tp
 from rl_tp.tp.callbacks import INACTIVE_WARNING
 from rl_tp.tp.learner import TRACKER_STATE_KEY
 from tests.reliability.envs import NeverEndingEnv
-from tests.waiting import ACTOR_START_S, Deadline, ray_transient, wait_until
+from tests.waiting import ray_transient, train_until, wait_until
 
 
 def ppo_tp(env="CartPole-v1", tp_coeff=0.5):
@@ -50,11 +50,12 @@ def test_killed_tracker_restarts_masks_targets_and_restores_from_checkpoint(ray_
     algo = ppo_tp().build_algo()
     try:
         tracker = algo._rl_tp_tracker
-        deadline = Deadline(ACTOR_START_S)
-        while deadline.remaining() > 0:
-            algo.train()
-            if ray.get(tracker.num_reported.remote()) > 0 and local_learner(algo)._tp_client.cached_mean is not None:
-                break
+        train_until(
+            algo,
+            lambda _: (
+                ray.get(tracker.num_reported.remote()) > 0 and local_learner(algo)._tp_client.cached_mean is not None
+            ),
+        )
         checkpoint = algo.save(str(tmp_path / "ckpt")).checkpoint.path
         with open(Path(checkpoint) / "learner_group" / "learner" / "state.pkl", "rb") as handle:
             saved_window = pickle.load(handle)[TRACKER_STATE_KEY]
@@ -82,11 +83,7 @@ def test_killed_tracker_restarts_masks_targets_and_restores_from_checkpoint(ray_
         assert rl_tp.tp.targets.tp_targets([0, 5, 9], client.cached_mean)[1].sum() == 0
 
         # Training goes on; N is rebuilt from episodes reported after the restart only.
-        deadline = Deadline(ACTOR_START_S)
-        while deadline.remaining() > 0:
-            result = algo.train()
-            if ray.get(tracker.num_reported.remote()) > 0:
-                break
+        result = train_until(algo, lambda _: ray.get(tracker.num_reported.remote()) > 0)[-1]
         assert "learners" in result and result["training_iteration"] >= 2
         after = ray.get(tracker.get_state.remote())
         assert 0 < after["total_reported"] <= result["env_runners"]["num_episodes_lifetime"]

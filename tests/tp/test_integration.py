@@ -7,7 +7,7 @@ from ray.rllib.algorithms.impala import IMPALAConfig
 from ray.rllib.algorithms.ppo import PPOConfig
 
 from rl_tp import with_terminal_prediction
-from tests.waiting import ACTOR_START_S, Deadline
+from tests.waiting import train_until
 
 pytestmark = pytest.mark.usefixtures("ray_session")
 
@@ -43,12 +43,14 @@ def test_tp_trains_reports_metrics_and_n_matches_rllib(config_class):
     algo = with_terminal_prediction(_config(config_class), tp_coeff=0.5).build_algo()
     try:
         # Asynchronous learners report their first results an iteration or two late.
-        deadline = Deadline(ACTOR_START_S)
-        while deadline.remaining() > 0:
-            result = algo.train()
-            learner = result.get("learners", {}).get("default_policy", {})
-            if "tp_episode_len_mean" in learner and "tp_prediction_target_corr" in learner:
-                break
+        def learner_stats(result):
+            return result.get("learners", {}).get("default_policy", {})
+
+        result = train_until(
+            algo,
+            lambda results: {"tp_episode_len_mean", "tp_prediction_target_corr"} <= set(learner_stats(results[-1])),
+        )[-1]
+        learner = learner_stats(result)
         for key in TP_METRICS:
             assert key in learner, key
         assert 0.0 <= learner["tp_prediction_mean"] <= 1.0
