@@ -48,18 +48,16 @@ from rl_tp.algorithms import A3CConfig
 from rl_tp.models import apply_network_preset
 
 NUM_ENV_RUNNERS = 2
-# variant -> (config class, envs per EnvRunner)
+# variant -> (config class, envs per EnvRunner, requests in flight per EnvRunner)
 VARIANTS = {
-    "A3C": (A3CConfig, 1),
-    "A3C_2IF": (A3CConfig, 1),  # two requests in flight per worker: no idle round trip
-    "A3C_K8": (A3CConfig, 8),
-    "A3C_K8_2IF": (A3CConfig, 8),  # two requests in flight per worker: no idle round trip
-    "IMPALA": (IMPALAConfig, 8),
-    "APPO": (APPOConfig, 8),
-    "PPO": (PPOConfig, 8),
+    "A3C": (A3CConfig, 1, 1),
+    "A3C_2IF": (A3CConfig, 1, 2),  # two requests in flight per worker: no idle round trip
+    "A3C_K8": (A3CConfig, 8, 1),
+    "A3C_K8_2IF": (A3CConfig, 8, 2),
+    "IMPALA": (IMPALAConfig, 8, 1),
+    "APPO": (APPOConfig, 8, 1),
+    "PPO": (PPOConfig, 8, 1),
 }
-REQUESTS_IN_FLIGHT = {"A3C_2IF": 2, "A3C_K8_2IF": 2}
-"""Variants that keep more than RLlib's default one request in flight per EnvRunner."""
 SB3_PRESETS = ("default", "paper_pommerman")  # Networks SB3's A2C can express.
 # environment -> (env id, env config, network preset)
 ENVIRONMENTS = {
@@ -76,14 +74,14 @@ PPO_ON_CONV_NETWORKS = {"train_batch_size_per_learner": 1024, "minibatch_size": 
 def build_config(algorithm: str, environment: str, tp_on: bool, iteration_s: float):
     """The variant's RLlib defaults and envs per runner, the environment's network preset, TP on (0.5) or off (0)."""
     env_id, env_config, preset = ENVIRONMENTS[environment]
-    config_class, num_envs = VARIANTS[algorithm]
+    config_class, num_envs, requests_in_flight = VARIANTS[algorithm]
     config = (
         config_class()
         .environment(env_id, env_config=env_config)
         .env_runners(
             num_env_runners=NUM_ENV_RUNNERS,
             num_envs_per_env_runner=num_envs,
-            max_requests_in_flight_per_env_runner=REQUESTS_IN_FLIGHT.get(algorithm, 1),
+            max_requests_in_flight_per_env_runner=requests_in_flight,
         )
         .learners(num_learners=0)
         .reporting(min_time_s_per_iteration=iteration_s)
