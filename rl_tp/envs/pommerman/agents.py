@@ -11,46 +11,17 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .constants import (
-    A_ALIVE,
-    A_AMMO,
-    A_BLAST,
-    A_COL,
-    A_ROW,
-    AGENT0,
-    B_BLAST,
-    B_COL,
-    B_ROW,
-    BOMB,
-    BOMB_ACTION,
-    C_NBOMBS,
-    DIR_COL,
-    DIR_ROW,
-    DOWN,
-    EXTRA_BOMB,
-    FLAMES,
-    FOG,
-    INCR_RANGE,
-    KICK,
-    LEFT,
-    NUM_ACTIONS,
-    PASSAGE,
-    RIGHT,
-    RIGID,
-    STOP,
-    UP,
-    WOOD,
-)
+from . import constants as C
 from .state import PommermanState
 
 _INF = 1 << 40
 _DEPTH = 10
 _MEMORY = 6  # recently visited positions kept by rule 8
-_DR = np.array(DIR_ROW, np.int64)
-_DC = np.array(DIR_COL, np.int64)
-_SEARCH_ORDER = np.array([UP, DOWN, LEFT, RIGHT], np.int64)
-_WANDER_ORDER = np.array([STOP, LEFT, RIGHT, UP, DOWN], np.int64)
-_POWERUPS = np.array([EXTRA_BOMB, INCR_RANGE, KICK], np.int64)
+_DR = np.array(C.DIR_ROW, np.int64)
+_DC = np.array(C.DIR_COL, np.int64)
+_SEARCH_ORDER = np.array([C.UP, C.DOWN, C.LEFT, C.RIGHT], np.int64)
+_WANDER_ORDER = np.array([C.STOP, C.LEFT, C.RIGHT, C.UP, C.DOWN], np.int64)
+_POWERUPS = np.array([C.EXTRA_BOMB, C.INCR_RANGE, C.KICK], np.int64)
 
 
 def seed_stream(seed: int | None) -> np.ndarray:
@@ -78,11 +49,11 @@ def _choice(options, count, rng):
 @njit(cache=True, inline="always")
 def _passable(code, enemy):
     return (
-        code == PASSAGE
-        or code == EXTRA_BOMB
-        or code == INCR_RANGE
-        or code == KICK
-        or (code >= AGENT0 and code != enemy)
+        code == C.PASSAGE
+        or code == C.EXTRA_BOMB
+        or code == C.INCR_RANGE
+        or code == C.KICK
+        or (code >= C.AGENT0 and code != enemy)
     )
 
 
@@ -130,12 +101,12 @@ def _first_step(prev, n, me, target):
     dr = cell // n - me // n
     dc = cell % n - me % n
     if dr == -1:
-        return UP
+        return C.UP
     if dr == 1:
-        return DOWN
+        return C.DOWN
     if dc == -1:
-        return LEFT
-    return RIGHT
+        return C.LEFT
+    return C.RIGHT
 
 
 @njit(cache=True)
@@ -168,7 +139,7 @@ def _bomb_is_safe(node_code, dist, n, me, ammo, strength):
     if ammo < 1:
         return False
     for cell in range(node_code.shape[0]):
-        if node_code[cell] == PASSAGE and dist[cell] < _INF:
+        if node_code[cell] == C.PASSAGE and dist[cell] < _INF:
             if dist[cell] > strength or (cell // n != me // n and cell % n != me % n):
                 return True
     return False
@@ -182,17 +153,17 @@ def simple_agent_act(board, bombs, counts, agents, agent_id, recent, memory, rng
     agent's memory, ``rng`` its random stream; all three are updated in place.
     """
     n = board.shape[0]
-    my_r = agents[agent_id, A_ROW]
-    my_c = agents[agent_id, A_COL]
+    my_r = agents[agent_id, C.A_ROW]
+    my_c = agents[agent_id, C.A_COL]
     me = my_r * n + my_c
-    enemy = AGENT0 + 1 - agent_id
-    ammo = agents[agent_id, A_AMMO]
-    strength = agents[agent_id, A_BLAST]
+    enemy = C.AGENT0 + 1 - agent_id
+    ammo = agents[agent_id, C.A_AMMO]
+    strength = agents[agent_id, C.A_BLAST]
 
     # Bomb list from the blast-strength map, row-major (§10.1).
     strength_map = np.zeros(n * n, np.int64)
-    for b in range(counts[C_NBOMBS]):
-        strength_map[bombs[b, B_ROW] * n + bombs[b, B_COL]] = bombs[b, B_BLAST]
+    for b in range(counts[C.C_NBOMBS]):
+        strength_map[bombs[b, C.B_ROW] * n + bombs[b, C.B_COL]] = bombs[b, C.B_BLAST]
     bomb_cells = np.empty(n * n, np.int64)
     bomb_strengths = np.empty(n * n, np.int64)
     nbombs = 0
@@ -207,7 +178,7 @@ def simple_agent_act(board, bombs, counts, agents, agent_id, recent, memory, rng
     for r in range(n):
         for c in range(n):
             code = board[r, c]
-            if abs(r - my_r) + abs(c - my_c) <= _DEPTH and code != FOG and code != RIGID and code != FLAMES:
+            if abs(r - my_r) + abs(c - my_c) <= _DEPTH and code != C.FOG and code != C.RIGID and code != C.FLAMES:
                 node_code[r * n + c] = code
     dist = np.full(n * n, _INF, np.int64)
     prev = np.full(n * n, -1, np.int64)
@@ -261,10 +232,10 @@ def simple_agent_act(board, bombs, counts, agents, agent_id, recent, memory, rng
                 marks[k] = _SEARCH_ORDER[k]
             nmarks = 4
         elif br == my_r:
-            marks[0] = RIGHT if bc > my_c else LEFT
+            marks[0] = C.RIGHT if bc > my_c else C.LEFT
             nmarks = 1
         elif bc == my_c:
-            marks[0] = DOWN if br > my_r else UP
+            marks[0] = C.DOWN if br > my_r else C.UP
             nmarks = 1
         for k in range(nmarks):
             d = marks[k]
@@ -276,7 +247,7 @@ def simple_agent_act(board, bombs, counts, agents, agent_id, recent, memory, rng
         nopt = 0
         if ndanger == 4:
             modified = board.copy()
-            modified[my_r, my_c] = BOMB
+            modified[my_r, my_c] = C.BOMB
             for k in range(ndanger):
                 d = danger_dirs[k]
                 rr = my_r + _DR[d]
@@ -288,7 +259,7 @@ def simple_agent_act(board, bombs, counts, agents, agent_id, recent, memory, rng
                     nopt = 1
                     break
             if nopt == 0:
-                options[0] = STOP
+                options[0] = C.STOP
                 nopt = 1
         else:
             disallowed = np.zeros(5, np.bool_)
@@ -301,7 +272,7 @@ def simple_agent_act(board, bombs, counts, agents, agent_id, recent, memory, rng
                     continue
                 if danger_strength[d] > 0:
                     continue
-                if _passable(board[rr, cc], enemy) or board[rr, cc] == FOG:
+                if _passable(board[rr, cc], enemy) or board[rr, cc] == C.FOG:
                     options[nopt] = d
                     nopt += 1
             if nopt == 0:
@@ -310,7 +281,7 @@ def simple_agent_act(board, bombs, counts, agents, agent_id, recent, memory, rng
                         options[nopt] = danger_dirs[k]
                         nopt += 1
             if nopt == 0:
-                options[0] = STOP
+                options[0] = C.STOP
                 nopt = 1
         return _choice(options, nopt, rng)
 
@@ -318,7 +289,7 @@ def simple_agent_act(board, bombs, counts, agents, agent_id, recent, memory, rng
     for cell in range(n * n):
         if node_code[cell] == enemy and dist[cell] == 1:
             if _bomb_is_safe(node_code, dist, n, me, ammo, strength):
-                return BOMB_ACTION
+                return C.BOMB_ACTION
             break
 
     # Rule 4: approach the enemy.
@@ -336,9 +307,9 @@ def simple_agent_act(board, bombs, counts, agents, agent_id, recent, memory, rng
         return _first_step(prev, n, me, target)
 
     # Rule 6: wood next to the agent.
-    woods = np.array([WOOD], np.int64)
+    woods = np.array([C.WOOD], np.int64)
     if _nearest(woods, node_code, dist, 1) >= 0:
-        return BOMB_ACTION if _bomb_is_safe(node_code, dist, n, me, ammo, strength) else STOP
+        return C.BOMB_ACTION if _bomb_is_safe(node_code, dist, n, me, ammo, strength) else C.STOP
 
     # Rule 7: approach wood within 2 unless the step lands in a bomb line.
     target = _nearest(woods, node_code, dist, 2)
@@ -376,11 +347,11 @@ def simple_agent_act(board, bombs, counts, agents, agent_id, recent, memory, rng
     if nfresh > 0:
         options[:nfresh] = fresh[:nfresh]
         nopt = nfresh
-    if nopt > 1 and options[0] == STOP:
+    if nopt > 1 and options[0] == C.STOP:
         options[: nopt - 1] = options[1:nopt].copy()
         nopt -= 1
     if nopt == 0:
-        options[0] = STOP
+        options[0] = C.STOP
         nopt = 1
     if memory[0] == _MEMORY:
         recent[: _MEMORY - 1] = recent[1:].copy()
@@ -398,7 +369,7 @@ class StaticAgent:
         """Nothing to forget; accepted for interface parity."""
 
     def act(self, state: PommermanState, agent_id: int) -> int:
-        return STOP
+        return C.STOP
 
 
 class RandomAgent:
@@ -413,12 +384,12 @@ class RandomAgent:
         """Reseed when a seed is given (a Random agent has no other memory)."""
         if seed is not None or not hasattr(self, "_rng"):
             self._rng = np.random.default_rng(seed)
-            self._buffer = self._rng.integers(NUM_ACTIONS, size=self._BATCH).tolist()
+            self._buffer = self._rng.integers(C.NUM_ACTIONS, size=self._BATCH).tolist()
 
     def act(self, state: PommermanState, agent_id: int) -> int:
         # Batched draws: one generator call per 1024 actions keeps this off the profile.
         if not self._buffer:
-            self._buffer = self._rng.integers(NUM_ACTIONS, size=self._BATCH).tolist()
+            self._buffer = self._rng.integers(C.NUM_ACTIONS, size=self._BATCH).tolist()
         return self._buffer.pop()
 
 
@@ -451,8 +422,8 @@ class RuleBasedAgent:
         """The action for ``agent_id``; a dead agent gets Stop without thinking (§7)."""
         if agent_id not in (0, 1):
             raise ValueError(f"agent_id must be 0 or 1; got {agent_id!r}")
-        if state.agents[agent_id, A_ALIVE] == 0:
-            return STOP
+        if state.agents[agent_id, C.A_ALIVE] == 0:
+            return C.STOP
         return int(
             simple_agent_act(
                 state.board, state.bombs, state.counts, state.agents, agent_id, self._recent, self._memory, self._rng

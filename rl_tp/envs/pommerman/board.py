@@ -12,27 +12,7 @@ from functools import cache
 import numpy as np
 from numba import njit
 
-from .constants import (
-    A_ALIVE,
-    A_AMMO,
-    A_BLAST,
-    A_COL,
-    A_KICK,
-    A_ROW,
-    AGENT0,
-    BOARD_SIZE,
-    EXTRA_BOMB,
-    KICK,
-    MAX_SEALED_PASSAGES,
-    NUM_ITEMS,
-    NUM_RIGID,
-    NUM_WOOD,
-    PASSAGE,
-    RIGID,
-    START_AMMO,
-    START_BLAST,
-    WOOD,
-)
+from . import constants as C
 from .state import PommermanState
 
 MIN_BOARD_SIZE = 5
@@ -94,7 +74,7 @@ def sealed_passages(board: np.ndarray, start_row: int, start_col: int) -> int:
         head += 1
         for dr, dc in ((-1, 0), (1, 0), (0, -1), (0, 1)):
             rr, cc = r + dr, c + dc
-            if 0 <= rr < n and 0 <= cc < n and not seen[rr, cc] and board[rr, cc] != RIGID:
+            if 0 <= rr < n and 0 <= cc < n and not seen[rr, cc] and board[rr, cc] != C.RIGID:
                 seen[rr, cc] = True
                 queue[tail, 0] = rr
                 queue[tail, 1] = cc
@@ -102,17 +82,17 @@ def sealed_passages(board: np.ndarray, start_row: int, start_col: int) -> int:
     sealed = 0
     for r in range(n):
         for c in range(n):
-            if board[r, c] == PASSAGE and not seen[r, c]:
+            if board[r, c] == C.PASSAGE and not seen[r, c]:
                 sealed += 1
     return sealed
 
 
 def generate_board(
     rng: np.random.Generator,
-    board_size: int = BOARD_SIZE,
-    num_rigid: int = NUM_RIGID,
-    num_wood: int = NUM_WOOD,
-    num_items: int = NUM_ITEMS,
+    board_size: int = C.BOARD_SIZE,
+    num_rigid: int = C.NUM_RIGID,
+    num_wood: int = C.NUM_WOOD,
+    num_items: int = C.NUM_ITEMS,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Return ``(board, items)``: walls in mirror pairs, the accessibility retry, hidden items."""
     check_board_params(board_size, num_rigid, num_wood, num_items)
@@ -121,15 +101,15 @@ def generate_board(
     for _ in range(_MAX_ATTEMPTS):
         board = np.zeros((board_size, board_size), np.int64)
         for i, pos in enumerate(starts):
-            board[pos] = AGENT0 + i
+            board[pos] = C.AGENT0 + i
         # Drawing one remaining cell uniformly and walling its mirror pair too, again and
         # again, picks pairs uniformly without replacement: a shuffled prefix of the pairs.
         order = pairs[rng.permutation(len(pairs))]
         rigid = order[: num_rigid // 2].reshape(-1, 2)
         wood = order[num_rigid // 2 : (num_rigid + num_wood) // 2].reshape(-1, 2)
-        board[rigid[:, 0], rigid[:, 1]] = RIGID
-        board[wood[:, 0], wood[:, 1]] = WOOD
-        if sealed_passages(board, starts[1][0], starts[1][1]) <= MAX_SEALED_PASSAGES:
+        board[rigid[:, 0], rigid[:, 1]] = C.RIGID
+        board[wood[:, 0], wood[:, 1]] = C.WOOD
+        if sealed_passages(board, starts[1][0], starts[1][1]) <= C.MAX_SEALED_PASSAGES:
             break
     else:
         raise RuntimeError(f"no accessible board in {_MAX_ATTEMPTS} attempts; lower num_rigid")
@@ -139,9 +119,9 @@ def generate_board(
         # Draw in batches (one draw per coordinate, §5.4) to keep reset cheap.
         rows = rng.integers(board_size, size=64)
         cols = rng.integers(board_size, size=64)
-        items_codes = rng.integers(EXTRA_BOMB, KICK + 1, size=64)
+        items_codes = rng.integers(C.EXTRA_BOMB, C.KICK + 1, size=64)
         for r, c, code in zip(rows, cols, items_codes, strict=True):
-            if board[r, c] == WOOD and items[r, c] == 0:
+            if board[r, c] == C.WOOD and items[r, c] == 0:
                 items[r, c] = code
                 placed += 1
                 if placed == num_items:
@@ -151,10 +131,10 @@ def generate_board(
 
 def reset(
     rng: np.random.Generator | int | None = None,
-    board_size: int = BOARD_SIZE,
-    num_rigid: int = NUM_RIGID,
-    num_wood: int = NUM_WOOD,
-    num_items: int = NUM_ITEMS,
+    board_size: int = C.BOARD_SIZE,
+    num_rigid: int = C.NUM_RIGID,
+    num_wood: int = C.NUM_WOOD,
+    num_items: int = C.NUM_ITEMS,
 ) -> PommermanState:
     """A fresh game (§5.5): a generated board, both agents alive with ammo 1 and strength 2."""
     rng = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
@@ -163,7 +143,14 @@ def reset(
     state.board[:] = board
     state.items[:] = items
     for i, (r, c) in enumerate(start_positions(board_size)):
-        state.agents[i, [A_ROW, A_COL, A_ALIVE, A_AMMO, A_BLAST, A_KICK]] = (r, c, 1, START_AMMO, START_BLAST, 0)
+        state.agents[i, [C.A_ROW, C.A_COL, C.A_ALIVE, C.A_AMMO, C.A_BLAST, C.A_KICK]] = (
+            r,
+            c,
+            1,
+            C.START_AMMO,
+            C.START_BLAST,
+            0,
+        )
     return state
 
 
@@ -192,8 +179,8 @@ def transform_state(state: PommermanState, symmetry: int) -> PommermanState:
     out.board[:] = _apply_symmetry(state.board, symmetry)
     out.items[:] = _apply_symmetry(state.items, symmetry)
     for i in range(state.agents.shape[0]):
-        out.agents[i, A_ROW], out.agents[i, A_COL] = map_cell(
-            int(state.agents[i, A_ROW]), int(state.agents[i, A_COL]), n, symmetry
+        out.agents[i, C.A_ROW], out.agents[i, C.A_COL] = map_cell(
+            int(state.agents[i, C.A_ROW]), int(state.agents[i, C.A_COL]), n, symmetry
         )
     return out
 

@@ -13,49 +13,11 @@ from enum import IntEnum
 import numpy as np
 from numba import njit
 
-from .constants import (
-    A_ALIVE,
-    A_AMMO,
-    A_BLAST,
-    A_COL,
-    A_KICK,
-    A_ROW,
-    AGENT0,
-    AMMO_CAP,
-    B_BLAST,
-    B_COL,
-    B_DIR,
-    B_LIFE,
-    B_OWNER,
-    B_ROW,
-    BLAST_CAP,
-    BOMB,
-    BOMB_ACTION,
-    C_NBOMBS,
-    C_NFLAMES,
-    C_STEP,
-    DIR_COL,
-    DIR_ROW,
-    EXTRA_BOMB,
-    F_COL,
-    F_LIFE,
-    F_ROW,
-    FLAMES,
-    INCR_RANGE,
-    KICK,
-    MAX_STEPS,
-    NEW_BOMB_LIFE,
-    NEW_FLAME_LIFE,
-    NUM_ACTIONS,
-    NUM_AGENTS,
-    PASSAGE,
-    RIGID,
-    WOOD,
-)
+from . import constants as C
 from .state import PommermanState
 
-_DR = np.array(DIR_ROW, np.int64)
-_DC = np.array(DIR_COL, np.int64)
+_DR = np.array(C.DIR_ROW, np.int64)
+_DC = np.array(C.DIR_COL, np.int64)
 
 # Result codes returned by the kernel.
 ONGOING, AGENT0_WINS, AGENT1_WINS, TIE = 0, 1, 2, 3
@@ -72,7 +34,7 @@ class Result(IntEnum):
 
 @njit(cache=True, inline="always")
 def _is_powerup(code: int) -> bool:
-    return code == EXTRA_BOMB or code == INCR_RANGE or code == KICK
+    return code == C.EXTRA_BOMB or code == C.INCR_RANGE or code == C.KICK
 
 
 @njit(cache=True, inline="always")
@@ -92,80 +54,80 @@ def step_inplace(board, items, agents, bombs, flames, counts, actions):
     """
     n = board.shape[0]
     na = agents.shape[0]
-    nb = counts[C_NBOMBS]
-    nf = counts[C_NFLAMES]
+    nb = counts[C.C_NBOMBS]
+    nf = counts[C.C_NFLAMES]
 
     # §6.1 flames age; expired flames reveal what was underneath.
     k = 0
     for i in range(nf):
-        r = flames[i, F_ROW]
-        c = flames[i, F_COL]
-        life = flames[i, F_LIFE]
+        r = flames[i, C.F_ROW]
+        c = flames[i, C.F_COL]
+        life = flames[i, C.F_LIFE]
         if life == 0:
             if items[r, c] != 0:
                 board[r, c] = items[r, c]
                 items[r, c] = 0
             else:
-                board[r, c] = PASSAGE
+                board[r, c] = C.PASSAGE
         else:
-            flames[k, F_ROW] = r
-            flames[k, F_COL] = c
-            flames[k, F_LIFE] = life - 1
+            flames[k, C.F_ROW] = r
+            flames[k, C.F_COL] = c
+            flames[k, C.F_LIFE] = life - 1
             k += 1
     nf = k
     for i in range(nf):
-        board[flames[i, F_ROW], flames[i, F_COL]] = FLAMES
+        board[flames[i, C.F_ROW], flames[i, C.F_COL]] = C.FLAMES
 
     # §6.2 agents declare moves; bombs are laid.
     alive = np.zeros(na, np.bool_)
     claim_a = np.empty((na, 2), np.int64)
     for a in range(na):
-        alive[a] = agents[a, A_ALIVE] != 0
+        alive[a] = agents[a, C.A_ALIVE] != 0
     for a in range(na):
-        r = agents[a, A_ROW]
-        c = agents[a, A_COL]
+        r = agents[a, C.A_ROW]
+        c = agents[a, C.A_COL]
         claim_a[a, 0] = r
         claim_a[a, 1] = c
         if not alive[a]:
             continue
-        board[r, c] = PASSAGE
+        board[r, c] = C.PASSAGE
         act = actions[a]
-        if act == BOMB_ACTION:
+        if act == C.BOMB_ACTION:
             occupied = False
             for b in range(nb):
-                if bombs[b, B_ROW] == r and bombs[b, B_COL] == c:
+                if bombs[b, C.B_ROW] == r and bombs[b, C.B_COL] == c:
                     occupied = True
-            if not occupied and agents[a, A_AMMO] > 0:
-                agents[a, A_AMMO] -= 1
-                bombs[nb, B_ROW] = r
-                bombs[nb, B_COL] = c
-                bombs[nb, B_OWNER] = a
-                bombs[nb, B_LIFE] = NEW_BOMB_LIFE
-                bombs[nb, B_BLAST] = agents[a, A_BLAST]
-                bombs[nb, B_DIR] = 0
+            if not occupied and agents[a, C.A_AMMO] > 0:
+                agents[a, C.A_AMMO] -= 1
+                bombs[nb, C.B_ROW] = r
+                bombs[nb, C.B_COL] = c
+                bombs[nb, C.B_OWNER] = a
+                bombs[nb, C.B_LIFE] = C.NEW_BOMB_LIFE
+                bombs[nb, C.B_BLAST] = agents[a, C.A_BLAST]
+                bombs[nb, C.B_DIR] = 0
                 nb += 1
         elif act >= 1 and act <= 4:
             rr = r + _DR[act]
             cc = c + _DC[act]
-            if 0 <= rr < n and 0 <= cc < n and board[rr, cc] != RIGID and board[rr, cc] != WOOD:
+            if 0 <= rr < n and 0 <= cc < n and board[rr, cc] != C.RIGID and board[rr, cc] != C.WOOD:
                 claim_a[a, 0] = rr
                 claim_a[a, 1] = cc
 
     # §6.3 moving bombs declare moves.
     claim_b = np.empty((nb, 2), np.int64)
     for b in range(nb):
-        r = bombs[b, B_ROW]
-        c = bombs[b, B_COL]
-        board[r, c] = PASSAGE
+        r = bombs[b, C.B_ROW]
+        c = bombs[b, C.B_COL]
+        board[r, c] = C.PASSAGE
         claim_b[b, 0] = r
         claim_b[b, 1] = c
-        d = bombs[b, B_DIR]
+        d = bombs[b, C.B_DIR]
         if d != 0:
             rr = r + _DR[d]
             cc = c + _DC[d]
             if 0 <= rr < n and 0 <= cc < n:
                 code = board[rr, cc]
-                if not _is_powerup(code) and code != RIGID and code != WOOD:
+                if not _is_powerup(code) and code != C.RIGID and code != C.WOOD:
                     claim_b[b, 0] = rr
                     claim_b[b, 1] = cc
 
@@ -178,7 +140,7 @@ def step_inplace(board, items, agents, bombs, flames, counts, actions):
     for a in range(na):
         if not alive[a]:
             continue
-        src = agents[a, A_ROW] * n + agents[a, A_COL]
+        src = agents[a, C.A_ROW] * n + agents[a, C.A_COL]
         dst = claim_a[a, 0] * n + claim_a[a, 1]
         if src == dst:
             continue
@@ -187,10 +149,10 @@ def step_inplace(board, items, agents, bombs, flames, counts, actions):
         found = _registered_edge(reg_lo, reg_hi, nreg, lo, hi)
         if found >= 0:
             other = reg_idx[found]
-            claim_a[a, 0] = agents[a, A_ROW]
-            claim_a[a, 1] = agents[a, A_COL]
-            claim_a[other, 0] = agents[other, A_ROW]
-            claim_a[other, 1] = agents[other, A_COL]
+            claim_a[a, 0] = agents[a, C.A_ROW]
+            claim_a[a, 1] = agents[a, C.A_COL]
+            claim_a[other, 0] = agents[other, C.A_ROW]
+            claim_a[other, 1] = agents[other, C.A_COL]
         else:
             reg_lo[nreg] = lo
             reg_hi[nreg] = hi
@@ -198,7 +160,7 @@ def step_inplace(board, items, agents, bombs, flames, counts, actions):
             reg_idx[nreg] = a
             nreg += 1
     for b in range(nb):
-        src = bombs[b, B_ROW] * n + bombs[b, B_COL]
+        src = bombs[b, C.B_ROW] * n + bombs[b, C.B_COL]
         dst = claim_b[b, 0] * n + claim_b[b, 1]
         if src == dst:
             continue
@@ -206,12 +168,12 @@ def step_inplace(board, items, agents, bombs, flames, counts, actions):
         hi = max(src, dst)
         found = _registered_edge(reg_lo, reg_hi, nreg, lo, hi)
         if found >= 0:
-            claim_b[b, 0] = bombs[b, B_ROW]
-            claim_b[b, 1] = bombs[b, B_COL]
+            claim_b[b, 0] = bombs[b, C.B_ROW]
+            claim_b[b, 1] = bombs[b, C.B_COL]
             if reg_kind[found] == 1:
                 other = reg_idx[found]
-                claim_b[other, 0] = bombs[other, B_ROW]
-                claim_b[other, 1] = bombs[other, B_COL]
+                claim_b[other, 0] = bombs[other, C.B_ROW]
+                claim_b[other, 1] = bombs[other, C.B_COL]
         else:
             reg_lo[nreg] = lo
             reg_hi[nreg] = hi
@@ -233,8 +195,8 @@ def step_inplace(board, items, agents, bombs, flames, counts, actions):
         for a in range(na):
             if not alive[a]:
                 continue
-            r = agents[a, A_ROW]
-            c = agents[a, A_COL]
+            r = agents[a, C.A_ROW]
+            c = agents[a, C.A_COL]
             cr = claim_a[a, 0]
             cc = claim_a[a, 1]
             if (cr != r or cc != c) and (tally_a[cr, cc] > 1 or tally_b[cr, cc] > 1):
@@ -243,8 +205,8 @@ def step_inplace(board, items, agents, bombs, flames, counts, actions):
                 tally_a[r, c] += 1
                 changed = True
         for b in range(nb):
-            r = bombs[b, B_ROW]
-            c = bombs[b, B_COL]
+            r = bombs[b, C.B_ROW]
+            c = bombs[b, C.B_COL]
             cr = claim_b[b, 0]
             cc = claim_b[b, 1]
             if (cr != r or cc != c) and (tally_b[cr, cc] > 1 or tally_a[cr, cc] > 1):
@@ -272,16 +234,16 @@ def step_inplace(board, items, agents, bombs, flames, counts, actions):
                 break
         if agent < 0:
             continue
-        br = bombs[b, B_ROW]
-        bc = bombs[b, B_COL]
-        if agents[agent, A_ROW] == dr and agents[agent, A_COL] == dc:
+        br = bombs[b, C.B_ROW]
+        bc = bombs[b, C.B_COL]
+        if agents[agent, C.A_ROW] == dr and agents[agent, C.A_COL] == dc:
             if dr != br or dc != bc:
                 sched_b[nsb, 0] = b
                 sched_b[nsb, 1] = br
                 sched_b[nsb, 2] = bc
                 nsb += 1
             continue
-        if agents[agent, A_KICK] == 0:
+        if agents[agent, C.A_KICK] == 0:
             sched_b[nsb, 0] = b
             sched_b[nsb, 1] = br
             sched_b[nsb, 2] = bc
@@ -299,12 +261,12 @@ def step_inplace(board, items, agents, bombs, flames, counts, actions):
                 tally_a[tr, tc] == 0
                 and tally_b[tr, tc] == 0
                 and not _is_powerup(code)
-                and code != RIGID
-                and code != WOOD
+                and code != C.RIGID
+                and code != C.WOOD
             )
         if ok:
             tally_b[dr, dc] = 0
-            bombs[b, B_DIR] = act
+            bombs[b, C.B_DIR] = act
             sched_b[nsb, 0] = b
             sched_b[nsb, 1] = tr
             sched_b[nsb, 2] = tc
@@ -325,9 +287,9 @@ def step_inplace(board, items, agents, bombs, flames, counts, actions):
         tally_b[sched_b[i, 1], sched_b[i, 2]] += 1
     for i in range(nsa):
         a = sched_a[i]
-        claim_a[a, 0] = agents[a, A_ROW]
-        claim_a[a, 1] = agents[a, A_COL]
-        tally_a[agents[a, A_ROW], agents[a, A_COL]] += 1
+        claim_a[a, 0] = agents[a, C.A_ROW]
+        claim_a[a, 1] = agents[a, C.A_COL]
+        tally_a[agents[a, C.A_ROW], agents[a, C.A_COL]] += 1
 
     # §6.7 second, stricter collision pass (only if §6.6 scheduled anything).
     changed = nsb + nsa > 0
@@ -336,8 +298,8 @@ def step_inplace(board, items, agents, bombs, flames, counts, actions):
         for a in range(na):
             if not alive[a]:
                 continue
-            r = agents[a, A_ROW]
-            c = agents[a, A_COL]
+            r = agents[a, C.A_ROW]
+            c = agents[a, C.A_COL]
             cr = claim_a[a, 0]
             cc = claim_a[a, 1]
             if (cr != r or cc != c) and (tally_a[cr, cc] > 1 or tally_b[cr, cc] != 0):
@@ -347,14 +309,14 @@ def step_inplace(board, items, agents, bombs, flames, counts, actions):
                 changed = True
                 b = kick_of_agent[a]
                 if b >= 0:
-                    claim_b[b, 0] = bombs[b, B_ROW]
-                    claim_b[b, 1] = bombs[b, B_COL]
-                    tally_b[bombs[b, B_ROW], bombs[b, B_COL]] += 1
+                    claim_b[b, 0] = bombs[b, C.B_ROW]
+                    claim_b[b, 1] = bombs[b, C.B_COL]
+                    tally_b[bombs[b, C.B_ROW], bombs[b, C.B_COL]] += 1
                     kick_of_agent[a] = -1
                     kick_of_bomb[b] = -1
         for b in range(nb):
-            r = bombs[b, B_ROW]
-            c = bombs[b, B_COL]
+            r = bombs[b, C.B_ROW]
+            c = bombs[b, C.B_COL]
             cr = claim_b[b, 0]
             cc = claim_b[b, 1]
             kicker = kick_of_bomb[b]
@@ -366,121 +328,121 @@ def step_inplace(board, items, agents, bombs, flames, counts, actions):
                 tally_b[r, c] += 1
                 changed = True
                 if kicker >= 0:
-                    claim_a[kicker, 0] = agents[kicker, A_ROW]
-                    claim_a[kicker, 1] = agents[kicker, A_COL]
-                    tally_a[agents[kicker, A_ROW], agents[kicker, A_COL]] += 1
+                    claim_a[kicker, 0] = agents[kicker, C.A_ROW]
+                    claim_a[kicker, 1] = agents[kicker, C.A_COL]
+                    tally_a[agents[kicker, C.A_ROW], agents[kicker, C.A_COL]] += 1
                     kick_of_agent[kicker] = -1
                     kick_of_bomb[b] = -1
 
     # §6.8 movement is committed; power-ups are picked up.
     for b in range(nb):
-        if claim_b[b, 0] == bombs[b, B_ROW] and claim_b[b, 1] == bombs[b, B_COL] and kick_of_bomb[b] < 0:
-            bombs[b, B_DIR] = 0
+        if claim_b[b, 0] == bombs[b, C.B_ROW] and claim_b[b, 1] == bombs[b, C.B_COL] and kick_of_bomb[b] < 0:
+            bombs[b, C.B_DIR] = 0
         else:
-            bombs[b, B_ROW] = claim_b[b, 0]
-            bombs[b, B_COL] = claim_b[b, 1]
+            bombs[b, C.B_ROW] = claim_b[b, 0]
+            bombs[b, C.B_COL] = claim_b[b, 1]
     for a in range(na):
         if not alive[a]:
             continue
         r = claim_a[a, 0]
         c = claim_a[a, 1]
-        if r == agents[a, A_ROW] and c == agents[a, A_COL]:
+        if r == agents[a, C.A_ROW] and c == agents[a, C.A_COL]:
             continue
-        agents[a, A_ROW] = r
-        agents[a, A_COL] = c
+        agents[a, C.A_ROW] = r
+        agents[a, C.A_COL] = c
         code = board[r, c]
-        if code == EXTRA_BOMB:
-            agents[a, A_AMMO] = min(agents[a, A_AMMO] + 1, AMMO_CAP)
-        elif code == INCR_RANGE:
-            agents[a, A_BLAST] = min(agents[a, A_BLAST] + 1, BLAST_CAP)
-        elif code == KICK:
-            agents[a, A_KICK] = 1
+        if code == C.EXTRA_BOMB:
+            agents[a, C.A_AMMO] = min(agents[a, C.A_AMMO] + 1, C.AMMO_CAP)
+        elif code == C.INCR_RANGE:
+            agents[a, C.A_BLAST] = min(agents[a, C.A_BLAST] + 1, C.BLAST_CAP)
+        elif code == C.KICK:
+            agents[a, C.A_KICK] = 1
 
     # §6.9 bomb timers.
     for b in range(nb):
-        bombs[b, B_LIFE] -= 1
-        if bombs[b, B_LIFE] > 0 and board[bombs[b, B_ROW], bombs[b, B_COL]] == FLAMES:
-            bombs[b, B_LIFE] = 0
+        bombs[b, C.B_LIFE] -= 1
+        if bombs[b, C.B_LIFE] > 0 and board[bombs[b, C.B_ROW], bombs[b, C.B_COL]] == C.FLAMES:
+            bombs[b, C.B_LIFE] = 0
 
     # §6.10 explosions and chain reactions (ammo is refunded as a bomb explodes, §6.11).
     blast = np.zeros((n, n), np.bool_)
     exploding = False
     for b in range(nb):
-        if bombs[b, B_LIFE] <= 0:
+        if bombs[b, C.B_LIFE] <= 0:
             exploding = True
     while exploding:
         for b in range(nb):
-            if bombs[b, B_LIFE] > 0:
+            if bombs[b, C.B_LIFE] > 0:
                 continue
-            owner = bombs[b, B_OWNER]
-            agents[owner, A_AMMO] = min(agents[owner, A_AMMO] + 1, AMMO_CAP)
-            r = bombs[b, B_ROW]
-            c = bombs[b, B_COL]
+            owner = bombs[b, C.B_OWNER]
+            agents[owner, C.A_AMMO] = min(agents[owner, C.A_AMMO] + 1, C.AMMO_CAP)
+            r = bombs[b, C.B_ROW]
+            c = bombs[b, C.B_COL]
             blast[r, c] = True
-            reach = bombs[b, B_BLAST] - 1
+            reach = bombs[b, C.B_BLAST] - 1
             for d in range(1, 5):
                 rr = r
                 cc = c
                 for _ in range(reach):
                     rr += _DR[d]
                     cc += _DC[d]
-                    if rr < 0 or rr >= n or cc < 0 or cc >= n or board[rr, cc] == RIGID:
+                    if rr < 0 or rr >= n or cc < 0 or cc >= n or board[rr, cc] == C.RIGID:
                         break
                     blast[rr, cc] = True
-                    if board[rr, cc] == WOOD:
+                    if board[rr, cc] == C.WOOD:
                         break
         k = 0
         for b in range(nb):
-            if bombs[b, B_LIFE] > 0:
+            if bombs[b, C.B_LIFE] > 0:
                 for j in range(6):
                     bombs[k, j] = bombs[b, j]
                 k += 1
         nb = k
         exploding = False
         for b in range(nb):
-            if blast[bombs[b, B_ROW], bombs[b, B_COL]]:
-                bombs[b, B_LIFE] = 0
+            if blast[bombs[b, C.B_ROW], bombs[b, C.B_COL]]:
+                bombs[b, C.B_LIFE] = 0
                 exploding = True
 
     # §6.12 redraw, new flames, deaths.
     for b in range(nb):
-        board[bombs[b, B_ROW], bombs[b, B_COL]] = BOMB
+        board[bombs[b, C.B_ROW], bombs[b, C.B_COL]] = C.BOMB
     for r in range(n):
         for c in range(n):
             if blast[r, c]:
-                flames[nf, F_ROW] = r
-                flames[nf, F_COL] = c
-                flames[nf, F_LIFE] = NEW_FLAME_LIFE
+                flames[nf, C.F_ROW] = r
+                flames[nf, C.F_COL] = c
+                flames[nf, C.F_LIFE] = C.NEW_FLAME_LIFE
                 nf += 1
     for i in range(nf):
-        board[flames[i, F_ROW], flames[i, F_COL]] = FLAMES
+        board[flames[i, C.F_ROW], flames[i, C.F_COL]] = C.FLAMES
     for a in range(na):
         if not alive[a]:
             continue
-        r = agents[a, A_ROW]
-        c = agents[a, A_COL]
-        if board[r, c] == FLAMES:
-            agents[a, A_ALIVE] = 0
+        r = agents[a, C.A_ROW]
+        c = agents[a, C.A_COL]
+        if board[r, c] == C.FLAMES:
+            agents[a, C.A_ALIVE] = 0
         else:
-            board[r, c] = AGENT0 + a
+            board[r, c] = C.AGENT0 + a
 
     # §6.13 counter and outcome.
-    counts[C_STEP] += 1
-    counts[C_NBOMBS] = nb
-    counts[C_NFLAMES] = nf
+    counts[C.C_STEP] += 1
+    counts[C.C_NBOMBS] = nb
+    counts[C.C_NFLAMES] = nf
     return outcome(agents, counts)
 
 
 @njit(cache=True)
 def outcome(agents, counts):
     """Result code of a state (RULES.md §6.13): ONGOING, AGENT0_WINS, AGENT1_WINS or TIE."""
-    alive0 = agents[0, A_ALIVE] != 0
-    alive1 = agents[1, A_ALIVE] != 0
+    alive0 = agents[0, C.A_ALIVE] != 0
+    alive1 = agents[1, C.A_ALIVE] != 0
     if alive0 and not alive1:
         return AGENT0_WINS
     if alive1 and not alive0:
         return AGENT1_WINS
-    if not alive0 or counts[C_STEP] >= MAX_STEPS:
+    if not alive0 or counts[C.C_STEP] >= C.MAX_STEPS:
         return TIE
     return ONGOING
 
@@ -491,7 +453,7 @@ def rewards_of(result: int, step_count: int) -> list[int]:
         return [1, -1]
     if result == AGENT1_WINS:
         return [-1, 1]
-    if result == TIE and step_count >= MAX_STEPS:
+    if result == TIE and step_count >= C.MAX_STEPS:
         return [-1, -1]
     return [0, 0]
 
@@ -509,14 +471,14 @@ def info_of(result: int) -> dict:
 
 def validate_actions(state: PommermanState, actions: Sequence[int]) -> np.ndarray:
     """Check the joint action (a ValueError for a living agent's invalid code, §3.2)."""
-    if len(actions) != NUM_AGENTS:
-        raise ValueError(f"actions must hold {NUM_AGENTS} action codes (one per agent); got {len(actions)}")
-    out = np.zeros(NUM_AGENTS, np.int64)
+    if len(actions) != C.NUM_AGENTS:
+        raise ValueError(f"actions must hold {C.NUM_AGENTS} action codes (one per agent); got {len(actions)}")
+    out = np.zeros(C.NUM_AGENTS, np.int64)
     for i, a in enumerate(actions):
-        if state.agents[i, A_ALIVE] == 0:
+        if state.agents[i, C.A_ALIVE] == 0:
             continue
-        if isinstance(a, (bool, np.bool_)) or not isinstance(a, (int, np.integer)) or not 0 <= a < NUM_ACTIONS:
-            raise ValueError(f"actions[{i}] must be an action code in 0..{NUM_ACTIONS - 1}; got {a!r}")
+        if isinstance(a, (bool, np.bool_)) or not isinstance(a, (int, np.integer)) or not 0 <= a < C.NUM_ACTIONS:
+            raise ValueError(f"actions[{i}] must be an action code in 0..{C.NUM_ACTIONS - 1}; got {a!r}")
         out[i] = a
     return out
 

@@ -17,36 +17,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .constants import (
-    A_ALIVE,
-    A_AMMO,
-    A_BLAST,
-    A_COL,
-    A_KICK,
-    A_ROW,
-    AMMO_CAP,
-    B_BLAST,
-    B_COL,
-    B_DIR,
-    B_LIFE,
-    B_OWNER,
-    B_ROW,
-    BLAST_CAP,
-    C_NBOMBS,
-    C_NFLAMES,
-    EXTRA_BOMB,
-    F_COL,
-    F_LIFE,
-    F_ROW,
-    FLAMES,
-    INCR_RANGE,
-    KICK,
-    NEW_BOMB_LIFE,
-    NEW_FLAME_LIFE,
-    PASSAGE,
-    RIGID,
-    WOOD,
-)
+from . import constants as C
 from .core import step_inplace
 from .state import PommermanState
 
@@ -75,8 +46,8 @@ PLANE_NAMES = (
     "own_bombs",
     "enemy_bombs",
 )
-_MAX_VISIBLE_BOMB_LIFE = NEW_BOMB_LIFE - 1
-_FLAME_STATES = NEW_FLAME_LIFE + 1
+_MAX_VISIBLE_BOMB_LIFE = C.NEW_BOMB_LIFE - 1
+_FLAME_STATES = C.NEW_FLAME_LIFE + 1
 
 
 @njit(cache=True)
@@ -87,37 +58,37 @@ def write_planes(board, agents, bombs, flames, counts, me, out):
     for r in range(n):
         for c in range(n):
             code = board[r, c]
-            if code == PASSAGE:
+            if code == C.PASSAGE:
                 out[0, r, c] = 1.0
-            elif code == RIGID:
+            elif code == C.RIGID:
                 out[1, r, c] = 1.0
-            elif code == WOOD:
+            elif code == C.WOOD:
                 out[2, r, c] = 1.0
-            elif code == FLAMES:
+            elif code == C.FLAMES:
                 out[4, r, c] = 1.0
-            elif code == EXTRA_BOMB:
+            elif code == C.EXTRA_BOMB:
                 out[5, r, c] = 1.0
-            elif code == INCR_RANGE:
+            elif code == C.INCR_RANGE:
                 out[6, r, c] = 1.0
-            elif code == KICK:
+            elif code == C.KICK:
                 out[7, r, c] = 1.0
-    for b in range(counts[C_NBOMBS]):
-        r = bombs[b, B_ROW]
-        c = bombs[b, B_COL]
+    for b in range(counts[C.C_NBOMBS]):
+        r = bombs[b, C.B_ROW]
+        c = bombs[b, C.B_COL]
         out[3, r, c] = 1.0
-        out[10, r, c] = bombs[b, B_BLAST] / BLAST_CAP
-        out[11, r, c] = bombs[b, B_LIFE] / _MAX_VISIBLE_BOMB_LIFE
-        out[12, r, c] = bombs[b, B_DIR] / 4.0
-        out[20 if bombs[b, B_OWNER] == me else 21, r, c] = 1.0
-    for i in range(counts[C_NFLAMES]):
-        out[13, flames[i, F_ROW], flames[i, F_COL]] = (flames[i, F_LIFE] + 1) / _FLAME_STATES
+        out[10, r, c] = bombs[b, C.B_BLAST] / C.BLAST_CAP
+        out[11, r, c] = bombs[b, C.B_LIFE] / _MAX_VISIBLE_BOMB_LIFE
+        out[12, r, c] = bombs[b, C.B_DIR] / 4.0
+        out[20 if bombs[b, C.B_OWNER] == me else 21, r, c] = 1.0
+    for i in range(counts[C.C_NFLAMES]):
+        out[13, flames[i, C.F_ROW], flames[i, C.F_COL]] = (flames[i, C.F_LIFE] + 1) / _FLAME_STATES
     for k in range(2):
         a = me if k == 0 else 1 - me
-        if agents[a, A_ALIVE]:
-            out[8 + k, agents[a, A_ROW], agents[a, A_COL]] = 1.0
-        out[14 + 3 * k] = agents[a, A_AMMO] / AMMO_CAP
-        out[15 + 3 * k] = agents[a, A_BLAST] / BLAST_CAP
-        out[16 + 3 * k] = 1.0 if agents[a, A_KICK] else 0.0
+        if agents[a, C.A_ALIVE]:
+            out[8 + k, agents[a, C.A_ROW], agents[a, C.A_COL]] = 1.0
+        out[14 + 3 * k] = agents[a, C.A_AMMO] / C.AMMO_CAP
+        out[15 + 3 * k] = agents[a, C.A_BLAST] / C.BLAST_CAP
+        out[16 + 3 * k] = 1.0 if agents[a, C.A_KICK] else 0.0
 
 
 @njit(cache=True)

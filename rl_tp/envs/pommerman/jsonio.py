@@ -9,27 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from .constants import (
-    A_ALIVE,
-    A_AMMO,
-    A_BLAST,
-    A_COL,
-    A_KICK,
-    A_ROW,
-    B_BLAST,
-    B_COL,
-    B_DIR,
-    B_LIFE,
-    B_OWNER,
-    B_ROW,
-    C_NBOMBS,
-    C_NFLAMES,
-    C_STEP,
-    F_COL,
-    F_LIFE,
-    F_ROW,
-    NUM_AGENTS,
-)
+from . import constants as C
 from .core import step
 from .state import PommermanState
 
@@ -46,25 +26,27 @@ def state_to_json(state: PommermanState) -> dict[str, Any]:
         "agents": [
             {
                 "agent_id": i,
-                "position": [int(a[A_ROW]), int(a[A_COL])],
-                "is_alive": bool(a[A_ALIVE]),
-                "ammo": int(a[A_AMMO]),
-                "blast_strength": int(a[A_BLAST]),
-                "can_kick": bool(a[A_KICK]),
+                "position": [int(a[C.A_ROW]), int(a[C.A_COL])],
+                "is_alive": bool(a[C.A_ALIVE]),
+                "ammo": int(a[C.A_AMMO]),
+                "blast_strength": int(a[C.A_BLAST]),
+                "can_kick": bool(a[C.A_KICK]),
             }
             for i, a in enumerate(state.agents)
         ],
         "bombs": [
             {
-                "position": [int(b[B_ROW]), int(b[B_COL])],
-                "bomber_id": int(b[B_OWNER]),
-                "life": int(b[B_LIFE]),
-                "blast_strength": int(b[B_BLAST]),
-                "moving_direction": int(b[B_DIR]) or None,
+                "position": [int(b[C.B_ROW]), int(b[C.B_COL])],
+                "bomber_id": int(b[C.B_OWNER]),
+                "life": int(b[C.B_LIFE]),
+                "blast_strength": int(b[C.B_BLAST]),
+                "moving_direction": int(b[C.B_DIR]) or None,
             }
             for b in state.live_bombs
         ],
-        "flames": [{"position": [int(f[F_ROW]), int(f[F_COL])], "life": int(f[F_LIFE])} for f in state.live_flames],
+        "flames": [
+            {"position": [int(f[C.F_ROW]), int(f[C.F_COL])], "life": int(f[C.F_LIFE])} for f in state.live_flames
+        ],
         "items": [[[r, c], int(state.items[r, c])] for r in range(n) for c in range(n) if state.items[r, c]],
     }
 
@@ -77,8 +59,8 @@ def state_from_json(data: dict[str, Any]) -> PommermanState:
     board = np.asarray(data["board"], dtype=np.int64)
     if board.ndim != 2 or board.shape[0] != board.shape[1]:
         raise ValueError(f"board must be a square list of lists; got shape {board.shape}")
-    if len(data["agents"]) != NUM_AGENTS:
-        raise ValueError(f"agents must list {NUM_AGENTS} agents; got {len(data['agents'])}")
+    if len(data["agents"]) != C.NUM_AGENTS:
+        raise ValueError(f"agents must list {C.NUM_AGENTS} agents; got {len(data['agents'])}")
     state = PommermanState(board.shape[0])
     state.board[:] = board
     for i, a in enumerate(data["agents"]):
@@ -105,9 +87,9 @@ def state_from_json(data: dict[str, Any]) -> PommermanState:
         state.flames[i] = (f["position"][0], f["position"][1], f["life"])
     for (r, c), code in data["items"]:
         state.items[r, c] = code
-    state.counts[C_STEP] = data["step_count"]
-    state.counts[C_NBOMBS] = len(data["bombs"])
-    state.counts[C_NFLAMES] = len(data["flames"])
+    state.counts[C.C_STEP] = data["step_count"]
+    state.counts[C.C_NBOMBS] = len(data["bombs"])
+    state.counts[C.C_NFLAMES] = len(data["flames"])
     return state
 
 

@@ -11,58 +11,46 @@ from pathlib import Path
 
 import numpy as np
 
-from .constants import (
-    AGENT0,
-    AGENT_DUMMY,
-    BOMB,
-    EXTRA_BOMB,
-    FLAMES,
-    FOG,
-    INCR_RANGE,
-    KICK,
-    PASSAGE,
-    RIGID,
-    WOOD,
-)
+from . import constants as C
 from .state import PommermanState
 
 _ANSI = {
-    PASSAGE: ".",
-    RIGID: "#",
-    WOOD: "+",
-    BOMB: "o",
-    FLAMES: "*",
-    FOG: "?",
-    EXTRA_BOMB: "b",
-    INCR_RANGE: "r",
-    KICK: "k",
-    AGENT_DUMMY: "d",
-    AGENT0: "0",
-    AGENT0 + 1: "1",
+    C.PASSAGE: ".",
+    C.RIGID: "#",
+    C.WOOD: "+",
+    C.BOMB: "o",
+    C.FLAMES: "*",
+    C.FOG: "?",
+    C.EXTRA_BOMB: "b",
+    C.INCR_RANGE: "r",
+    C.KICK: "k",
+    C.AGENT_DUMMY: "d",
+    C.AGENT0: "0",
+    C.AGENT0 + 1: "1",
 }
 
 _COLOURS = {
-    PASSAGE: (200, 200, 180),
-    RIGID: (70, 70, 80),
-    WOOD: (150, 100, 50),
-    BOMB: (200, 200, 180),
-    FLAMES: (250, 120, 20),
-    FOG: (120, 120, 120),
-    EXTRA_BOMB: (200, 200, 180),
-    INCR_RANGE: (200, 200, 180),
-    KICK: (200, 200, 180),
-    AGENT_DUMMY: (200, 200, 180),
-    AGENT0: (200, 200, 180),
-    AGENT0 + 1: (200, 200, 180),
+    C.PASSAGE: (200, 200, 180),
+    C.RIGID: (70, 70, 80),
+    C.WOOD: (150, 100, 50),
+    C.BOMB: (200, 200, 180),
+    C.FLAMES: (250, 120, 20),
+    C.FOG: (120, 120, 120),
+    C.EXTRA_BOMB: (200, 200, 180),
+    C.INCR_RANGE: (200, 200, 180),
+    C.KICK: (200, 200, 180),
+    C.AGENT_DUMMY: (200, 200, 180),
+    C.AGENT0: (200, 200, 180),
+    C.AGENT0 + 1: (200, 200, 180),
 }
 # Codes drawn as a disc on the floor colour: bombs, power-ups, agents.
 _DISCS = {
-    BOMB: (20, 20, 20),
-    EXTRA_BOMB: (40, 160, 40),
-    INCR_RANGE: (220, 200, 0),
-    KICK: (160, 60, 200),
-    AGENT0: (40, 90, 230),
-    AGENT0 + 1: (220, 40, 40),
+    C.BOMB: (20, 20, 20),
+    C.EXTRA_BOMB: (40, 160, 40),
+    C.INCR_RANGE: (220, 200, 0),
+    C.KICK: (160, 60, 200),
+    C.AGENT0: (40, 90, 230),
+    C.AGENT0 + 1: (220, 40, 40),
 }
 AGENT_COLOUR_NAMES = ("blue", "red")
 """Agent 0's and agent 1's disc colours in words, for captions that say which one is the learner."""
@@ -84,11 +72,11 @@ def _tiles(tile: int) -> np.ndarray:
     centre = (tile - 1) / 2
     disc = (yy - centre) ** 2 + (xx - centre) ** 2 <= (0.38 * tile) ** 2
     small = (yy - centre) ** 2 + (xx - centre) ** 2 <= (0.25 * tile) ** 2
-    tiles = np.zeros((AGENT0 + 4, tile, tile, 3), np.uint8)
+    tiles = np.zeros((C.AGENT0 + 4, tile, tile, 3), np.uint8)
     for code, colour in _COLOURS.items():
         tiles[code] = colour
     for code, colour in _DISCS.items():
-        tiles[code][small if EXTRA_BOMB <= code <= KICK else disc] = colour
+        tiles[code][small if C.EXTRA_BOMB <= code <= C.KICK else disc] = colour
     tiles[:, 0, :] = tiles[:, :, 0] = (110, 110, 100)  # grid lines
     return tiles
 
