@@ -4,7 +4,8 @@
   `write_study(folder, text)` puts it in a file.
 - `run_cli(...)` runs `python -m rl_tp.tune` to the end; `CliProcess` starts it and collects its output while the
   test watches it (with `tests.waiting.wait_until`).
-- `read_csv`, `finished_trials`, `finished_progress` read a study folder, tolerating files that are being written.
+- `read_csv`, `finished_trials`, `finished_progress` read a study folder, tolerating files that are being written;
+  `check_no_gaps_no_duplicates` checks a trial's tables after an interrupt or a fault.
 - `stub_trial` and `report_result` drive a driver-side Tune callback (e.g. `EpisodesCsvCallback`) without a study.
 """
 
@@ -198,6 +199,23 @@ def finished_trials(study_dir: Path) -> list:
 def finished_progress(study_dir: Path) -> dict:
     """Each finished trial's `progress.csv` text, by trial folder name (to check a resume left it alone)."""
     return {p.name: (p / "progress.csv").read_text() for p in finished_trials(study_dir)}
+
+
+def check_no_gaps_no_duplicates(trial_dir: Path, last_iteration: int = None) -> list:
+    """progress.csv has iterations 1..n exactly once; episodes.csv has each iteration's episodes once."""
+    progress = read_csv(trial_dir / "progress.csv")
+    iterations = [int(r["training_iteration"]) for r in progress]
+    assert iterations == list(range(1, len(iterations) + 1)), (trial_dir.name, iterations)
+    if last_iteration is not None:
+        assert iterations[-1] == last_iteration, (trial_dir.name, iterations)
+    episodes = read_csv(trial_dir / "episodes.csv")
+    episode_iterations = [int(r["training_iteration"]) for r in episodes]
+    assert episode_iterations == sorted(episode_iterations), trial_dir.name
+    for row in progress:
+        if row.get("env_runners/num_episodes"):
+            count = episode_iterations.count(int(row["training_iteration"]))
+            assert count == int(float(row["env_runners/num_episodes"])), (trial_dir.name, row["training_iteration"])
+    return progress
 
 
 # --- a trial without a study ----------------------------------------------------

@@ -1,10 +1,13 @@
-"""A real tiny study through `python -m rl_tp.tune`: dashboard, episodes.csv, TP metrics, interrupt, resume.
+"""A real tiny study through `python -m rl_tp.tune`: dashboard, episodes.csv, TP metrics, two interrupts, resume.
 
 One study (PPO on CartPole, 2 TP coefficients x 2 seeds, a few iterations) is
 started as a subprocess. While it runs, the dashboard's HTTP API is asked for
 the run's actors; once one trial has finished the run is interrupted with
-SIGINT (Ctrl-C), then `--resume` completes it. The tests below inspect what
-that left on disk.
+SIGINT (Ctrl-C). A `--resume` is then interrupted the hard way, SIGINT and
+then SIGTERM while the driver shuts down, once a trial is part-way; a second
+`--resume` completes the study. The tests below inspect what that left on disk:
+every trial ran to the end, trials that had finished before an interrupt are
+untouched, and no `progress.csv` or `episodes.csv` has a gap or a duplicate row.
 """
 
 import functools
@@ -14,6 +17,7 @@ import re
 import signal
 import subprocess
 import sys
+import time
 import urllib.request
 from pathlib import Path
 
@@ -21,6 +25,7 @@ import pytest
 
 from tests.study_files import (
     CliProcess,
+    check_no_gaps_no_duplicates,
     finished_progress,
     finished_trials,
     read_csv,
@@ -37,16 +42,18 @@ RAY_CLI = Path(sys.executable).parent / "ray"
 # trial (~15 s of training per trial here). The metrics agent's gauges are looked for until then.
 ITERATIONS = 25
 TRIALS = 4
+BATCH = 256
 
 STUDY = tiny_study(
     "tiny",
     coeff="{grid_search: [0.5, 0.0]}",  # TP trials first: their gauges are checked while they run
     stop={"iterations": ITERATIONS},
     checkpoint={"frequency": 1, "keep": 2},
-    rllib={**small_batches(256, 128), "reporting": {"min_time_s_per_iteration": 0}},
+    rllib={**small_batches(BATCH, 128), "reporting": {"min_time_s_per_iteration": 0}},
 )
 SECONDS_TO_FIRST_FINISHED_TRIAL = 420
 SECONDS_FOR_GAUGES = 90
+SECONDS_TO_PART_WAY = 240
 
 
 @functools.lru_cache(maxsize=1)
@@ -80,6 +87,45 @@ def tp_gauge_lines(url: str) -> list:
 def if_any(items: list, condition) -> list:
     """`items` if one of them meets `condition`, else an empty list (not there yet)."""
     return items if any(condition(item) for item in items) else []
+
+
+def rows_so_far(study_dir: Path) -> dict:
+    """Each trial's number of progress.csv rows, by trial folder name (0 for a trial with no file yet)."""
+    return {p.parent.name: len(read_csv(p)) for p in study_dir.glob("*/progress.csv")}
+
+
+def interrupt_a_resume_hard(argv: list, study_dir: Path) -> dict:
+    """`--resume`, then SIGINT and, while the driver shuts down, SIGTERM, once an unfinished trial is part-way.
+
+    Part-way: it has at least two more iterations (each checkpointed) than when this resume began.
+    """
+    before = rows_so_far(study_dir)
+
+    def part_way():
+        done = {p.name for p in finished_trials(study_dir)}
+        now = rows_so_far(study_dir)
+        return [name for name, rows in now.items() if name not in done and rows >= before.get(name, 0) + 2]
+
+    facts = {}
+    with CliProcess(*argv, "--resume") as cli:
+        # Not required: if this resume finishes first, the test below says what was missing.
+        facts["part_way"] = wait_until(
+            part_way,
+            SECONDS_TO_PART_WAY,
+            "an unfinished trial two iterations further",
+            interval_s=0.3,
+            process=cli.process,
+            required=False,
+        )
+        facts["finished_before_hard_interrupt"] = finished_progress(study_dir)
+        cli.process.send_signal(signal.SIGINT)
+        time.sleep(1.0)
+        facts["sigterm_sent"] = cli.process.poll() is None
+        if facts["sigterm_sent"]:
+            cli.process.send_signal(signal.SIGTERM)
+        facts["hard_status"] = cli.wait(timeout=120)
+    facts["hard_output"] = cli.output()
+    return facts
 
 
 @pytest.fixture(scope="module")
@@ -131,6 +177,7 @@ def study(tmp_path_factory):
         cli.process.send_signal(signal.SIGINT)
         facts["interrupted_status"] = cli.wait(timeout=180)
     facts["interrupted_output"] = cli.output()
+    facts.update(interrupt_a_resume_hard(argv, study_dir))
     facts["resumed"] = run_cli(*argv, "--resume", timeout=400)
     facts["trial_dirs"] = sorted(p.parent for p in study_dir.glob("*/params.json"))
     return facts
@@ -167,18 +214,27 @@ def test_interrupt_stops_with_a_resume_hint(study):
     assert 1 <= len(study["finished_before_interrupt"]) < TRIALS, "the interrupt must leave unfinished trials"
 
 
-def test_resume_completes_every_trial(study):
+def test_sigterm_during_the_shutdown_of_an_interrupted_resume_stops_it(study):
+    assert study["part_way"], "the resumed run finished before a trial was part-way: " + study["hard_output"][-3000:]
+    assert study["sigterm_sent"], "the runner exited on SIGINT before SIGTERM could be sent"
+    assert study["hard_status"] != 0, study["hard_output"][-3000:]
+    assert len(study["finished_before_hard_interrupt"]) < TRIALS, "the interrupt must leave unfinished trials"
+
+
+def test_resume_completes_every_trial_without_gaps_or_duplicates(study):
     resumed = study["resumed"]
     assert resumed.returncode == 0, resumed.stdout[-3000:] + resumed.stderr[-3000:]
     assert len(study["trial_dirs"]) == TRIALS
     for trial_dir in study["trial_dirs"]:
-        rows = read_csv(trial_dir / "progress.csv")
-        assert int(rows[-1]["training_iteration"]) == ITERATIONS
+        rows = check_no_gaps_no_duplicates(trial_dir, last_iteration=ITERATIONS)
         assert rows[-1]["done"] == "True"
+        for row in rows:
+            assert float(row["env_runners/num_env_steps_sampled_lifetime"]) == BATCH * int(row["training_iteration"])
 
 
-def test_resume_reruns_nothing_that_had_finished(study):
-    for name, progress in study["finished_before_interrupt"].items():
+@pytest.mark.parametrize("interrupt", ["finished_before_interrupt", "finished_before_hard_interrupt"])
+def test_resume_reruns_nothing_that_had_finished(study, interrupt):
+    for name, progress in study[interrupt].items():
         assert (study["study_dir"] / name / "progress.csv").read_text() == progress
 
 
@@ -205,7 +261,7 @@ def test_episodes_csv_records_every_episode_once(study):
             # CartPole pays 1 per step: an episode's return is its length.
             assert float(row["episode_return"]) == float(row["episode_length"])
             assert 1 <= int(row["episode_length"]) <= 500
-            assert float(row["env_steps"]) == 256 * int(row["training_iteration"])
+            assert float(row["env_steps"]) == BATCH * int(row["training_iteration"])
             assert float(row["wall_time_s"]) > 0
         # Every episode RLlib counted in an iteration is in the file, and no other.
         progress = {int(r["training_iteration"]): r for r in read_csv(trial_dir / "progress.csv")}

@@ -5,9 +5,9 @@ Real study runner, real Tune: the retry budget comes from the YAML's
 env-step counts from the checkpoint instead of starting again from zero.
 """
 
-from tests.reliability.conftest import check_no_gaps_no_duplicates, run_runner
+from tests.reliability.conftest import run_runner
 from tests.reliability.envs import FAILING_MODULE_ID
-from tests.study_files import small_batches, tiny_study
+from tests.study_files import check_no_gaps_no_duplicates, small_batches, tiny_study
 
 BATCH = 256
 FAIL_AT = 900  # Env step 900 falls in iteration 4 (steps 769..1024).
