@@ -38,12 +38,102 @@ def _is_powerup(code: int) -> bool:
 
 
 @njit(cache=True, inline="always")
-def _registered_edge(reg_lo, reg_hi, nreg: int, lo: int, hi: int) -> int:
-    """Index of the already registered edge (lo, hi) among the first `nreg`, or -1 (§6.4 swaps)."""
-    for j in range(nreg):
-        if reg_lo[j] == lo and reg_hi[j] == hi:
-            return j
-    return -1
+def _crossed_before(edges, nedges, r, c, cr, cc, n, kind, index):
+    """§6.4: the row of ``edges`` where an earlier mover crossed the edge between (r, c) and
+    (cr, cc), else -1 once this crossing is row ``nedges``; returns that row and the new count.
+
+    A mover that stays crosses no edge (-1, count unchanged). A row holds the edge's lower
+    and higher cell index, the mover's kind (0 agent, 1 bomb) and its index.
+    """
+    src = r * n + c
+    dst = cr * n + cc
+    if src == dst:
+        return -1, nedges
+    lo = min(src, dst)
+    hi = max(src, dst)
+    for j in range(nedges):
+        if edges[j, 0] == lo and edges[j, 1] == hi:
+            return j, nedges
+    edges[nedges, 0] = lo
+    edges[nedges, 1] = hi
+    edges[nedges, 2] = kind
+    edges[nedges, 3] = index
+    return -1, nedges + 1
+
+
+@njit(cache=True, inline="always")
+def _set_claim(claim, i, r, c):
+    claim[i, 0] = r
+    claim[i, 1] = c
+
+
+@njit(cache=True, inline="always")
+def _claim(claim, tally, i, r, c):
+    """Mover ``i`` claims cell (r, c), and its kind's tally counts the claim."""
+    _set_claim(claim, i, r, c)
+    tally[r, c] += 1
+
+
+@njit(cache=True, inline="always")
+def _schedule(sched, count, b, r, c):
+    """Append "bomb ``b`` goes to (r, c)" as row ``count`` of ``sched``; returns the new count (§6.6)."""
+    sched[count, 0] = b
+    sched[count, 1] = r
+    sched[count, 2] = c
+    return count + 1
+
+
+@njit(cache=True, inline="always")
+def _kick_lands(board, tally_a, tally_b, r, c):
+    """§6.6: a kicked bomb may go to (r, c): a cell of the board that nothing claims, not a wall or power-up."""
+    n = board.shape[0]
+    if not (0 <= r < n and 0 <= c < n):
+        return False
+    code = board[r, c]
+    return tally_a[r, c] == 0 and tally_b[r, c] == 0 and not _is_powerup(code) and code != C.RIGID and code != C.WOOD
+
+
+@njit(cache=True)
+def _bounce_collisions(agents, bombs, alive, claim_a, claim_b, tally_a, tally_b, kick_of_agent, kick_of_bomb, others):
+    """A collision pass, repeated until nothing changes: §6.5 with ``others`` 1, §6.7 with ``others`` 0.
+
+    A mover goes back to its own cell when the cell it claims is claimed by another of its
+    kind, or by more than ``others`` of the other kind, as the stale tallies count claims.
+    A kicked bomb is checked even where it stays; a kicker that goes back takes its kick
+    back, and a kicked bomb that goes back stops its kicker. §6.5 runs before any kick is
+    scheduled, so the same loop serves both passes.
+    """
+    changed = True
+    while changed:
+        changed = False
+        for a in range(claim_a.shape[0]):
+            if not alive[a]:
+                continue
+            r = agents[a, C.A_ROW]
+            c = agents[a, C.A_COL]
+            cr = claim_a[a, 0]
+            cc = claim_a[a, 1]
+            if (cr != r or cc != c) and (tally_a[cr, cc] > 1 or tally_b[cr, cc] > others):
+                _claim(claim_a, tally_a, a, r, c)
+                changed = True
+                b = kick_of_agent[a]
+                if b >= 0:
+                    _claim(claim_b, tally_b, b, bombs[b, C.B_ROW], bombs[b, C.B_COL])
+                    kick_of_agent[a] = -1
+                    kick_of_bomb[b] = -1
+        for b in range(claim_b.shape[0]):
+            r = bombs[b, C.B_ROW]
+            c = bombs[b, C.B_COL]
+            cr = claim_b[b, 0]
+            cc = claim_b[b, 1]
+            kicker = kick_of_bomb[b]
+            if (cr != r or cc != c or kicker >= 0) and (tally_b[cr, cc] > 1 or tally_a[cr, cc] > others):
+                _claim(claim_b, tally_b, b, r, c)
+                changed = True
+                if kicker >= 0:
+                    _claim(claim_a, tally_a, kicker, agents[kicker, C.A_ROW], agents[kicker, C.A_COL])
+                    kick_of_agent[kicker] = -1
+                    kick_of_bomb[b] = -1
 
 
 @njit(cache=True)
@@ -132,56 +222,29 @@ def step_inplace(board, items, agents, bombs, flames, counts, actions):
                     claim_b[b, 1] = cc
 
     # §6.4 swaps: register the edge each mover crosses (agents first, then bombs).
-    reg_lo = np.empty(na + nb, np.int64)
-    reg_hi = np.empty(na + nb, np.int64)
-    reg_kind = np.empty(na + nb, np.int64)  # 0 agent, 1 bomb
-    reg_idx = np.empty(na + nb, np.int64)
-    nreg = 0
+    edges = np.empty((na + nb, 4), np.int64)
+    nedges = 0
     for a in range(na):
         if not alive[a]:
             continue
-        src = agents[a, C.A_ROW] * n + agents[a, C.A_COL]
-        dst = claim_a[a, 0] * n + claim_a[a, 1]
-        if src == dst:
-            continue
-        lo = min(src, dst)
-        hi = max(src, dst)
-        found = _registered_edge(reg_lo, reg_hi, nreg, lo, hi)
+        r, c = agents[a, C.A_ROW], agents[a, C.A_COL]
+        found, nedges = _crossed_before(edges, nedges, r, c, claim_a[a, 0], claim_a[a, 1], n, 0, a)
         if found >= 0:
-            other = reg_idx[found]
-            claim_a[a, 0] = agents[a, C.A_ROW]
-            claim_a[a, 1] = agents[a, C.A_COL]
-            claim_a[other, 0] = agents[other, C.A_ROW]
-            claim_a[other, 1] = agents[other, C.A_COL]
-        else:
-            reg_lo[nreg] = lo
-            reg_hi[nreg] = hi
-            reg_kind[nreg] = 0
-            reg_idx[nreg] = a
-            nreg += 1
+            other = edges[found, 3]
+            _set_claim(claim_a, a, r, c)
+            _set_claim(claim_a, other, agents[other, C.A_ROW], agents[other, C.A_COL])
     for b in range(nb):
-        src = bombs[b, C.B_ROW] * n + bombs[b, C.B_COL]
-        dst = claim_b[b, 0] * n + claim_b[b, 1]
-        if src == dst:
-            continue
-        lo = min(src, dst)
-        hi = max(src, dst)
-        found = _registered_edge(reg_lo, reg_hi, nreg, lo, hi)
+        r, c = bombs[b, C.B_ROW], bombs[b, C.B_COL]
+        found, nedges = _crossed_before(edges, nedges, r, c, claim_b[b, 0], claim_b[b, 1], n, 1, b)
         if found >= 0:
-            claim_b[b, 0] = bombs[b, C.B_ROW]
-            claim_b[b, 1] = bombs[b, C.B_COL]
-            if reg_kind[found] == 1:
-                other = reg_idx[found]
-                claim_b[other, 0] = bombs[other, C.B_ROW]
-                claim_b[other, 1] = bombs[other, C.B_COL]
-        else:
-            reg_lo[nreg] = lo
-            reg_hi[nreg] = hi
-            reg_kind[nreg] = 1
-            reg_idx[nreg] = b
-            nreg += 1
+            _set_claim(claim_b, b, r, c)
+            if edges[found, 2] == 1:
+                other = edges[found, 3]
+                _set_claim(claim_b, other, bombs[other, C.B_ROW], bombs[other, C.B_COL])
 
-    # §6.5 occupancy tallies (never decremented) and the first collision pass.
+    # §6.5 occupancy tallies (never decremented) and the first collision pass (no kicks yet).
+    kick_of_bomb = np.full(nb, -1, np.int64)
+    kick_of_agent = np.full(na, -1, np.int64)
     tally_a = np.zeros((n, n), np.int64)
     tally_b = np.zeros((n, n), np.int64)
     for a in range(na):
@@ -189,35 +252,9 @@ def step_inplace(board, items, agents, bombs, flames, counts, actions):
             tally_a[claim_a[a, 0], claim_a[a, 1]] += 1
     for b in range(nb):
         tally_b[claim_b[b, 0], claim_b[b, 1]] += 1
-    changed = True
-    while changed:
-        changed = False
-        for a in range(na):
-            if not alive[a]:
-                continue
-            r = agents[a, C.A_ROW]
-            c = agents[a, C.A_COL]
-            cr = claim_a[a, 0]
-            cc = claim_a[a, 1]
-            if (cr != r or cc != c) and (tally_a[cr, cc] > 1 or tally_b[cr, cc] > 1):
-                claim_a[a, 0] = r
-                claim_a[a, 1] = c
-                tally_a[r, c] += 1
-                changed = True
-        for b in range(nb):
-            r = bombs[b, C.B_ROW]
-            c = bombs[b, C.B_COL]
-            cr = claim_b[b, 0]
-            cc = claim_b[b, 1]
-            if (cr != r or cc != c) and (tally_b[cr, cc] > 1 or tally_a[cr, cc] > 1):
-                claim_b[b, 0] = r
-                claim_b[b, 1] = c
-                tally_b[r, c] += 1
-                changed = True
+    _bounce_collisions(agents, bombs, alive, claim_a, claim_b, tally_a, tally_b, kick_of_agent, kick_of_bomb, 1)
 
     # §6.6 bomb-agent contacts and kicks.
-    kick_of_bomb = np.full(nb, -1, np.int64)
-    kick_of_agent = np.full(na, -1, np.int64)
     sched_b = np.empty((nb, 3), np.int64)  # bomb index, target row, target col
     nsb = 0
     sched_a = np.empty(2 * nb + 1, np.int64)
@@ -238,101 +275,30 @@ def step_inplace(board, items, agents, bombs, flames, counts, actions):
         bc = bombs[b, C.B_COL]
         if agents[agent, C.A_ROW] == dr and agents[agent, C.A_COL] == dc:
             if dr != br or dc != bc:
-                sched_b[nsb, 0] = b
-                sched_b[nsb, 1] = br
-                sched_b[nsb, 2] = bc
-                nsb += 1
-            continue
-        if agents[agent, C.A_KICK] == 0:
-            sched_b[nsb, 0] = b
-            sched_b[nsb, 1] = br
-            sched_b[nsb, 2] = bc
-            nsb += 1
-            sched_a[nsa] = agent
-            nsa += 1
+                nsb = _schedule(sched_b, nsb, b, br, bc)
             continue
         act = actions[agent]
         tr = dr + _DR[act]
         tc = dc + _DC[act]
-        ok = 0 <= tr < n and 0 <= tc < n
-        if ok:
-            code = board[tr, tc]
-            ok = (
-                tally_a[tr, tc] == 0
-                and tally_b[tr, tc] == 0
-                and not _is_powerup(code)
-                and code != C.RIGID
-                and code != C.WOOD
-            )
-        if ok:
+        if agents[agent, C.A_KICK] != 0 and _kick_lands(board, tally_a, tally_b, tr, tc):
             tally_b[dr, dc] = 0
             bombs[b, C.B_DIR] = act
-            sched_b[nsb, 0] = b
-            sched_b[nsb, 1] = tr
-            sched_b[nsb, 2] = tc
-            nsb += 1
+            nsb = _schedule(sched_b, nsb, b, tr, tc)
             kick_of_bomb[b] = agent
             kick_of_agent[agent] = b
         else:
-            sched_b[nsb, 0] = b
-            sched_b[nsb, 1] = br
-            sched_b[nsb, 2] = bc
-            nsb += 1
+            nsb = _schedule(sched_b, nsb, b, br, bc)
             sched_a[nsa] = agent
             nsa += 1
     for i in range(nsb):
-        b = sched_b[i, 0]
-        claim_b[b, 0] = sched_b[i, 1]
-        claim_b[b, 1] = sched_b[i, 2]
-        tally_b[sched_b[i, 1], sched_b[i, 2]] += 1
+        _claim(claim_b, tally_b, sched_b[i, 0], sched_b[i, 1], sched_b[i, 2])
     for i in range(nsa):
         a = sched_a[i]
-        claim_a[a, 0] = agents[a, C.A_ROW]
-        claim_a[a, 1] = agents[a, C.A_COL]
-        tally_a[agents[a, C.A_ROW], agents[a, C.A_COL]] += 1
+        _claim(claim_a, tally_a, a, agents[a, C.A_ROW], agents[a, C.A_COL])
 
     # §6.7 second, stricter collision pass (only if §6.6 scheduled anything).
-    changed = nsb + nsa > 0
-    while changed:
-        changed = False
-        for a in range(na):
-            if not alive[a]:
-                continue
-            r = agents[a, C.A_ROW]
-            c = agents[a, C.A_COL]
-            cr = claim_a[a, 0]
-            cc = claim_a[a, 1]
-            if (cr != r or cc != c) and (tally_a[cr, cc] > 1 or tally_b[cr, cc] != 0):
-                claim_a[a, 0] = r
-                claim_a[a, 1] = c
-                tally_a[r, c] += 1
-                changed = True
-                b = kick_of_agent[a]
-                if b >= 0:
-                    claim_b[b, 0] = bombs[b, C.B_ROW]
-                    claim_b[b, 1] = bombs[b, C.B_COL]
-                    tally_b[bombs[b, C.B_ROW], bombs[b, C.B_COL]] += 1
-                    kick_of_agent[a] = -1
-                    kick_of_bomb[b] = -1
-        for b in range(nb):
-            r = bombs[b, C.B_ROW]
-            c = bombs[b, C.B_COL]
-            cr = claim_b[b, 0]
-            cc = claim_b[b, 1]
-            kicker = kick_of_bomb[b]
-            if not ((cr != r or cc != c) or kicker >= 0):
-                continue
-            if tally_b[cr, cc] > 1 or tally_a[cr, cc] != 0:
-                claim_b[b, 0] = r
-                claim_b[b, 1] = c
-                tally_b[r, c] += 1
-                changed = True
-                if kicker >= 0:
-                    claim_a[kicker, 0] = agents[kicker, C.A_ROW]
-                    claim_a[kicker, 1] = agents[kicker, C.A_COL]
-                    tally_a[agents[kicker, C.A_ROW], agents[kicker, C.A_COL]] += 1
-                    kick_of_agent[kicker] = -1
-                    kick_of_bomb[b] = -1
+    if nsb + nsa > 0:
+        _bounce_collisions(agents, bombs, alive, claim_a, claim_b, tally_a, tally_b, kick_of_agent, kick_of_bomb, 0)
 
     # §6.8 movement is committed; power-ups are picked up.
     for b in range(nb):
