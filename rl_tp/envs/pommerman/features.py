@@ -48,6 +48,10 @@ PLANE_NAMES = (
 )
 _MAX_VISIBLE_BOMB_LIFE = C.NEW_BOMB_LIFE - 1
 _FLAME_STATES = C.NEW_FLAME_LIFE + 1
+# The plane (0-7) marking each board code's cells, -1 for none: bomb cells (plane 3) come from
+# the bomb list, agents' (8, 9) from the agent rows, and fog and codes past AGENT0 have no plane.
+_BOARD_PLANES = {C.PASSAGE: 0, C.RIGID: 1, C.WOOD: 2, C.FLAMES: 4, C.EXTRA_BOMB: 5, C.INCR_RANGE: 6, C.KICK: 7}
+_CODE_PLANE = np.array([_BOARD_PLANES.get(code, -1) for code in range(C.AGENT0)], np.int64)
 
 
 @njit(cache=True)
@@ -58,20 +62,8 @@ def write_planes(board, agents, bombs, flames, counts, me, out):
     for r in range(n):
         for c in range(n):
             code = board[r, c]
-            if code == C.PASSAGE:
-                out[0, r, c] = 1.0
-            elif code == C.RIGID:
-                out[1, r, c] = 1.0
-            elif code == C.WOOD:
-                out[2, r, c] = 1.0
-            elif code == C.FLAMES:
-                out[4, r, c] = 1.0
-            elif code == C.EXTRA_BOMB:
-                out[5, r, c] = 1.0
-            elif code == C.INCR_RANGE:
-                out[6, r, c] = 1.0
-            elif code == C.KICK:
-                out[7, r, c] = 1.0
+            if 0 <= code < _CODE_PLANE.shape[0] and _CODE_PLANE[code] >= 0:
+                out[_CODE_PLANE[code], r, c] = 1.0
     for b in range(counts[C.C_NBOMBS]):
         r = bombs[b, C.B_ROW]
         c = bombs[b, C.B_COL]
