@@ -8,50 +8,38 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
 from . import constants as C
 from .state import PommermanState
 
-_ANSI = {
-    C.PASSAGE: ".",
-    C.RIGID: "#",
-    C.WOOD: "+",
-    C.BOMB: "o",
-    C.FLAMES: "*",
-    C.FOG: "?",
-    C.EXTRA_BOMB: "b",
-    C.INCR_RANGE: "r",
-    C.KICK: "k",
-    C.AGENT_DUMMY: "d",
-    C.AGENT0: "0",
-    C.AGENT0 + 1: "1",
-}
 
-_COLOURS = {
-    C.PASSAGE: (200, 200, 180),
-    C.RIGID: (70, 70, 80),
-    C.WOOD: (150, 100, 50),
-    C.BOMB: (200, 200, 180),
-    C.FLAMES: (250, 120, 20),
-    C.FOG: (120, 120, 120),
-    C.EXTRA_BOMB: (200, 200, 180),
-    C.INCR_RANGE: (200, 200, 180),
-    C.KICK: (200, 200, 180),
-    C.AGENT_DUMMY: (200, 200, 180),
-    C.AGENT0: (200, 200, 180),
-    C.AGENT0 + 1: (200, 200, 180),
+class _Look(NamedTuple):
+    """How one board code is drawn."""
+
+    char: str  # in render_ansi
+    tile: tuple[int, int, int]  # the tile's colour in render_rgb
+    disc: tuple[int, int, int] | None = None  # the colour of a disc drawn on the tile, if any
+
+
+_FLOOR = (200, 200, 180)
+_LOOKS = {
+    C.PASSAGE: _Look(".", _FLOOR),
+    C.RIGID: _Look("#", (70, 70, 80)),
+    C.WOOD: _Look("+", (150, 100, 50)),
+    C.BOMB: _Look("o", _FLOOR, (20, 20, 20)),
+    C.FLAMES: _Look("*", (250, 120, 20)),
+    C.FOG: _Look("?", (120, 120, 120)),
+    C.EXTRA_BOMB: _Look("b", _FLOOR, (40, 160, 40)),
+    C.INCR_RANGE: _Look("r", _FLOOR, (220, 200, 0)),
+    C.KICK: _Look("k", _FLOOR, (160, 60, 200)),
+    C.AGENT_DUMMY: _Look("d", _FLOOR),
+    C.AGENT0: _Look("0", _FLOOR, (40, 90, 230)),
+    C.AGENT0 + 1: _Look("1", _FLOOR, (220, 40, 40)),
 }
-# Codes drawn as a disc on the floor colour: bombs, power-ups, agents.
-_DISCS = {
-    C.BOMB: (20, 20, 20),
-    C.EXTRA_BOMB: (40, 160, 40),
-    C.INCR_RANGE: (220, 200, 0),
-    C.KICK: (160, 60, 200),
-    C.AGENT0: (40, 90, 230),
-    C.AGENT0 + 1: (220, 40, 40),
-}
+_ANSI = {code: look.char for code, look in _LOOKS.items()}
 AGENT_COLOUR_NAMES = ("blue", "red")
 """Agent 0's and agent 1's disc colours in words, for captions that say which one is the learner."""
 
@@ -73,10 +61,10 @@ def _tiles(tile: int) -> np.ndarray:
     disc = (yy - centre) ** 2 + (xx - centre) ** 2 <= (0.38 * tile) ** 2
     small = (yy - centre) ** 2 + (xx - centre) ** 2 <= (0.25 * tile) ** 2
     tiles = np.zeros((C.AGENT0 + 4, tile, tile, 3), np.uint8)
-    for code, colour in _COLOURS.items():
-        tiles[code] = colour
-    for code, colour in _DISCS.items():
-        tiles[code][small if C.EXTRA_BOMB <= code <= C.KICK else disc] = colour
+    for code, look in _LOOKS.items():
+        tiles[code] = look.tile
+        if look.disc is not None:
+            tiles[code][small if C.EXTRA_BOMB <= code <= C.KICK else disc] = look.disc
     tiles[:, 0, :] = tiles[:, :, 0] = (110, 110, 100)  # grid lines
     return tiles
 
