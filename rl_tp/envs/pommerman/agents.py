@@ -12,6 +12,7 @@ import numpy as np
 from numba import njit
 
 from . import constants as C
+from .board import flood_fill
 from .state import PommermanState
 
 _INF = 1 << 40
@@ -61,34 +62,22 @@ def _passable(code, enemy):
 def _escapes(board, nr, nc, reach, enemy):
     """§10.2 rule 1 escape test from (nr, nc) with range ``reach`` on the modified board.
 
-    The reference pops a best-first frontier, but whether some cell that leaves both the
-    row and the column of N, or lies farther than ``reach`` from N, is reachable through
-    cells that do not already qualify does not depend on the pop order; a FIFO gives the
-    same answer.
+    The reference searches best-first from N through the cells that do not qualify yet (off
+    both the row and the column of N, or farther than ``reach`` from it) and stops at the
+    first that does. Neither the pop order nor the stop changes the answer, as the first
+    qualifying cell on any path is reached through cells that do not qualify: a plain flood
+    fill over the passable cells gives the same answer.
     """
     n = board.shape[0]
-    seen = np.zeros((n, n), np.bool_)
-    queue = np.empty((n * n, 2), np.int64)
-    queue[0, 0] = nr
-    queue[0, 1] = nc
-    seen[nr, nc] = True
-    head = 0
-    tail = 1
-    while head < tail:
-        r = queue[head, 0]
-        c = queue[head, 1]
-        head += 1
-        if (r != nr and c != nc) or abs(r - nr) + abs(c - nc) > reach:
-            return True
-        for k in range(4):
-            d = _SEARCH_ORDER[k]
-            rr = r + _DR[d]
-            cc = c + _DC[d]
-            if 0 <= rr < n and 0 <= cc < n and not seen[rr, cc] and _passable(board[rr, cc], enemy):
-                seen[rr, cc] = True
-                queue[tail, 0] = rr
-                queue[tail, 1] = cc
-                tail += 1
+    open_cells = np.empty((n, n), np.bool_)
+    for r in range(n):
+        for c in range(n):
+            open_cells[r, c] = _passable(board[r, c], enemy)
+    reached = flood_fill(open_cells, nr, nc)
+    for r in range(n):
+        for c in range(n):
+            if reached[r, c] and ((r != nr and c != nc) or abs(r - nr) + abs(c - nc) > reach):
+                return True
     return False
 
 

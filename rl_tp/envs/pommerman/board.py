@@ -60,9 +60,12 @@ def mirror_pairs(board_size: int) -> np.ndarray:
 
 
 @njit(cache=True)
-def sealed_passages(board: np.ndarray, start_row: int, start_col: int) -> int:
-    """Passage cells not reached by a flood fill from the start through non-rigid cells (§5.3)."""
-    n = board.shape[0]
+def flood_fill(open_cells: np.ndarray, start_row: int, start_col: int) -> np.ndarray:
+    """The cells reached from the start (itself included) by steps between neighbours, each into an open cell.
+
+    Shared by the accessibility check (§5.3) and the SimpleAgent's escape test (§10.2).
+    """
+    n = open_cells.shape[0]
     seen = np.zeros((n, n), np.bool_)
     queue = np.empty((n * n, 2), np.int64)
     queue[0, 0] = start_row
@@ -74,17 +77,19 @@ def sealed_passages(board: np.ndarray, start_row: int, start_col: int) -> int:
         head += 1
         for dr, dc in ((-1, 0), (1, 0), (0, -1), (0, 1)):
             rr, cc = r + dr, c + dc
-            if 0 <= rr < n and 0 <= cc < n and not seen[rr, cc] and board[rr, cc] != C.RIGID:
+            if 0 <= rr < n and 0 <= cc < n and not seen[rr, cc] and open_cells[rr, cc]:
                 seen[rr, cc] = True
                 queue[tail, 0] = rr
                 queue[tail, 1] = cc
                 tail += 1
-    sealed = 0
-    for r in range(n):
-        for c in range(n):
-            if board[r, c] == C.PASSAGE and not seen[r, c]:
-                sealed += 1
-    return sealed
+    return seen
+
+
+@njit(cache=True)
+def sealed_passages(board: np.ndarray, start_row: int, start_col: int) -> int:
+    """Passage cells not reached by a flood fill from the start through non-rigid cells (§5.3)."""
+    reached = flood_fill(board != C.RIGID, start_row, start_col)
+    return np.sum((board == C.PASSAGE) & ~reached)
 
 
 def generate_board(
