@@ -14,8 +14,9 @@ a few thousand steps) is, to check the output.
 evidence: `--study tune_configs/pommerman_static_6x6.yaml`; `--resume`
 continues an interrupted run, `--analyse-only` re-reads a finished one) and
 reports it by win rate (`rl_tp.analysis.outcomes`): per arm a JSON line, and
-per seed the win-rate curve, final win rate, AUC and env steps to the target
-rate in `benchmarks/results/learning_<study>.json`.
+per seed the win-rate curve, final win rate, AUC, env steps to the target
+rate and, for TP seeds, the TP head's calibration on its final checkpoint
+(`--calibration-episodes` sampled games) in `benchmarks/results/learning_<study>.json`.
 """
 
 from __future__ import annotations
@@ -30,11 +31,14 @@ import time
 from pathlib import Path
 from typing import NamedTuple
 
+import numpy as np
 import yaml
 from benchlib import emit, versions
 
 from rl_tp.analysis import outcomes
+from rl_tp.analysis.calibration import calibrate
 from rl_tp.analysis.curves import smoothed
+from rl_tp.analysis.rollout import play, restore
 from rl_tp.analysis.study import load_study
 from rl_tp.analysis.summary import summarize, trial_scores
 
@@ -68,6 +72,8 @@ WIN_RATE_WINDOW = 500
 """Games in the win-rate moving average (the paper's 5,000 is for runs of millions of games)."""
 TARGET_WIN_RATE = 0.6
 CURVE_POINTS = 100
+CALIBRATION_EPISODES = 50
+"""Games each TP seed's final checkpoint plays (sampled actions, as in training) to calibrate its TP head."""
 
 
 def study_file(name: str, task: Task, seeds: int, env_steps: int, directory: Path) -> Path:
@@ -113,6 +119,33 @@ def _seed_record(trial_games, score: dict, window: int, target: float) -> dict:
     }  # fmt: skip
 
 
+def tp_head_calibration(checkpoint: Path, episodes: int, seed: int = 0) -> dict:
+    """How the TP head of `checkpoint` tracks the true fraction of the episode elapsed, over `episodes` games.
+
+    The games use sampled actions, the policy as it trained. `corr_with_fraction_elapsed` is the
+    Pearson correlation over all steps: 0 for a head that predicts one value whatever the state.
+    """
+    rollouts = play(restore(checkpoint), episodes, explore=True, seed=seed)
+    calibration = calibrate(rollouts)
+    fraction = np.concatenate([np.arange(r.tp_predictions.size) / r.tp_predictions.size for r in rollouts])
+    prediction = np.concatenate([r.tp_predictions for r in rollouts])
+    spread = float(prediction.std())
+    return {
+        "checkpoint": checkpoint.name,
+        "episodes": episodes,
+        "steps": int(prediction.size),
+        "mean_episode_length": float(np.mean([r.length for r in rollouts])),
+        "prediction_mean": float(prediction.mean()),
+        "prediction_std": spread,
+        "corr_with_fraction_elapsed": float(np.corrcoef(fraction, prediction)[0, 1]) if spread > 0 else 0.0,
+        "bins": {
+            "fraction_elapsed": [round(float(v), 3) for v in calibration.fraction],
+            "predicted_mean": [None if np.isnan(v) else round(float(v), 4) for v in calibration.predicted],
+            "steps": [int(v) for v in calibration.counts],
+        },
+    }
+
+
 def frozen_study(args: argparse.Namespace) -> None:
     """Run (or resume, or only re-read) a frozen study file and report it by win rate."""
     study_file = args.study.resolve()
@@ -131,7 +164,11 @@ def frozen_study(args: argparse.Namespace) -> None:
     seeds = []
     for _, score in scores.iterrows():
         trial_games = outcomes.games(study.episodes[study.episodes["trial"] == score["trial"]]).sort_values("episode")
-        seeds.append(_seed_record(trial_games, score, args.window, args.target))
+        record = _seed_record(trial_games, score, args.window, args.target)
+        checkpoint = study.trials.loc[study.trials["trial"] == score["trial"], "checkpoint"].iloc[0]
+        if record["tp_coeff"] != 0 and args.calibration_episodes > 0 and checkpoint is not None:
+            record["tp_calibration"] = tp_head_calibration(Path(checkpoint), args.calibration_episodes)
+        seeds.append(record)
     arms = []
     for _, row in outcomes.summarize_outcomes(scores).iterrows():
         mine = [s for s in seeds if s["tp_coeff"] == float(row["tp_coeff"])]
@@ -161,14 +198,20 @@ def frozen_study(args: argparse.Namespace) -> None:
     )
     print(
         f"\n{'tp':>4} {'seed':>4} {'games':>6} {'final win':>9} {'max win':>8} "
-        f"{f'steps to {args.target:.0%}':>14} {'AUC':>6}"
+        f"{f'steps to {args.target:.0%}':>14} {'AUC':>6} {'TP head: mean, std, corr(fraction elapsed)':>44}"
     )
     for s in seeds:
         reached = s[f"steps_to_win_rate_{target}"]
+        head = s.get("tp_calibration")
+        calibration = (
+            f"{head['prediction_mean']:>30.2f}, {head['prediction_std']:.3f}, {head['corr_with_fraction_elapsed']:+.2f}"
+            if head
+            else ""
+        )
         print(
             f"{s['tp_coeff']:>4} {s['seed']:>4} {s['games']:>6} {s['final_win_rate']:>9.2f} "
             f"{s['max_win_rate'] or 0:>8.2f} "
-            f"{_fmt(reached, '{:,.0f}'):>14} {s['win_rate_auc']:>6.3f}"
+            f"{_fmt(reached, '{:,.0f}'):>14} {s['win_rate_auc']:>6.3f} {calibration}"
         )
     print(f"per-seed curves and figures: {out}")
 
@@ -193,6 +236,12 @@ def main() -> None:
     )
     parser.add_argument(
         "--results-dir", type=Path, default=RESULTS_DIR, help="with --study: where learning_<study>.json goes"
+    )
+    parser.add_argument(
+        "--calibration-episodes",
+        type=int,
+        default=CALIBRATION_EPISODES,
+        help=f"with --study: games per TP seed for its TP head's calibration (default {CALIBRATION_EPISODES}; 0 skips)",
     )
     args = parser.parse_args()
     if args.study is not None:

@@ -95,3 +95,24 @@ def test_a_study_without_outcomes_is_refused_in_one_line(tmp_path):
         f"learning.py: {tmp_path / 'results' / 'no_outcomes'} has no episodes with a win/loss/tie outcome to report"
     ]
     assert not (tmp_path / "json").exists()
+
+
+def test_each_tp_seed_reports_its_tp_heads_calibration_on_its_final_checkpoint(pommerman_study, tmp_path):
+    run, study_dir = pommerman_study  # One real A3C-TP trial with checkpoints (tests/conftest.py).
+    assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
+    out = subprocess.run(
+        [sys.executable, str(SCRIPT), "--study", str(study_dir.parents[1] / "study.yaml"), "--analyse-only",
+         "--storage-path", str(study_dir.parent), "--window", "5", "--calibration-episodes", "3",
+         "--results-dir", str(tmp_path)],
+        capture_output=True, text=True, timeout=300, check=True,
+    ).stdout  # fmt: skip
+    (seed,) = json.loads((tmp_path / "learning_pommerman.json").read_text())["seeds"]
+    head = seed["tp_calibration"]
+    assert head["episodes"] == 3 and head["checkpoint"].startswith("checkpoint_")
+    # Every step of the three games falls in one bin of the fraction elapsed; predictions are sigmoids.
+    assert sum(head["bins"]["steps"]) == head["steps"] == round(3 * head["mean_episode_length"])
+    assert head["bins"]["fraction_elapsed"] == pytest.approx([0.05 + 0.1 * i for i in range(10)])
+    assert all(0.0 < p < 1.0 for p in head["bins"]["predicted_mean"] if p is not None)
+    assert 0.0 < head["prediction_mean"] < 1.0 and head["prediction_std"] >= 0.0
+    assert -1.0 <= head["corr_with_fraction_elapsed"] <= 1.0
+    assert "TP head: mean, std, corr" in out
