@@ -24,6 +24,7 @@ from matplotlib import colormaps
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
+from matplotlib.ticker import EngFormatter
 
 from rl_tp.analysis.calibration import Calibration
 from rl_tp.analysis.curves import Axis, Curve, group_curve, mean_over_seeds
@@ -60,6 +61,14 @@ def coefficient_color(coeff: float, tp_coeffs: list[float]) -> str:
 def _new_figure(rows: int, columns: int) -> Figure:
     figure = Figure(figsize=(PANEL_SIZE[0] * columns, PANEL_SIZE[1] * rows), dpi=DPI, layout="constrained")
     figure.subplots(rows, columns, squeeze=False)
+    return figure
+
+
+def _compact_counts(figure: Figure) -> Figure:
+    """Env-step and episode axes read 200k, 1.5M: plain integers overlap on a narrow panel."""
+    for ax in figure.axes:
+        if ax.get_xlabel() in AXIS_LABELS.values():
+            ax.xaxis.set_major_formatter(EngFormatter(sep=""))
     return figure
 
 
@@ -141,7 +150,7 @@ def _settings_by_axis_figure(study: Study, settings: list[str], window: int, pan
         for row, axis in enumerate(("env_steps", "episode")):
             panel(axes[row, column], study, setting, window, axis)
     figure.suptitle(title, fontsize=9)
-    return figure
+    return _compact_counts(figure)
 
 
 def learning_curves_figure(study: Study, window: int) -> Figure:
@@ -209,7 +218,7 @@ def sensitivity_figure(study: Study, window: int, final_returns: pd.DataFrame) -
         for ax in axes[row]:
             ax.grid(alpha=0.3)
     figure.suptitle("λ_TP sensitivity", fontsize=10)
-    return figure
+    return _compact_counts(figure)
 
 
 OUTCOME_LINESTYLES = {LOSS: "--", TIE: ":"}
@@ -322,7 +331,7 @@ def tp_diagnostics_figure(study: Study, calibration: dict[str, Calibration] | No
                 )
         _calibration_panel(axes[row, 2], (calibration or {}).get(setting))
     figure.suptitle("Terminal Prediction diagnostics (TP trials, mean ± std over seeds)", fontsize=10)
-    return figure
+    return _compact_counts(figure)
 
 
 def save(figure: Figure, path: Path) -> Path:

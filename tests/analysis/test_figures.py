@@ -55,6 +55,20 @@ def test_tp_diagnostics_with_a_calibration_panel(two_envs, tmp_path):
     assert png(path) == expected_size(3, 2)
 
 
+def test_step_and_episode_axes_read_in_thousands(make_study):
+    # 40 episodes per trial, 5 per iteration of 100,000 env steps: the steps axis runs to 800k.
+    study = load_study(
+        make_study({(c, s): rising(10) for c in (0.0, 0.5) for s in range(2)}, steps_per_iteration=100_000)
+    )
+    figure = figures.learning_curves_figure(study, window=5)
+    figure.canvas.draw()
+    steps_axis, episodes_axis = figure.axes[0], figure.axes[1]
+    assert steps_axis.get_xlabel() == "env steps" and episodes_axis.get_xlabel() == "episodes"
+    labels = [t.get_text() for t in steps_axis.get_xticklabels() if t.get_text()]
+    assert labels and all(label.endswith(("k", "M")) or label == "0" for label in labels), labels
+    assert "200k" in labels or "500k" in labels or "1M" in labels, labels
+
+
 def test_calibration_of_a_perfect_head_lies_on_the_diagonal():
     result = calibrate([EpisodeRollout(0.0, n, np.arange(n) / n, {}) for n in (40, 100)], bins=10)
     assert result.counts.sum() == 140 and result.episodes == 2
