@@ -124,7 +124,7 @@ def _improvement(
             "p_improvement_ci_low": float("nan"),
             "p_improvement_ci_high": float("nan"),
         }
-    low, high = stats.improvement_interval(values, control, resamples, rng=rng)
+    low, high = stats.two_sample_interval(stats.pairwise_improvement, values, control, resamples, rng=rng)
     return {
         "p_improvement": stats.probability_of_improvement(values, control),
         "p_improvement_ci_low": low,

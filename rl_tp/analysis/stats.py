@@ -87,16 +87,17 @@ TwoSampleStatistic = Callable[..., np.ndarray]
 """`f(a, b, axis=-1)`: one value per resample of the two arms (scipy's vectorised bootstrap calls it so)."""
 
 
-def _two_sample_interval(
+def two_sample_interval(
     statistic: TwoSampleStatistic,
     treatment: Sequence[float],
     control: Sequence[float],
-    resamples: int,
-    confidence: float,
-    rng: np.random.Generator | None,
+    resamples: int = BOOTSTRAP_RESAMPLES,
+    confidence: float = CONFIDENCE,
+    rng: np.random.Generator | None = None,
 ) -> tuple[float, float]:
     """Percentile-bootstrap interval of statistic(treatment, control), arms resampled independently.
 
+    `statistic` is `mean_difference` or `pairwise_improvement` (or any `TwoSampleStatistic`).
     NaNs for fewer than 2 values in an arm; the point itself when neither arm varies (nothing to resample).
     """
     a, b = _finite(treatment), _finite(control)
@@ -111,22 +112,12 @@ def _two_sample_interval(
     return float(result.confidence_interval.low), float(result.confidence_interval.high)
 
 
-def _mean_difference(a: np.ndarray, b: np.ndarray, axis: int = -1) -> np.ndarray:
+def mean_difference(a: np.ndarray, b: np.ndarray, axis: int = -1) -> np.ndarray:
+    """mean(a) - mean(b) along `axis`: the difference of two arms' mean scores."""
     return np.mean(a, axis=axis) - np.mean(b, axis=axis)
 
 
-def difference_interval(
-    treatment: Sequence[float],
-    control: Sequence[float],
-    resamples: int = BOOTSTRAP_RESAMPLES,
-    confidence: float = CONFIDENCE,
-    rng: np.random.Generator | None = None,
-) -> tuple[float, float]:
-    """Percentile-bootstrap interval of mean(treatment) - mean(control), arms resampled independently."""
-    return _two_sample_interval(_mean_difference, treatment, control, resamples, confidence, rng)
-
-
-def _improvement(a: np.ndarray, b: np.ndarray, axis: int = -1) -> np.ndarray:
+def pairwise_improvement(a: np.ndarray, b: np.ndarray, axis: int = -1) -> np.ndarray:
     """P(X > Y) + P(X = Y) / 2 over all pairs of an `a` value X and a `b` value Y (along `axis`)."""
     pairs = np.moveaxis(a, axis, -1)[..., :, None] - np.moveaxis(b, axis, -1)[..., None, :]
     return np.mean((pairs > 0) + 0.5 * (pairs == 0), axis=(-2, -1))
@@ -142,18 +133,7 @@ def probability_of_improvement(treatment: Sequence[float], control: Sequence[flo
     a, b = _finite(treatment), _finite(control)
     if a.size == 0 or b.size == 0:
         return float("nan")
-    return float(_improvement(a, b))
-
-
-def improvement_interval(
-    treatment: Sequence[float],
-    control: Sequence[float],
-    resamples: int = BOOTSTRAP_RESAMPLES,
-    confidence: float = CONFIDENCE,
-    rng: np.random.Generator | None = None,
-) -> tuple[float, float]:
-    """Percentile-bootstrap interval of `probability_of_improvement`, arms resampled independently."""
-    return _two_sample_interval(_improvement, treatment, control, resamples, confidence, rng)
+    return float(pairwise_improvement(a, b))
 
 
 def welch_p_value(treatment: Sequence[float], control: Sequence[float]) -> float:
@@ -188,7 +168,7 @@ def estimates(
     base = None if control is None else _finite(control)
     out["diff"] = out["mean"] - float(base.mean()) if base is not None and base.size else float("nan")
     out["diff_ci_low"], out["diff_ci_high"] = (
-        (float("nan"),) * 2 if base is None else difference_interval(data, base, resamples, rng=rng)
+        (float("nan"),) * 2 if base is None else two_sample_interval(mean_difference, data, base, resamples, rng=rng)
     )
     out["p_value"] = float("nan") if base is None else welch_p_value(data, base)
     return out

@@ -92,7 +92,8 @@ def test_probability_of_improvement_on_known_inputs():
     assert stats.probability_of_improvement([1, 2, 3], [2, 2, 2]) == 0.5  # 0 + 3/2 + 3 of 9 pairs
     assert stats.probability_of_improvement([0.5, 0.5], [0.5, 0.2]) == 0.75  # ties count half
     assert np.isnan(stats.probability_of_improvement([], [1.0]))
-    assert stats.improvement_interval([1.0, 1.0], [0.0, 0.0]) == (1.0, 1.0)  # nothing to resample
+    no_spread = stats.two_sample_interval(stats.pairwise_improvement, [1.0, 1.0], [0.0, 0.0])
+    assert no_spread == (1.0, 1.0)  # nothing to resample
 
 
 def test_probability_of_improvement_agrees_with_rliable():
@@ -108,9 +109,11 @@ def test_probability_of_improvement_agrees_with_rliable():
 def test_bootstrap_intervals_contain_their_estimates():
     rng = np.random.default_rng(1)
     treatment, control = rng.uniform(0.3, 0.9, 6), rng.uniform(0.1, 0.6, 5)
-    low, high = stats.improvement_interval(treatment, control, 2000, rng=np.random.default_rng(0))
+    low, high = stats.two_sample_interval(
+        stats.pairwise_improvement, treatment, control, 2000, rng=np.random.default_rng(0)
+    )
     assert 0 <= low <= stats.probability_of_improvement(treatment, control) <= high <= 1
-    low, high = stats.difference_interval(treatment, control, 2000, rng=np.random.default_rng(0))
+    low, high = stats.two_sample_interval(stats.mean_difference, treatment, control, 2000, rng=np.random.default_rng(0))
     assert low <= treatment.mean() - control.mean() <= high
 
 

@@ -54,7 +54,7 @@ def test_difference_interval_covers_the_true_difference():
     trials, hits = 200, 0
     for _ in range(trials):
         a, b = rng.normal(5.0, 1.0, 20), rng.normal(3.0, 2.0, 15)
-        low, high = stats.difference_interval(a, b, resamples=999, rng=rng)
+        low, high = stats.two_sample_interval(stats.mean_difference, a, b, resamples=999, rng=rng)
         hits += low <= 2.0 <= high
     assert 0.88 <= hits / trials <= 0.99
 
@@ -62,7 +62,7 @@ def test_difference_interval_covers_the_true_difference():
 def test_intervals_are_nan_without_two_seeds_and_a_point_without_spread():
     assert all(np.isnan(stats.bootstrap_interval([1.0])))
     assert stats.bootstrap_interval([2.0, 2.0, 2.0]) == (2.0, 2.0)
-    assert all(np.isnan(stats.difference_interval([1.0, 2.0], [3.0])))
+    assert all(np.isnan(stats.two_sample_interval(stats.mean_difference, [1.0, 2.0], [3.0])))
 
 
 def test_welch_p_value_matches_the_textbook_formula_and_scipy():
