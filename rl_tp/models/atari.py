@@ -9,10 +9,7 @@ then LSTM(128). It reads single (1, 80, 80) grayscale frames
 
 from __future__ import annotations
 
-import gymnasium as gym
-from ray.rllib.core.models.configs import RecurrentEncoderConfig
-
-from rl_tp.models.catalog import ConvTrunkConfig, PaperNetworkCatalog, paper_lstm_config
+from rl_tp.models.catalog import PaperNetwork, PaperNetworkCatalog
 
 ATARI_CONV_CHANNELS = (32, 32, 64, 64)
 ATARI_KERNEL_SIZES = (5, 5, 4, 3)
@@ -22,14 +19,6 @@ ATARI_POOL_SIZE = 2
 class PaperAtariCatalog(PaperNetworkCatalog):
     """Conv(32,5)-pool, Conv(32,5)-pool, Conv(64,4)-pool, Conv(64,3)-pool, LSTM(128)."""
 
-    @classmethod
-    def paper_encoder_config(cls, observation_space: gym.Space) -> RecurrentEncoderConfig:
-        if len(observation_space.shape) != 3:
-            raise ValueError(f"paper_atari reads channels-first frames (C, H, W), got {observation_space.shape}")
-        tokenizer = ConvTrunkConfig(
-            input_dims=observation_space.shape,
-            conv_channels=ATARI_CONV_CHANNELS,
-            kernel_sizes=ATARI_KERNEL_SIZES,
-            pool_size=ATARI_POOL_SIZE,
-        )
-        return paper_lstm_config(observation_space, tokenizer)
+    network = PaperNetwork(
+        "paper_atari", ATARI_CONV_CHANNELS, ATARI_KERNEL_SIZES, input_rank=3, pool_size=ATARI_POOL_SIZE, lstm=True
+    )

@@ -9,10 +9,7 @@ mean and log std of each of the 4 joints' torques).
 
 from __future__ import annotations
 
-import gymnasium as gym
-from ray.rllib.core.models.configs import RecurrentEncoderConfig
-
-from rl_tp.models.catalog import ConvTrunkConfig, PaperNetworkCatalog, paper_lstm_config
+from rl_tp.models.catalog import PaperNetwork, PaperNetworkCatalog
 
 BIPEDAL_CONV_CHANNELS = (32, 32)
 BIPEDAL_KERNEL_SIZES = (3, 3)
@@ -21,15 +18,4 @@ BIPEDAL_KERNEL_SIZES = (3, 3)
 class PaperBipedalCatalog(PaperNetworkCatalog):
     """Conv1d(32,3), Conv1d(32,3), LSTM(128) on a 1-D feature vector."""
 
-    @classmethod
-    def paper_encoder_config(cls, observation_space: gym.Space) -> RecurrentEncoderConfig:
-        if len(observation_space.shape) != 1:
-            raise ValueError(
-                f"paper_bipedal reads a 1-D feature vector, got observation shape {observation_space.shape}"
-            )
-        tokenizer = ConvTrunkConfig(
-            input_dims=observation_space.shape,
-            conv_channels=BIPEDAL_CONV_CHANNELS,
-            kernel_sizes=BIPEDAL_KERNEL_SIZES,
-        )
-        return paper_lstm_config(observation_space, tokenizer)
+    network = PaperNetwork("paper_bipedal", BIPEDAL_CONV_CHANNELS, BIPEDAL_KERNEL_SIZES, input_rank=1, lstm=True)

@@ -12,9 +12,9 @@ head -- on its output. Recurrent presets wrap the conv trunk as the
 
 from __future__ import annotations
 
-import abc
 import math
 from dataclasses import dataclass
+from typing import ClassVar
 
 import gymnasium as gym
 import torch
@@ -111,17 +111,53 @@ def paper_lstm_config(observation_space: gym.Space, tokenizer: ModelConfig) -> R
     )
 
 
-class PaperNetworkCatalog(PPOCatalog, abc.ABC):
-    """A `PPOCatalog` whose shared encoder is one of the paper's networks.
+_READS = {3: "channels-first (C, H, W) observations", 1: "a 1-D feature vector"}
+"""What a network reads, by the rank of its observations (for the error on a wrong rank)."""
 
-    Subclasses say which network via `paper_encoder_config`; RLlib's heads
-    (categorical or diagonal-Gaussian pi, linear value) are built on its output.
+
+@dataclass(frozen=True)
+class PaperNetwork:
+    """One of the paper's networks as data (its conv trunk, and whether LSTM(128) follows it).
+
+    As data, every preset's observations are checked and its encoder built by the same code.
     """
 
+    name: str  # the preset's name, for the error on a wrong observation rank
+    conv_channels: tuple[int, ...]
+    kernel_sizes: tuple[int, ...]
+    input_rank: int  # a key of _READS
+    pool_size: int | None = None
+    dense_dim: int | None = None
+    lstm: bool = False
+
+    def encoder_config(self, observation_space: gym.Space) -> ModelConfig:
+        """The encoder for observations from `observation_space`: the conv trunk, wrapped in the LSTM if any."""
+        shape = observation_space.shape
+        if len(shape) != self.input_rank:
+            raise ValueError(f"{self.name} reads {_READS[self.input_rank]}, got observation shape {shape}")
+        trunk = ConvTrunkConfig(
+            input_dims=shape,
+            conv_channels=self.conv_channels,
+            kernel_sizes=self.kernel_sizes,
+            pool_size=self.pool_size,
+            dense_dim=self.dense_dim,
+        )
+        return paper_lstm_config(observation_space, trunk) if self.lstm else trunk
+
+
+class PaperNetworkCatalog(PPOCatalog):
+    """A `PPOCatalog` whose shared encoder is one of the paper's networks.
+
+    Subclasses say which network in `network`; RLlib's heads (categorical or
+    diagonal-Gaussian pi, linear value) are built on its output.
+    """
+
+    network: ClassVar[PaperNetwork]
+
     @classmethod
-    @abc.abstractmethod
     def paper_encoder_config(cls, observation_space: gym.Space) -> ModelConfig:
         """The paper's encoder for observations from `observation_space`."""
+        return cls.network.encoder_config(observation_space)
 
     @classmethod
     def _get_encoder_config(
