@@ -22,6 +22,9 @@ CALIBRATION_EPISODES = 5
 BINS = 10
 
 
+# Shaped like curves.Curve (arrays per point, a spread, a count), so `duplicates` pairs the two;
+# they stay apart because a bin of steps pooled over episodes, with its step count, is not a
+# line averaged over seeds, and one class for both would blur what each field means.
 @dataclass(frozen=True)
 class Calibration:
     """Per bin of true fraction elapsed: bin centre, mean and std of the prediction, number of steps."""

@@ -108,6 +108,8 @@ def test_empty_grid_search_in_rllib_block(tmp_path, capsys):
     assert error["key"] == "rllib.training.lr.grid_search" and error["line"] == "15"
 
 
+# Laid out like test_bad_tp_coeff's table (`duplicates` pairs them); kept apart because each key
+# has its own line and its own allowed text, which one merged table would have to carry per row.
 @pytest.mark.parametrize(
     "seeds, key, message",
     [

@@ -113,6 +113,8 @@ def test_without_search_section_the_grid_is_the_default(tmp_path):
     assert kwargs["search_alg"].max_concurrent == 0 and not study.samples
 
 
+# One row per bad search input; rows too long for a line wrap alike, so `duplicates` pairs two
+# stretches of this table. A table is still the clearest form for these cases.
 @pytest.mark.parametrize(
     "change, key, message, allowed",
     [

@@ -49,6 +49,8 @@ def test_on_its_own_bomb_in_a_dead_end_it_stops():
     assert actions(s, 0) == {STOP}
 
 
+# The one-state tests below look alike (`duplicates` pairs two stretches of them), but each checks
+# one §10 rule and is named for it, so a failure names the rule; they stay as written.
 def test_takes_an_adjacent_power_up():
     s = make_state(with_cells({(3, 3): "0", (3, 2): "k", (7, 7): "1"}))
     assert actions(s, 0) == {LEFT}
