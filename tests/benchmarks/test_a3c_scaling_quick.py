@@ -1,18 +1,10 @@
 """`benchmarks/a3c_scaling.py --quick` prints well-formed JSON with positive figures (no timing thresholds)."""
 
-import json
-import subprocess
-import sys
-from pathlib import Path
-
-SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "a3c_scaling.py"
+from tests.benchmark_runs import run_quick
 
 
 def test_quick_a3c_scaling_prints_one_line_per_worker_count():
-    out = subprocess.run(
-        [sys.executable, str(SCRIPT), "--quick"], capture_output=True, text=True, timeout=300, check=True
-    ).stdout
-    records = [json.loads(line) for line in out.splitlines() if line.startswith("{")]
+    out, records = run_quick("a3c_scaling.py", timeout=300)
     assert [r["config"]["workers"] for r in records] == [1, 2]
     for record in records:
         assert record["benchmark"] == "a3c_scaling"

@@ -1,18 +1,10 @@
 """The speed benchmark's --quick mode prints well-formed JSON (no timing thresholds)."""
 
-import json
-import subprocess
-import sys
-from pathlib import Path
-
-SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "pommerman_speed.py"
+from tests.benchmark_runs import run_quick
 
 
 def test_quick_benchmark_prints_complete_json_lines():
-    out = subprocess.run(
-        [sys.executable, str(SCRIPT), "--quick"], capture_output=True, text=True, timeout=120, check=True
-    ).stdout
-    records = [json.loads(line) for line in out.splitlines() if line.startswith("{")]
+    out, records = run_quick("pommerman_speed.py", timeout=120)
     assert {(r["benchmark"], r["config"].get("opponent")) for r in records} == {
         ("env_step", "static"),
         ("env_step", "random"),
