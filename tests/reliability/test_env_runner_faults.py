@@ -31,6 +31,17 @@ def study_like(config):
     return rl_tp.with_terminal_prediction(config, tp_coeff=0.5)
 
 
+def two_cartpole_workers(config):
+    """The small CartPole run both tests kill a worker of: 2 EnvRunners, a 16-unit net, 1 s iterations, seed 0."""
+    return study_like(
+        config.environment("CartPole-v1")
+        .env_runners(num_env_runners=2)
+        .rl_module(model_config={"fcnet_hiddens": [16]})
+        .reporting(min_time_s_per_iteration=1)
+        .debugging(seed=0)
+    )
+
+
 def pids(algo):
     return dict(
         algo.env_runner_group.foreach_env_runner(lambda r: (r.worker_index, os.getpid()), local_env_runner=False)
@@ -88,14 +99,7 @@ def check_survived(algo, before, initial_weights, results, in_flight_steps):
 
 
 def test_a3c_worker_process_dies_and_rejoins_with_current_weights(ray_session):
-    config = study_like(
-        A3CConfig()
-        .environment("CartPole-v1")
-        .env_runners(num_env_runners=2)
-        .rl_module(model_config={"fcnet_hiddens": [16]})
-        .reporting(min_time_s_per_iteration=1)
-        .debugging(seed=0)
-    )
+    config = two_cartpole_workers(A3CConfig())
     algo = config.build_algo()
     try:
         crash = {}
@@ -117,15 +121,11 @@ def test_a3c_worker_process_dies_and_rejoins_with_current_weights(ray_session):
 
 
 def test_impala_worker_process_dies_and_rejoins_with_current_weights(ray_session):
-    config = study_like(
+    config = two_cartpole_workers(
         IMPALAConfig()
-        .environment("CartPole-v1")
-        .env_runners(num_env_runners=2, rollout_fragment_length=50)
+        .env_runners(rollout_fragment_length=50)
         .learners(num_learners=0)
         .training(train_batch_size_per_learner=100)
-        .rl_module(model_config={"fcnet_hiddens": [16]})
-        .reporting(min_time_s_per_iteration=1)
-        .debugging(seed=0)
     )
     algo = config.build_algo()
     try:
