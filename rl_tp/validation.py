@@ -4,7 +4,7 @@ A group of options is a frozen dataclass whose fields are declared with
 `option(default, check, ...)`; `Checker.section` validates a mapping against
 it (unknown keys with a did-you-mean, each value's type and range, Tune's
 sweep forms where a field may be swept). The same specs serve the study file
-(`rl_tp.experiment.schema`, whose checker turns a failure into the one-line
+(`rl_tp.study.schema`, whose checker turns a failure into the one-line
 `error: FILE: KEY (line N): message; allowed: ...`) and the Python API
 (`rl_tp.with_terminal_prediction`, which raises `OptionError`, a ValueError
 reading `KEY must be EXPECTED, got VALUE`).

@@ -22,7 +22,7 @@ import yaml
 from ray.train._internal.storage import StorageContext
 from ray.tune.experiment import Trial
 
-from rl_tp.experiment.episodes import EPISODES_KEY
+from rl_tp.recording.episodes import EPISODES_KEY
 from tests.waiting import wait_for_exit
 
 REPO = Path(__file__).resolve().parents[1]

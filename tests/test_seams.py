@@ -31,7 +31,7 @@ from rl_tp._seams import ray_core, rllib, tune
 from rl_tp.algorithms import A3CConfig
 from rl_tp.algorithms.a3c.env_runner import A3CEnvRunner
 from rl_tp.algorithms.a3c.learner import A3CTorchLearner
-from rl_tp.experiment.progress_csv import ResumableCSVLoggerCallback
+from rl_tp.recording.progress_csv import ResumableCSVLoggerCallback
 
 OBS_SPACE = gym.spaces.Box(-1.0, 1.0, (3,), np.float32)
 ACT_SPACE = gym.spaces.Discrete(2)
@@ -300,7 +300,7 @@ def test_tune_adds_no_second_csv_logger_beside_ours():
     callbacks = _create_default_callbacks([ResumableCSVLoggerCallback()])
     assert sum(isinstance(c, CSVLoggerCallback) for c in callbacks) == 1, (
         f"ray {ray.__version__}: Tune adds its own CSVLoggerCallback beside rl_tp's ResumableCSVLoggerCallback; "
-        "both would write progress.csv (rl_tp/experiment/progress_csv.py)"
+        "both would write progress.csv (rl_tp/recording/progress_csv.py)"
     )
 
 

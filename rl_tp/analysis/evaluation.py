@@ -4,7 +4,7 @@ Mean +- std of the return and of the episode length, and for Pommerman
 (whose infos carry `learner_id`) the learner's win / loss / tie rates: a win
 when it is among the `winners`, a loss when the opponent is, a tie otherwise
 (double death or the step limit): the rule of `episodes.csv`'s `outcome`
-column (`rl_tp.experiment.outcomes`), so evaluation and training agree.
+column (`rl_tp.recording.outcomes`), so evaluation and training agree.
 
 An evaluation is a set of *settings*, (opponent, mode) pairs, each played
 over the same seeds: a Mini Pommerman agent is judged against opponents it
@@ -26,7 +26,7 @@ import numpy as np
 from rl_tp.analysis.errors import AnalysisError
 from rl_tp.analysis.rollout import Agent, EpisodeRollout, make_env, play
 from rl_tp.envs import POMMERMAN_ENV_ID
-from rl_tp.experiment.outcomes import OUTCOMES, pommerman_outcome
+from rl_tp.recording.outcomes import OUTCOMES, pommerman_outcome
 
 GREEDY, SAMPLED = "greedy", "sampled"
 MODES = (GREEDY, SAMPLED)

@@ -30,7 +30,7 @@ from rl_tp.analysis.calibration import Calibration
 from rl_tp.analysis.curves import Axis, Curve, group_curve, mean_over_seeds
 from rl_tp.analysis.outcomes import games
 from rl_tp.analysis.study import Study
-from rl_tp.experiment.outcomes import LOSS, TIE, WIN
+from rl_tp.recording.outcomes import LOSS, TIE, WIN
 
 BASELINE_COLOR = "#1f77b4"  # blue: A3C
 TP_COLOR = "#d62728"  # red: A3C-TP

@@ -22,7 +22,7 @@ from PIL import Image, ImageDraw
 
 from rl_tp.analysis.errors import AnalysisError
 from rl_tp.analysis.rollout import EpisodeRollout
-from rl_tp.experiment.outcomes import episode_outcome
+from rl_tp.recording.outcomes import episode_outcome
 
 MAX_FRAMES = 400
 MIN_HEIGHT = 240

@@ -2,7 +2,7 @@
 
 A game's return cannot say who won (a loss and a game that hit the 800-step
 limit both pay -1), so these tables use `episodes.csv`'s `outcome` column
-(`rl_tp.experiment.outcomes`: win / loss / tie from the final step's info).
+(`rl_tp.recording.outcomes`: win / loss / tie from the final step's info).
 Only episodes with an outcome count ("games"); a study without any is not
 scored here at all.
 
@@ -29,8 +29,8 @@ import pandas as pd
 from rl_tp.analysis import stats
 from rl_tp.analysis.curves import Axis, Curve, group_curve, smoothed, trial_curve
 from rl_tp.analysis.study import GROUP_KEYS, Study
-from rl_tp.experiment.outcomes import OUTCOMES, WIN
-from rl_tp.experiment.tables import OUTCOME
+from rl_tp.recording.outcomes import OUTCOMES, WIN
+from rl_tp.recording.tables import OUTCOME
 
 WIN_RATE_THRESHOLDS = (0.5, 0.8)
 WIN_RATE_METRICS = (

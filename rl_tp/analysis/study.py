@@ -27,9 +27,9 @@ from typing import Any
 import pandas as pd
 
 from rl_tp.analysis.errors import AnalysisError
-from rl_tp.experiment.outcomes import OUTCOMES
-from rl_tp.experiment.tables import EPISODE_COLUMNS as WRITTEN_EPISODE_COLUMNS
-from rl_tp.experiment.tables import EPISODES_FILE, OUTCOME, PROGRESS_FILE
+from rl_tp.recording.outcomes import OUTCOMES
+from rl_tp.recording.tables import EPISODE_COLUMNS as WRITTEN_EPISODE_COLUMNS
+from rl_tp.recording.tables import EPISODES_FILE, OUTCOME, PROGRESS_FILE
 
 PARAMS_FILE = "params.json"
 RESULT_FILE = "result.json"

@@ -79,7 +79,7 @@ def guarded(run: Callable[[], int]) -> int:
     errors = [MissingExtra]
     try:
         from rl_tp.analysis.errors import AnalysisError
-        from rl_tp.experiment.errors import StudyError
+        from rl_tp.study.errors import StudyError
 
         errors += [AnalysisError, StudyError]
     except ImportError:  # pragma: no cover - both ship with the package

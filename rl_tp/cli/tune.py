@@ -45,7 +45,7 @@ def main(argv: list[str] | None = None, prog: str = PROG) -> int:
     args = build_parser(prog).parse_args(argv)
 
     def run() -> int:
-        from rl_tp.experiment.runner import RunOptions, main_with_options
+        from rl_tp.cli.runner import RunOptions, main_with_options
 
         options = RunOptions(
             overrides=args.overrides,

@@ -1,7 +1,7 @@
 """The TP options, declared once: defaults, allowed values and which may be swept.
 
 `TPOptions` is the spec both entry points check against: the study file's
-`tp:` section (`rl_tp.experiment.schema`, keys `tp.coeff`, ...) and
+`tp:` section (`rl_tp.study.schema`, keys `tp.coeff`, ...) and
 `with_terminal_prediction(config, tp_coeff, clip=..., ...)` (keys `tp_coeff`,
 `tp_clip`, ..., the names they travel under in `learner_config_dict`). The
 estimators check their own arguments with the same specs.

@@ -9,7 +9,7 @@ from PIL import Image
 
 from rl_tp.analysis import figures, load_study, outcomes, stats
 from rl_tp.analysis.report import WIN_RATE_PNG, write_report
-from rl_tp.experiment.tables import EPISODE_COLUMNS
+from rl_tp.recording.tables import EPISODE_COLUMNS
 
 POMMERMAN = "rl_tp/MiniPommerman-v0"
 RETURNS = {"W": 1.0, "L": -1.0, "T": 0.0}

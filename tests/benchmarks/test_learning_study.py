@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from rl_tp.experiment.tables import EPISODE_COLUMNS
+from rl_tp.recording.tables import EPISODE_COLUMNS
 
 SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "learning.py"
 GAMES = {  # (tp_coeff, seed) -> the trial's games in order: Win, Loss, Tie.

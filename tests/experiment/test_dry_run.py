@@ -79,7 +79,7 @@ def test_set_can_sweep_an_rllib_setting(capsys):
 
 
 def test_set_reads_exponent_notation_as_a_number(capsys):
-    from rl_tp.experiment.runner import load_study
+    from rl_tp.study.load import load_study
 
     study = load_study(str(CONFIGS / "quickstart.yaml"), ["stop.env_steps=1e6", "tp.coeff=0.75"])
     assert study.stop.env_steps == 1_000_000.0

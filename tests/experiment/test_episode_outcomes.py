@@ -18,10 +18,10 @@ from rl_tp.algorithms.a3c.env_runner import A3CEnvRunner
 from rl_tp.analysis import load_study
 from rl_tp.analysis.report import WIN_RATE_PNG, write_report
 from rl_tp.envs import POMMERMAN_ENV_ID
-from rl_tp.experiment.episodes import BUFFER_ATTR, EpisodeRecord, EpisodeRecorder, EpisodesCsvCallback
-from rl_tp.experiment.outcomes import OUTCOMES, episode_outcome
-from rl_tp.experiment.tables import EPISODE_COLUMNS, conform_columns, read_table
 from rl_tp.models import apply_network_preset
+from rl_tp.recording.episodes import BUFFER_ATTR, EpisodeRecord, EpisodeRecorder, EpisodesCsvCallback
+from rl_tp.recording.outcomes import OUTCOMES, episode_outcome
+from rl_tp.recording.tables import EPISODE_COLUMNS, conform_columns, read_table
 from tests.study_files import read_csv, report_result, stub_trial, trial_dirs
 
 TINY_BOARD = {"opponent": "static", "board_size": 6, "num_rigid": 4, "num_wood": 4, "num_items": 2}

@@ -3,7 +3,7 @@
 import pytest
 
 from rl_tp.algorithms import A3CConfig
-from rl_tp.experiment.episodes import EPISODES_KEY, THROUGHPUT_KEY, EpisodeRecorder
+from rl_tp.recording.episodes import EPISODES_KEY, THROUGHPUT_KEY, EpisodeRecorder
 
 
 @pytest.fixture

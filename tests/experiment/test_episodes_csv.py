@@ -4,7 +4,7 @@ import csv
 
 import pytest
 
-from rl_tp.experiment.episodes import EPISODES_KEY, EpisodesCsvCallback
+from rl_tp.recording.episodes import EPISODES_KEY, EpisodesCsvCallback
 from tests.study_files import report_result, stub_trial
 
 

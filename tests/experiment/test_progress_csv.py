@@ -4,7 +4,7 @@ import csv
 
 from ray import tune
 
-from rl_tp.experiment.progress_csv import ResumableCSVLoggerCallback
+from rl_tp.recording.progress_csv import ResumableCSVLoggerCallback
 
 
 def _late_columns_trainable(config):

@@ -6,7 +6,7 @@ import math
 import pytest
 import ray
 
-from rl_tp.experiment.runner import load_study
+from rl_tp.study.load import load_study
 from rl_tp.tune import main
 from tests.study_files import read_csv, run_cli, small_batches, tiny_study, trial_dirs, write_study
 
@@ -78,7 +78,7 @@ def test_the_dry_run_list_is_what_tune_generates(tmp_path):
     """Tune's own generator, as the runner builds it, yields the dry run's trials in the same order."""
     from ray.tune.experiment import Experiment
 
-    from rl_tp.experiment.trials import expand_trials
+    from rl_tp.study.trials import expand_trials
 
     study = load_study(str(write_study(tmp_path, search_study())), [])
     kwargs = study.tune_config_kwargs()

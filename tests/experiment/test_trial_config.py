@@ -4,10 +4,10 @@ from pathlib import Path
 
 import pytest
 
-from rl_tp.experiment.build import build_algorithm_config, study_trainable
-from rl_tp.experiment.episodes import EpisodeRecorder
-from rl_tp.experiment.runner import load_study
-from rl_tp.experiment.trials import expand_trials
+from rl_tp.recording.episodes import EpisodeRecorder
+from rl_tp.study.build import build_algorithm_config, study_trainable
+from rl_tp.study.load import load_study
+from rl_tp.study.trials import expand_trials
 from rl_tp.tp.callbacks import TerminalPredictionCallback
 
 CONFIGS = Path(__file__).resolve().parents[2] / "tune_configs"
@@ -89,7 +89,7 @@ def test_trainable_is_named_after_the_algorithm():
     ],
 )
 def test_cpus_a_trial_reserves_match_the_config_comments(name, overrides, cpus):
-    from rl_tp.experiment.runner import check_trials
+    from rl_tp.cli.runner import check_trials
 
     study = load_study(str(CONFIGS / name), overrides)
     assert check_trials(study)[1] == cpus

@@ -15,10 +15,10 @@ from ray.rllib.algorithms.impala import IMPALAConfig
 
 import rl_tp
 from rl_tp.algorithms import A3CConfig
-from rl_tp.experiment.build import build_algorithm_config
-from rl_tp.experiment.episodes import EPISODES_KEY, EpisodeRecorder
-from rl_tp.experiment.runner import load_study
-from rl_tp.experiment.trials import expand_trials
+from rl_tp.recording.episodes import EPISODES_KEY, EpisodeRecorder
+from rl_tp.study.build import build_algorithm_config
+from rl_tp.study.load import load_study
+from rl_tp.study.trials import expand_trials
 from tests.waiting import train_until
 
 REPO = Path(__file__).resolve().parents[2]

@@ -52,7 +52,8 @@ def test_failing_trial_is_retried_from_its_checkpoint(tmp_path):
 
 def test_the_retry_budget_comes_from_the_study_file(tmp_path):
     # The YAML's failures.max_failures is what Tune gets (the test above ran with 1, not the default 3).
-    from rl_tp.experiment.runner import _run_config, load_study
+    from rl_tp.cli.runner import _run_config
+    from rl_tp.study.load import load_study
 
     config = tmp_path / "failing.yaml"
     for max_failures in (0, 1, -1):

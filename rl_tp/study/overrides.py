@@ -13,9 +13,9 @@ import difflib
 from collections.abc import Iterable
 from typing import Any
 
-from rl_tp.experiment.errors import StudyError
-from rl_tp.experiment.schema import FREE_FORM_SECTIONS, SECTIONS, SUBSECTIONS
-from rl_tp.experiment.source import parse_scalar
+from rl_tp.study.errors import StudyError
+from rl_tp.study.schema import FREE_FORM_SECTIONS, SECTIONS, SUBSECTIONS
+from rl_tp.study.source import parse_scalar
 
 
 def _check_key(file: str, key: str) -> None:

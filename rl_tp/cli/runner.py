@@ -16,10 +16,9 @@ import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from rl_tp.experiment.errors import StudyError
-from rl_tp.experiment.overrides import apply_overrides
-from rl_tp.experiment.schema import Study, check_fits_cluster, parse_study, swept_keys
-from rl_tp.experiment.source import load_study_file
+from rl_tp.study.errors import StudyError
+from rl_tp.study.load import load_study
+from rl_tp.study.schema import Study, check_fits_cluster, swept_keys
 
 DEFAULT_STORAGE = "results"
 
@@ -35,16 +34,6 @@ class RunOptions:
     storage_path: str | None = None
     name: str | None = None
     dashboard_host: str = "127.0.0.1"
-
-
-def load_study(path: str, overrides: list[str], name: str | None = None) -> Study:
-    """Read, override and validate a study file (raises StudyError)."""
-    data, lines = load_study_file(Path(path))
-    data, overridden = apply_overrides(data, overrides, path)
-    if name is not None:
-        data["name"] = name
-        overridden.append("name")
-    return parse_study(data, lines, path, overridden)
 
 
 RLLIB_VALIDATION_TAIL = " To suppress all validation errors"
@@ -67,8 +56,8 @@ def check_trials(study: Study) -> tuple[list[tuple[dict, dict]], float]:
 
     Returns the trials and the most CPUs any one of them reserves.
     """
-    from rl_tp.experiment.build import study_trainable
-    from rl_tp.experiment.trials import expand_trials
+    from rl_tp.study.build import study_trainable
+    from rl_tp.study.trials import expand_trials
 
     trainable = study_trainable(study.algorithm)
     variants = expand_trials(study)
@@ -91,7 +80,7 @@ def check_trials(study: Study) -> tuple[list[tuple[dict, dict]], float]:
 
 def dry_run(study: Study) -> int:
     """Print one line per trial and `N trials`."""
-    from rl_tp.experiment.trials import describe_trial
+    from rl_tp.study.trials import describe_trial
 
     variants, _ = check_trials(study)
     for index, (swept, settings) in enumerate(variants, start=1):
@@ -187,12 +176,12 @@ def check_study_folder(study: Study, options: RunOptions) -> str:
 def _run_config(study: Study, storage: str, swept: list[str]):
     from ray.tune import CheckpointConfig, FailureConfig, RunConfig
 
-    from rl_tp.experiment.episodes import EpisodesCsvCallback
-    from rl_tp.experiment.logging_callbacks import logger_callbacks
-    from rl_tp.experiment.metrics import TPMetricsCallback
-    from rl_tp.experiment.progress import BudgetCallback, progress_reporter
-    from rl_tp.experiment.progress_csv import ResumableCSVLoggerCallback
-    from rl_tp.experiment.tensorboard import ScalarTBXLoggerCallback
+    from rl_tp.recording.episodes import EpisodesCsvCallback
+    from rl_tp.recording.logging_callbacks import logger_callbacks
+    from rl_tp.recording.metrics import TPMetricsCallback
+    from rl_tp.recording.progress import BudgetCallback, progress_reporter
+    from rl_tp.recording.progress_csv import ResumableCSVLoggerCallback
+    from rl_tp.recording.tensorboard import ScalarTBXLoggerCallback
 
     return RunConfig(
         name=study.name,
@@ -221,7 +210,7 @@ def _connect(study: Study, options: RunOptions, trial_cpus: float) -> str:
     """Start or join Ray after checking one trial fits; return the dashboard URL."""
     import ray
 
-    from rl_tp.experiment.dashboard import join_cluster, start_local_ray
+    from rl_tp.cli.dashboard import join_cluster, start_local_ray
 
     address = options.address or os.environ.get("RAY_ADDRESS")
     if not address:
@@ -253,9 +242,9 @@ def run_study(study: Study, options: RunOptions) -> int:
     from ray.tune import TuneConfig, Tuner
 
     from rl_tp._quiet import quiet_worker_lines
-    from rl_tp.experiment.build import study_trainable
-    from rl_tp.experiment.dashboard import dashboard_instructions
-    from rl_tp.experiment.trials import trial_dirname, trial_name
+    from rl_tp.cli.dashboard import dashboard_instructions
+    from rl_tp.study.build import study_trainable
+    from rl_tp.study.trials import trial_dirname, trial_name
 
     url = _connect(study, options, trial_cpus)
     quiet_worker_lines()

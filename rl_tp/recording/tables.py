@@ -27,7 +27,7 @@ EPISODES_FILE = "episodes.csv"
 """Per episode: `EPISODE_COLUMNS` (written by `episodes.EpisodesCsvCallback`)."""
 ITERATION = "training_iteration"
 OUTCOME = "outcome"
-"""`win` / `loss` / `tie` (`rl_tp.experiment.outcomes`), empty for environments that report none.
+"""`win` / `loss` / `tie` (`rl_tp.recording.outcomes`), empty for environments that report none.
 
 Added after the first studies were run: files written before it lack the
 column, and `conform_columns` brings one up to date before rows are appended."""

@@ -15,8 +15,8 @@ from ray.rllib.callbacks.callbacks import RLlibCallback
 from ray.rllib.utils import force_list
 from ray.tune.result import TRIAL_INFO
 
-from rl_tp.experiment import components
-from rl_tp.experiment.episodes import EpisodeRecorder
+from rl_tp.recording.episodes import EpisodeRecorder
+from rl_tp.study import components
 from rl_tp.tp.config import with_terminal_prediction
 
 TRIAL_KEYS = frozenset({"algorithm", "env", "network", "tp", "seed", "resources", "rllib"})

@@ -18,7 +18,7 @@ import numpy as np
 from rl_tp.validation import GRID, sweep_kind
 
 if TYPE_CHECKING:
-    from rl_tp.experiment.schema import Scheduler, Study
+    from rl_tp.study.schema import Scheduler, Study
 
 STRICT_METRIC_CHECKING = "TUNE_DISABLE_STRICT_METRIC_CHECKING"
 
@@ -62,7 +62,7 @@ def scheduler(spec: Scheduler):
     """Tune's scheduler for the study's `search.scheduler` section."""
     from ray.tune.schedulers import ASHAScheduler
 
-    from rl_tp.experiment.schema import SCHEDULER_TIME_KEYS
+    from rl_tp.study.schema import SCHEDULER_TIME_KEYS
 
     # A trial's first results may lack the metric (no episode finished yet); ASHA waits for it,
     # but Tune's strict check would fail the trial. Set in the driver, where Tune checks.

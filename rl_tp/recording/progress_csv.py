@@ -24,7 +24,7 @@ adds a default CSV logger unless one of that type is given, adds no second
 writer of the same file. Fetching a resumed trial's earlier file from the
 run's storage is Tune's private helper (`rl_tp._seams.tune`).
 
-Reading, the replay filter and the atomic rewrite are `rl_tp.experiment.tables`,
+Reading, the replay filter and the atomic rewrite are `rl_tp.recording.tables`,
 shared with `episodes.csv`.
 """
 
@@ -40,7 +40,7 @@ from ray.tune.logger import CSVLoggerCallback
 from ray.tune.utils import flatten_dict
 
 from rl_tp._seams.tune import restore_trial_file
-from rl_tp.experiment import tables
+from rl_tp.recording import tables
 
 if TYPE_CHECKING:
     from ray.tune.experiment.trial import Trial

@@ -1,7 +1,7 @@
 """The study's trials as Tune will create them, without starting Ray (for `--dry-run`).
 
 Tune's own variant generator expands the param space (and draws sampled values
-from the same seeded random state the run uses, `rl_tp.experiment.search`), so
+from the same seeded random state the run uses, `rl_tp.study.search`), so
 the list, its order, its count and its values are exactly what `Tuner.fit()`
 would run.
 """
@@ -10,8 +10,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from rl_tp.experiment.schema import Study
-from rl_tp.experiment.search import expand
+from rl_tp.study.schema import Study
+from rl_tp.study.search import expand
 
 ALWAYS_SHOWN = (("env", "id"), ("tp", "coeff"), ("seed",))
 

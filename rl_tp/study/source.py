@@ -14,7 +14,7 @@ from typing import Any
 
 import yaml
 
-from rl_tp.experiment.errors import StudyError
+from rl_tp.study.errors import StudyError
 
 KeyLines = dict[str, int]
 

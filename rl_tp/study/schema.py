@@ -26,9 +26,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from rl_tp.experiment import components
-from rl_tp.experiment.errors import StudyError
-from rl_tp.experiment.source import KeyLines
+from rl_tp.study import components
+from rl_tp.study.errors import StudyError
+from rl_tp.study.source import KeyLines
 from rl_tp.tp.options import TPOptions, check_tp_options
 from rl_tp.validation import (
     GRID,
@@ -254,7 +254,7 @@ class Study:
 
     def param_space(self) -> dict[str, Any]:
         """Tune's `param_space`: `grid_search` where swept, Tune's search spaces where sampled."""
-        from rl_tp.experiment.search import tune_space
+        from rl_tp.study.search import tune_space
 
         return tune_space(self.settings_space())
 
@@ -265,7 +265,7 @@ class Study:
 
     def tune_config_kwargs(self) -> dict[str, Any]:
         """Keyword arguments of `ray.tune.TuneConfig`: concurrency, samples, search algorithm, scheduler."""
-        from rl_tp.experiment.search import tune_config_kwargs
+        from rl_tp.study.search import tune_config_kwargs
 
         return tune_config_kwargs(self)
 

@@ -3,7 +3,7 @@
 The paper's figures are built from individual episodes, not from the
 iteration means Tune logs. `EpisodeRecorder` (an RLlib callback) buffers each
 completed episode's return, length and outcome (who won, from the final
-step's info: `rl_tp.experiment.outcomes`) on its EnvRunner and, once per training
+step's info: `rl_tp.recording.outcomes`) on its EnvRunner and, once per training
 iteration on the algorithm's side, drains every EnvRunner into the result
 under `EPISODES_KEY`. `EpisodesCsvCallback` (a Tune callback, on the driver)
 removes that key from the result before Tune's loggers see it and appends the
@@ -13,7 +13,7 @@ the trial's other files (and which a resumed trial fetches back first).
 No episode is written twice: rows carry the training iteration they arrived
 in, and when a restored trial reports an iteration again (it resumed from an
 earlier checkpoint) the rows of the replayed iterations are dropped first
-(`rl_tp.experiment.tables`, the same filter and atomic rewrite as `progress.csv`).
+(`rl_tp.recording.tables`, the same filter and atomic rewrite as `progress.csv`).
 """
 
 from __future__ import annotations
@@ -27,8 +27,8 @@ import ray
 from ray.rllib.callbacks.callbacks import RLlibCallback
 from ray.tune import Callback
 
-from rl_tp.experiment.outcomes import episode_outcome
-from rl_tp.experiment.tables import (
+from rl_tp.recording.outcomes import episode_outcome
+from rl_tp.recording.tables import (
     EPISODE_COLUMNS,
     EPISODES_FILE,
     append_rows,
@@ -52,7 +52,7 @@ class EpisodeRecord(NamedTuple):
 
     episode_return: float
     length: int
-    outcome: str  # `rl_tp.experiment.outcomes.OUTCOMES`, or "" where the env reports none
+    outcome: str  # `rl_tp.recording.outcomes.OUTCOMES`, or "" where the env reports none
 
 
 def _drain(env_runner) -> list[EpisodeRecord]:

@@ -18,7 +18,7 @@ from typing import Any
 from ray.tune import CLIReporter
 from ray.tune.callback import Callback
 
-from rl_tp.experiment.episodes import THROUGHPUT_KEY
+from rl_tp.recording.episodes import THROUGHPUT_KEY
 
 DONE_KEY = "budget/done_pct"
 ETA_KEY = "budget/eta"
