@@ -1,8 +1,17 @@
 """rl_tp: Terminal Prediction (A3C-TP) for Ray RLlib.
 
-Importing the package registers its environments with gymnasium
-(`rl_tp/MiniPommerman-v0`), so env ids in configs resolve on every worker, and
-silences a few known-harmless Ray/RLlib log messages (rl_tp/_quiet.py).
+The package's public face: `with_terminal_prediction`, `tp_targets` and
+`register_envs`. Importing it registers the project's environments with
+gymnasium (`rl_tp/MiniPommerman-v0`), so env ids in configs resolve on every
+worker, and silences a few known-harmless Ray/RLlib log messages
+(rl_tp/_quiet.py).
+
+The packages below it and what each may import: docs/layout.md, enforced by
+tests/test_layout.py. The foundation modules (`rl_tp._seams`, `rl_tp._extras`,
+`rl_tp.validation`) import nothing of rl_tp, and every other package may
+import them.
+
+May import: `rl_tp._quiet`, `rl_tp.envs`, `rl_tp.tp` and the foundation modules.
 """
 
 from rl_tp import _quiet

@@ -4,6 +4,8 @@
 needs; the rest is split into extras (see pyproject.toml). Code that needs an
 extra calls `require("analysis")` (or imports through it) before the import,
 so a missing package reads as one line naming the extra, not a traceback.
+
+May import: nothing of rl_tp (a foundation module: every other package may use it).
 """
 
 from __future__ import annotations

@@ -19,6 +19,8 @@ constructor arguments, which RLlib's EnvRunners always are:
 "Actor with class name: ... has constructor arguments in the object store and max_restarts > 0".
 A real error is untouched: Tune's "Trial task failed" is shortened to one
 line that points at the trial's `error.txt`, which keeps the full traceback.
+
+May import: the foundation modules only (`rl_tp._seams.ray_core` for Ray's private loggers).
 """
 
 from __future__ import annotations

@@ -1,4 +1,7 @@
-"""`python -m rl_tp.analyze STUDY_DIR`: the same as `rl-tp analyze STUDY_DIR` (see rl_tp/cli/analyze.py)."""
+"""`python -m rl_tp.analyze STUDY_DIR`: the same as `rl-tp analyze STUDY_DIR` (see rl_tp/cli/analyze.py).
+
+Kept only so that `python -m rl_tp.analyze` keeps working. May import: `rl_tp.cli`.
+"""
 
 import sys
 

@@ -1,4 +1,7 @@
-"""`python -m rl_tp.evaluate CHECKPOINT`: the same as `rl-tp evaluate CHECKPOINT` (see rl_tp/cli/evaluate.py)."""
+"""`python -m rl_tp.evaluate CHECKPOINT`: the same as `rl-tp evaluate CHECKPOINT` (see rl_tp/cli/evaluate.py).
+
+Kept only so that `python -m rl_tp.evaluate` keeps working. May import: `rl_tp.cli`.
+"""
 
 import sys
 

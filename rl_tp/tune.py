@@ -1,4 +1,7 @@
-"""`python -m rl_tp.tune STUDY.yaml`: the same as `rl-tp tune STUDY.yaml` (see rl_tp/cli/tune.py)."""
+"""`python -m rl_tp.tune STUDY.yaml`: the same as `rl-tp tune STUDY.yaml` (see rl_tp/cli/tune.py).
+
+Kept only so that `python -m rl_tp.tune` keeps working. May import: `rl_tp.cli`.
+"""
 
 import sys
 

@@ -14,6 +14,8 @@ value), `{choice: [a, b]}`, `{uniform: [low, high]}`, `{loguniform: [low,
 high]}` (sampled; see the study file's `search:` section).
 
 This module imports nothing from the rest of the package (and no Ray).
+
+May import: nothing of rl_tp (a foundation module).
 """
 
 from __future__ import annotations

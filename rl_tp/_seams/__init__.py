@@ -18,4 +18,6 @@ it (docs/dependencies.md: how to check an upgrade).
 
 The modules import only their dependency and the standard library, so any
 part of rl_tp may import them.
+
+May import: nothing of rl_tp (a foundation module).
 """

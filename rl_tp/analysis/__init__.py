@@ -1,7 +1,16 @@
 """Analysis of TP studies: tidy tables from a Tune study folder, the paper's figures, honest statistics.
 
-`python -m rl_tp.analyze STUDY_DIR` and `notebooks/analysis.ipynb` both use
-these functions; see the README's "Analysing a study" section.
+`rl-tp analyze STUDY_DIR` (`rl_tp.cli.analyze`) and `notebooks/analysis.ipynb`
+both use these functions, and so does `rl-tp evaluate` (playing a checkpoint:
+`rollout`, `evaluation`, `gif`); see docs/analysis.md.
+
+It reads a study folder from disk, never through Tune or the study file, so
+it works on a copied folder.
+
+May import: `rl_tp.recording` (the names and columns of the files a run
+writes, and what an episode's `outcome` means), `rl_tp.tp` (the TP head's
+prediction column), `rl_tp.envs` (the environments a checkpoint is played
+on), `rl_tp` (whose import registers them) and the foundation modules.
 """
 
 from rl_tp.analysis.errors import AnalysisError

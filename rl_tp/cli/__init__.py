@@ -2,8 +2,17 @@
 
 Each command is its own module (`rl_tp.cli.tune`, `.analyze`, `.evaluate`,
 `.bench`), imported only when it runs, so `rl-tp --help` starts no Ray and
-loads no torch. `python -m rl_tp.tune`, `python -m rl_tp.analyze` and
-`python -m rl_tp.evaluate` are the same commands.
+loads no torch; `common` is what they share. `runner` is the body of `tune`:
+it runs (or dry-runs, or resumes) a study with Ray Tune, handing it the
+recording callbacks, and prints the summary; `dashboard` starts or joins Ray
+and says how to reach the dashboard. `python -m rl_tp.tune`, `python -m
+rl_tp.analyze` and `python -m rl_tp.evaluate` are the same commands.
+
+The commands are the top of the package: nothing but those three
+`python -m` entry points imports them.
+
+May import: `rl_tp.study`, `rl_tp.recording`, `rl_tp.analysis`, `rl_tp._quiet`
+and the foundation modules.
 """
 
 from __future__ import annotations

@@ -1,4 +1,12 @@
-"""Environments shipped with rl_tp; ``register_envs()`` makes them available to gymnasium."""
+"""Environments shipped with rl_tp; ``register_envs()`` makes them available to gymnasium.
+
+`atari` is the paper's Atari setting (`rl_tp/PaperAtari-v0`), `pommerman` the
+Mini Pommerman simulator and its RLlib env (`rl_tp/MiniPommerman-v0`). Both are
+registered by entry point, so their extras load only when an env is made.
+
+May import: the foundation modules only (an environment knows nothing of TP,
+studies or RLlib algorithms).
+"""
 
 import gymnasium as gym
 

@@ -5,6 +5,8 @@ default actor-critic module for the paper's network; the pi, value and TP
 heads stay RLlib's (and rl_tp's) and sit on its output. It composes with
 `rl_tp.with_terminal_prediction` in either order: it only sets the spec's
 `catalog_class` and keeps whatever module class the spec already names.
+
+May import: the foundation modules only (a preset is an encoder; it needs no TP code).
 """
 
 from __future__ import annotations

@@ -3,6 +3,8 @@
 Importing this package teaches `rl_tp.with_terminal_prediction` about
 `A3CConfig`, so A3C-TP reuses the exact TP head, targets, tracker and loss of
 `rl_tp.tp`.
+
+May import: as `rl_tp.algorithms`, `rl_tp.tp` and the foundation modules.
 """
 
 from rl_tp.algorithms.a3c.algorithm import A3C

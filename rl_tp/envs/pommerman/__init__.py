@@ -1,6 +1,8 @@
 """Mini Pommerman: a fast simulator of the OneVsOne rules on 8x8 with two agents.
 
 The RLlib env class is imported lazily so the game core does not pull in Ray.
+
+May import: as `rl_tp.envs`, the foundation modules only.
 """
 
 from rl_tp._extras import require
