@@ -54,6 +54,22 @@ def test_updates_are_asynchronous_and_per_worker(a3c_results):
     assert min(lags) >= 0 and max(lags) >= 1
 
 
+def test_an_iteration_with_one_update_reports_a_list_of_one_record(ray_session, cartpole_config):
+    # One worker, one request in flight and no minimum time: each train() applies at most one update,
+    # which RLlib's results compilation would unwrap from its list.
+    config = cartpole_config(seconds_per_iteration=0).env_runners(num_env_runners=1)
+    algo = config.reporting(min_sample_timesteps_per_iteration=0).build_algo()
+    try:
+        results = train_until(algo, lambda results: sum(len(r["a3c"]["updates"]) == 1 for r in results) >= 2)
+    finally:
+        algo.stop()
+    assert sum(len(r["a3c"]["updates"]) == 1 for r in results) >= 2, [r["a3c"]["updates"] for r in results]
+    for result in results:
+        updates = result["a3c"]["updates"]
+        assert isinstance(updates, list) and all(isinstance(u, tuple) and len(u) == 5 for u in updates), updates
+        assert all(worker == 1 and steps == T_MAX for worker, _, _, steps, _ in updates)
+
+
 def test_tp_metrics_appear_only_with_tp_on(ray_session, cartpole_config):
     config = rl_tp.with_terminal_prediction(cartpole_config(seconds_per_iteration=1.0), tp_coeff=0.5)
     assert config.learner_class is TPA3CTorchLearner

@@ -74,6 +74,21 @@ class A3C(Algorithm):
         self._rate_updates = 0
         self._rate_env_steps = 0
 
+    def step(self) -> dict[str, Any]:
+        """RLlib's iteration, with `a3c/updates` always a list of update records (empty if none).
+
+        RLlib's results compilation unwraps every one-item list to its item, so an
+        iteration with exactly one update (a loaded machine, one worker) would report
+        that record itself, a tuple, where every other iteration reports a list; one
+        with no update at all would have no such key.
+        """
+        result = super().step()
+        updates = result.setdefault(UPDATES_KEY, {}).get("updates")
+        if isinstance(updates, tuple):
+            updates = [updates]
+        result[UPDATES_KEY]["updates"] = updates if isinstance(updates, list) else []  # None, or NaN
+        return result
+
     def training_step(self) -> None:
         """Apply every gradient that is ready, one worker at a time, then return to RLlib's loop.
 
