@@ -86,6 +86,7 @@ def quickstart_study(tmp_path_factory):
     return run, storage / "tiny"
 
 
+POMMERMAN_STEPS_PER_ITERATION = 700
 POMMERMAN_ENV_CONFIG = {"opponent": "static", "board_size": 6, "num_rigid": 4, "num_wood": 4, "num_items": 2}
 
 
@@ -93,9 +94,10 @@ POMMERMAN_ENV_CONFIG = {"opponent": "static", "board_size": 6, "num_rigid": 4, "
 def pommerman_study(tmp_path_factory):
     """One real A3C-TP (lambda 0.5) trial on Mini Pommerman vs Static, 6x6 board, through the CLI.
 
-    Three iterations of at least 2 s with one EnvRunner and a checkpoint every iteration: enough
-    games for the outcome tests and checkpoints for `rl-tp evaluate`. Returns the finished process
-    and the study folder.
+    Three iterations of at least 700 env steps (a step budget, not a time: on a loaded machine 2 s
+    held only 9 games) with one EnvRunner and a checkpoint every iteration: enough games (about 25
+    steps each) for the outcome tests and checkpoints for `rl-tp evaluate`. Returns the finished
+    process and the study folder.
     """
     folder = tmp_path_factory.mktemp("pommerman_study")
     settings = {
@@ -108,7 +110,13 @@ def pommerman_study(tmp_path_factory):
         "stop": {"iterations": 3},
         "resources": {"env_runners": 1, "cpus_per_trial": 1},
         "checkpoint": {"frequency": 1},
-        "rllib": {"training": {"t_max": 20}, "reporting": {"min_time_s_per_iteration": 2}},
+        "rllib": {
+            "training": {"t_max": 20},
+            "reporting": {
+                "min_time_s_per_iteration": 0,
+                "min_sample_timesteps_per_iteration": POMMERMAN_STEPS_PER_ITERATION,
+            },
+        },
     }
     path = write_study(folder, yaml.safe_dump(settings, sort_keys=False))
     run = run_cli(path, "--storage-path", folder / "results", timeout=540)  # under pytest-timeout's 600 s

@@ -48,7 +48,8 @@ def test_a3c_tp_checkpoint_restores_and_training_continues(ray_session, cartpole
             tracker_state = pickle.load(f)[TRACKER_STATE_KEY]
         assert tracker_state["total_reported"] > 0
         assert ray.get(restored._rl_tp_tracker.get_state.remote()) == tracker_state
-        result = restored.train()
+        # Train until an update lands: on a loaded machine one 1 s iteration may hold none.
+        result = train_until(restored, lambda _: _central(restored).weights_version > saved_version)[-1]
         assert result["num_env_steps_sampled_lifetime"] > saved["num_env_steps_sampled_lifetime"]
         assert _central(restored).weights_version > saved_version
         assert np.isfinite(result["learners"]["default_policy"]["tp_loss"])
@@ -57,7 +58,7 @@ def test_a3c_tp_checkpoint_restores_and_training_continues(ray_session, cartpole
         assert _central(restored).weights_version == saved_version
         for name, value in _weights(restored).items():
             np.testing.assert_array_equal(value, saved_weights[name])
-        restored.train()
+        train_until(restored, lambda _: _central(restored).weights_version > saved_version)
         assert _central(restored).weights_version > saved_version
     finally:
         restored.stop()
