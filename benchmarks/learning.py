@@ -36,7 +36,7 @@ import yaml
 from benchlib import emit, versions
 
 from rl_tp.analysis import outcomes
-from rl_tp.analysis.calibration import calibrate
+from rl_tp.analysis.calibration import calibrate, fraction_and_prediction
 from rl_tp.analysis.curves import smoothed
 from rl_tp.analysis.rollout import play, restore
 from rl_tp.analysis.study import load_study
@@ -127,8 +127,7 @@ def tp_head_calibration(checkpoint: Path, episodes: int, seed: int = 0) -> dict:
     """
     rollouts = play(restore(checkpoint), episodes, explore=True, seed=seed)
     calibration = calibrate(rollouts)
-    fraction = np.concatenate([np.arange(r.tp_predictions.size) / r.tp_predictions.size for r in rollouts])
-    prediction = np.concatenate([r.tp_predictions for r in rollouts])
+    fraction, prediction = fraction_and_prediction(rollouts)
     spread = float(prediction.std())
     return {
         "checkpoint": checkpoint.name,

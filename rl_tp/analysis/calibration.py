@@ -36,22 +36,26 @@ class Calibration:
     episodes: int
 
 
+def fraction_and_prediction(rollouts: Sequence[EpisodeRollout]) -> tuple[np.ndarray, np.ndarray]:
+    """Every step's true fraction of its episode elapsed and its TP prediction, pooled over the rollouts."""
+    with_head = [r.tp_predictions for r in rollouts if r.tp_predictions.size]
+    if not with_head:
+        return np.zeros(0), np.zeros(0)
+    fraction = np.concatenate([np.arange(p.size) / p.size for p in with_head])
+    return fraction, np.concatenate(with_head)
+
+
 def calibrate(rollouts: Sequence[EpisodeRollout], bins: int = BINS) -> Calibration:
     """Bin every step's TP prediction by the true fraction of its episode elapsed."""
-    fractions, predictions = [], []
-    for rollout in rollouts:
-        if rollout.tp_predictions.size:
-            fractions.append(np.arange(rollout.tp_predictions.size) / rollout.tp_predictions.size)
-            predictions.append(rollout.tp_predictions)
+    fraction, prediction = fraction_and_prediction(rollouts)
     edges = np.linspace(0.0, 1.0, bins + 1)
     centres = (edges[:-1] + edges[1:]) / 2
     mean, std, counts = np.full(bins, np.nan), np.full(bins, np.nan), np.zeros(bins, dtype=int)
-    if fractions:
-        fraction, prediction = np.concatenate(fractions), np.concatenate(predictions)
+    if fraction.size:
         index = np.clip(np.digitize(fraction, edges) - 1, 0, bins - 1)
         for b in range(bins):
             values = prediction[index == b]
             counts[b] = values.size
             if values.size:
                 mean[b], std[b] = values.mean(), values.std()
-    return Calibration(centres, mean, std, counts, len(fractions))
+    return Calibration(centres, mean, std, counts, sum(1 for r in rollouts if r.tp_predictions.size))
