@@ -67,7 +67,7 @@ setup_commands:
   - ~/venv/bin/pip install --quiet --upgrade pip
   # The CPU build of torch on CPU nodes; on GPU nodes pip's default torch wheel (with CUDA).
   - ~/venv/bin/pip install --quiet 'torch>=2.2,<2.14'
-  - ~/venv/bin/pip install --quiet -e '~/rl-tp[atari,pommerman,box2d]'
+  - ~/venv/bin/pip install --quiet -e '~/rl-tp[atari,pommerman,minatar,box2d]'
   - grep -q 'venv/bin' ~/.bashrc || echo 'export PATH=$HOME/venv/bin:$PATH' >> ~/.bashrc
 
 head_start_ray_commands:

@@ -16,6 +16,7 @@ EXTRAS: dict[str, tuple[str, ...]] = {
     "atari": ("ale_py", "cv2"),
     "box2d": ("Box2D", "pygame"),
     "pommerman": ("numba", "PIL"),
+    "minatar": ("minatar",),
     "analysis": ("matplotlib", "PIL", "rliable"),
     "notebook": ("nbconvert", "nbclient", "nbformat", "ipykernel"),
     "bench": ("stable_baselines3",),

@@ -1,8 +1,9 @@
 """Environments shipped with rl_tp; ``register_envs()`` makes them available to gymnasium.
 
 `atari` is the paper's Atari setting (`rl_tp/PaperAtari-v0`), `pommerman` the
-Mini Pommerman simulator and its RLlib env (`rl_tp/MiniPommerman-v0`). Both are
-registered by entry point, so their extras load only when an env is made.
+Mini Pommerman simulator and its RLlib env (`rl_tp/MiniPommerman-v0`), `minatar`
+MinAtar's five small Atari-like games (`rl_tp/MinAtar-v0`). All are registered
+by entry point, so their extras load only when an env is made.
 
 May import: the foundation modules only (an environment knows nothing of TP,
 studies or RLlib algorithms).
@@ -15,18 +16,22 @@ POMMERMAN_ENV_ID = "rl_tp/MiniPommerman-v0"
 
 PAPER_ATARI_ENV_ID = "rl_tp/PaperAtari-v0"
 
+MINATAR_ENV_ID = "rl_tp/MinAtar-v0"
+
 
 def register_envs() -> None:
-    """Register ``rl_tp/MiniPommerman-v0`` and ``rl_tp/PaperAtari-v0`` with gymnasium (idempotent).
+    """Register ``rl_tp/MiniPommerman-v0``, ``rl_tp/PaperAtari-v0`` and ``rl_tp/MinAtar-v0`` (idempotent).
 
-    Both are registered by entry point, so neither extra (`pommerman`, `atari`)
-    is imported here; making an env whose extra is missing raises one line
-    naming it. ALE's own ids are registered when `ale_py` is installed.
+    All are registered by entry point, so no extra (`pommerman`, `atari`,
+    `minatar`) is imported here; making an env whose extra is missing raises
+    one line naming it. ALE's own ids are registered when `ale_py` is installed.
     """
     from rl_tp._extras import missing
 
     if POMMERMAN_ENV_ID not in gym.registry:
         gym.register(id=POMMERMAN_ENV_ID, entry_point="rl_tp.envs.pommerman.env:MiniPommermanEnv")
+    if MINATAR_ENV_ID not in gym.registry:
+        gym.register(id=MINATAR_ENV_ID, entry_point="rl_tp.envs.minatar:MinAtarEnv")
     if missing("atari"):
         if PAPER_ATARI_ENV_ID not in gym.registry:
             gym.register(id=PAPER_ATARI_ENV_ID, entry_point="rl_tp.envs.atari:PaperAtariEnv")

@@ -1,4 +1,4 @@
-"""Network presets: the paper's networks as RLlib catalogs, for every algorithm.
+"""Network presets: the paper's networks (and MinAtar's) as RLlib catalogs, for every algorithm.
 
 `apply_network_preset(config, name)` swaps the shared encoder of RLlib's
 default actor-critic module for the paper's network; the pi, value and TP
@@ -21,15 +21,17 @@ from rl_tp._seams.rllib import user_model_config
 from rl_tp.models.atari import PaperAtariCatalog
 from rl_tp.models.bipedal import PaperBipedalCatalog
 from rl_tp.models.catalog import PaperNetworkCatalog
+from rl_tp.models.minatar import MinAtarCatalog
 from rl_tp.models.pommerman import PaperPommermanCatalog
 
-NETWORK_PRESETS = ("default", "paper_atari", "paper_bipedal", "paper_pommerman")
+NETWORK_PRESETS = ("default", "paper_atari", "paper_bipedal", "paper_pommerman", "minatar")
 
 PRESET_CATALOGS: dict[str, type[PaperNetworkCatalog] | None] = {
     "default": None,
     "paper_atari": PaperAtariCatalog,
     "paper_bipedal": PaperBipedalCatalog,
     "paper_pommerman": PaperPommermanCatalog,
+    "minatar": MinAtarCatalog,
 }
 
 # The paper's heads are single linear layers on the shared trunk's output.
@@ -78,6 +80,7 @@ def _as_dict(model_config: dict | DefaultModelConfig) -> dict:
 
 __all__ = [
     "NETWORK_PRESETS",
+    "MinAtarCatalog",
     "PaperAtariCatalog",
     "PaperBipedalCatalog",
     "PaperPommermanCatalog",

@@ -26,20 +26,26 @@ from ray.rllib.core.models.torch.base import TorchModel
 
 PAPER_LSTM_CELL_SIZE = 128
 
+PADDINGS = ("same", "valid")
+"""The conv layers' padding: torch's names ("same" keeps the input's size, "valid" pads nothing)."""
+
 
 @dataclass
 class ConvTrunkConfig(ModelConfig):
-    """Conv layers (stride 1, "same" padding, ReLU), optional max pooling after each, flatten, optional FC.
+    """Conv layers (stride 1, ReLU), optional max pooling after each, flatten, optional FC.
 
     `input_dims` is channels-first `(C, H, W)` for 2-D convolutions, or `(L,)`
     for a feature vector that 1-D convolutions read as a length-`L` sequence
-    with one channel.
+    with one channel. `padding` is "same" (the A3C-TP paper's networks: each
+    layer keeps the size) or "valid" (none: a k x k layer takes k - 1 off each
+    side's length, as MinAtar's reference network does).
     """
 
     conv_channels: tuple[int, ...] = ()
     kernel_sizes: tuple[int, ...] = ()
     pool_size: int | None = None
     dense_dim: int | None = None
+    padding: str = "same"
 
     def __post_init__(self) -> None:
         if not self.conv_channels or len(self.conv_channels) != len(self.kernel_sizes):
@@ -49,6 +55,12 @@ class ConvTrunkConfig(ModelConfig):
             )
         if self.input_dims is None or len(self.input_dims) not in (1, 3):
             raise ValueError(f"ConvTrunkConfig takes (C, H, W) or (L,) inputs, got input_dims={self.input_dims}")
+        if self.padding not in PADDINGS:
+            raise ValueError(f"padding must be one of {list(PADDINGS)}, got {self.padding!r}")
+        if min(self.spatial_dims) < 1:
+            raise ValueError(
+                f"input {tuple(self.input_dims)} is too small for the layers: they leave {self.spatial_dims}"
+            )
 
     @property
     def conv_input_shape(self) -> tuple[int, ...]:
@@ -56,10 +68,19 @@ class ConvTrunkConfig(ModelConfig):
         return (1, *self.input_dims) if len(self.input_dims) == 1 else tuple(self.input_dims)
 
     @property
+    def spatial_dims(self) -> tuple[int, ...]:
+        """The conv output's sizes, channels left out: "same" keeps them, "valid" takes k - 1 off, a pool divides."""
+        sizes = self.conv_input_shape[1:]
+        for kernel_size in self.kernel_sizes:
+            if self.padding == "valid":
+                sizes = tuple(size - (kernel_size - 1) for size in sizes)
+            sizes = tuple(size // (self.pool_size or 1) for size in sizes)
+        return sizes
+
+    @property
     def flat_dim(self) -> int:
-        """Size of the flattened conv output ("same" padding keeps sizes; each pool divides them, rounding down)."""
-        shrink = (self.pool_size or 1) ** len(self.conv_channels)
-        return self.conv_channels[-1] * math.prod(size // shrink for size in self.conv_input_shape[1:])
+        """Size of the flattened conv output."""
+        return self.conv_channels[-1] * math.prod(self.spatial_dims)
 
     @property
     def output_dims(self) -> tuple[int]:
@@ -83,7 +104,10 @@ class TorchConvTrunk(TorchModel, Encoder):
         layers = []
         in_channels = config.conv_input_shape[0]
         for out_channels, kernel_size in zip(config.conv_channels, config.kernel_sizes, strict=True):
-            layers += [conv_class(in_channels, out_channels, kernel_size, stride=1, padding="same"), torch.nn.ReLU()]
+            layers += [
+                conv_class(in_channels, out_channels, kernel_size, stride=1, padding=config.padding),
+                torch.nn.ReLU(),
+            ]
             if config.pool_size:
                 layers.append(pool_class(config.pool_size))
             in_channels = out_channels
@@ -129,6 +153,7 @@ class PaperNetwork:
     pool_size: int | None = None
     dense_dim: int | None = None
     lstm: bool = False
+    padding: str = "same"  # one of PADDINGS
 
     def encoder_config(self, observation_space: gym.Space) -> ModelConfig:
         """The encoder for observations from `observation_space`: the conv trunk, wrapped in the LSTM if any."""
@@ -141,6 +166,7 @@ class PaperNetwork:
             kernel_sizes=self.kernel_sizes,
             pool_size=self.pool_size,
             dense_dim=self.dense_dim,
+            padding=self.padding,
         )
         return paper_lstm_config(observation_space, trunk) if self.lstm else trunk
 

@@ -13,6 +13,7 @@ from ray.rllib.core.rl_module.rl_module import RLModuleSpec
 from rl_tp import with_terminal_prediction
 from rl_tp.models import (
     NETWORK_PRESETS,
+    MinAtarCatalog,
     PaperAtariCatalog,
     PaperBipedalCatalog,
     PaperPommermanCatalog,
@@ -33,7 +34,9 @@ SPACES = {
         gym.spaces.Discrete(6),
         PaperPommermanCatalog,
     ),
+    "minatar": (gym.spaces.Box(0.0, 1.0, (4, 10, 10), np.float32), gym.spaces.Discrete(3), MinAtarCatalog),
 }
+FEED_FORWARD = ("paper_pommerman", "minatar")
 
 
 def base_config(config_class, preset):
@@ -42,11 +45,11 @@ def base_config(config_class, preset):
 
 
 def test_preset_names():
-    assert NETWORK_PRESETS == ("default", "paper_atari", "paper_bipedal", "paper_pommerman")
+    assert NETWORK_PRESETS == ("default", "paper_atari", "paper_bipedal", "paper_pommerman", "minatar")
 
 
 def test_unknown_preset_names_the_allowed_ones():
-    with pytest.raises(ValueError, match="paper_atari.*paper_bipedal.*paper_pommerman"):
+    with pytest.raises(ValueError, match="paper_atari.*paper_bipedal.*paper_pommerman.*minatar"):
         apply_network_preset(PPOConfig(), "paper_go")
 
 
@@ -55,7 +58,7 @@ def test_default_preset_returns_the_config_unchanged():
     assert apply_network_preset(config, "default") is config
 
 
-@pytest.mark.parametrize("preset", ["paper_atari", "paper_bipedal", "paper_pommerman"])
+@pytest.mark.parametrize("preset", list(SPACES))
 @pytest.mark.parametrize("tp_first", [False, True])
 @pytest.mark.parametrize("config_class", [PPOConfig, IMPALAConfig, APPOConfig])
 def test_preset_and_terminal_prediction_compose_in_either_order(config_class, tp_first, preset):
@@ -73,7 +76,7 @@ def test_preset_and_terminal_prediction_compose_in_either_order(config_class, tp
     assert module.catalog.latent_dims == (128,)
     assert module.tp_head.in_features == 128
     trunk = module.encoder.encoder
-    if preset == "paper_pommerman":
+    if preset in FEED_FORWARD:
         assert isinstance(trunk, TorchConvTrunk)
     else:
         assert isinstance(trunk, TorchLSTMEncoder) and isinstance(trunk.tokenizer, TorchConvTrunk)

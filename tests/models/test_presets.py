@@ -8,7 +8,7 @@ from ray.rllib.core.columns import Columns
 from ray.rllib.core.distribution.torch.torch_distribution import TorchCategorical, TorchDiagGaussian
 
 from rl_tp.envs.atari import PaperAtariEnv
-from rl_tp.models import PaperAtariCatalog, PaperBipedalCatalog, PaperPommermanCatalog
+from rl_tp.models import MinAtarCatalog, PaperAtariCatalog, PaperBipedalCatalog, PaperPommermanCatalog
 from rl_tp.models.catalog import ConvTrunkConfig
 from rl_tp.tp.module import TPPPOTorchRLModule
 
@@ -174,7 +174,12 @@ def test_paper_pommerman_layers_and_forward_on_feature_planes():
 
 @pytest.mark.parametrize(
     "catalog_class, shape",
-    [(PaperPommermanCatalog, (22, 64)), (PaperAtariCatalog, (80,)), (PaperBipedalCatalog, (1, 80, 80))],
+    [
+        (PaperPommermanCatalog, (22, 64)),
+        (PaperAtariCatalog, (80,)),
+        (PaperBipedalCatalog, (1, 80, 80)),
+        (MinAtarCatalog, (10, 10)),
+    ],
 )
 def test_preset_refuses_observations_of_the_wrong_rank(catalog_class, shape):
     with pytest.raises(ValueError, match="reads"):
@@ -184,3 +189,16 @@ def test_preset_refuses_observations_of_the_wrong_rank(catalog_class, shape):
 def test_conv_trunk_config_checks_its_layers():
     with pytest.raises(ValueError, match="same length"):
         ConvTrunkConfig(input_dims=(1, 8, 8), conv_channels=(32, 32), kernel_sizes=(3,))
+    with pytest.raises(ValueError, match="padding must be one of"):
+        ConvTrunkConfig(input_dims=(1, 8, 8), conv_channels=(32,), kernel_sizes=(3,), padding="full")
+    with pytest.raises(ValueError, match="too small"):  # Without padding, two 5x5 layers take 8 off each side.
+        ConvTrunkConfig(input_dims=(1, 8, 8), conv_channels=(32, 32), kernel_sizes=(5, 5), padding="valid")
+
+
+def test_conv_trunk_sizes_with_and_without_padding():
+    same = ConvTrunkConfig(input_dims=(4, 10, 10), conv_channels=(16, 16), kernel_sizes=(3, 3), pool_size=2)
+    valid = ConvTrunkConfig(input_dims=(4, 10, 10), conv_channels=(16, 16), kernel_sizes=(3, 3), padding="valid")
+    assert same.spatial_dims == (2, 2) and same.flat_dim == 64  # 10 -> pool 5 -> pool 2
+    assert valid.spatial_dims == (6, 6) and valid.output_dims == (16 * 36,)  # 10 -> 8 -> 6
+    for config in (same, valid):
+        assert config.build().net[:-1](torch.zeros(1, 4, 10, 10)).shape[1:] == (16, *config.spatial_dims)
