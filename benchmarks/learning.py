@@ -13,10 +13,13 @@ a few thousand steps) is, to check the output.
 `--study FILE` instead runs one frozen study file as it is (the Mini Pommerman
 evidence: `--study tune_configs/pommerman_static_6x6.yaml`; `--resume`
 continues an interrupted run, `--analyse-only` re-reads a finished one) and
-reports it by win rate (`rl_tp.analysis.outcomes`): per arm a JSON line, and
-per seed the win-rate curve, final win rate, AUC, env steps to the target
-rate and, for TP seeds, the TP head's calibration on its final checkpoint
-(`--calibration-episodes` sampled games) in `benchmarks/results/learning_<study>.json`.
+reports it: a game with a winner (Mini Pommerman) by win rate
+(`rl_tp.analysis.outcomes`), any other env by episode return
+(`rl_tp.analysis.summary`; `--threshold` is the return whose first crossing is
+reported). Per arm a JSON line, and per seed the curve, final figure, AUC,
+env steps to the target and, for TP seeds, the TP head's calibration on its
+final checkpoint (`--calibration-episodes` sampled games) in
+`benchmarks/results/learning_<study>.json`.
 """
 
 from __future__ import annotations
@@ -35,7 +38,7 @@ import numpy as np
 import yaml
 from benchlib import emit, versions
 
-from rl_tp.analysis import outcomes
+from rl_tp.analysis import outcomes, stats
 from rl_tp.analysis.calibration import calibrate, fraction_and_prediction
 from rl_tp.analysis.curves import smoothed
 from rl_tp.analysis.rollout import play, restore
@@ -71,6 +74,8 @@ RESULTS_DIR = REPO / "benchmarks" / "results"
 WIN_RATE_WINDOW = 500
 """Games in the win-rate moving average (the paper's 5,000 is for runs of millions of games)."""
 TARGET_WIN_RATE = 0.6
+RETURN_WINDOW = 100
+"""Episodes in the return moving average of a study reported by return."""
 CURVE_POINTS = 100
 CALIBRATION_EPISODES = 50
 """Games each TP seed's final checkpoint plays (sampled actions, as in training) to calibrate its TP head."""
@@ -98,22 +103,23 @@ def _fmt(value, pattern: str) -> str:
     return "-" if value is None else pattern.format(value)
 
 
+def _number(value) -> float | None:
+    """`value` as a float, or None where it is missing or not finite (JSON has no NaN)."""
+    return float(value) if value is not None and math.isfinite(float(value)) else None
+
+
 def _seed_record(trial_games, score: dict, window: int, target: float) -> dict:
     """One seed's figures and its win-rate curve, thinned to about CURVE_POINTS points."""
     curve = smoothed(trial_games, window, outcomes.WIN).iloc[window - 1 :]
     step = max(1, len(curve) // CURVE_POINTS)
     points = curve.iloc[::step]
     reached = outcomes.steps_to_win_rate(trial_games, window, target)
-
-    def number(value):
-        return float(value) if value is not None and math.isfinite(float(value)) else None
-
     return {
         "tp_coeff": float(score["tp_coeff"]), "seed": int(score["seed"]), "games": int(score["games"]),
-        "final_win_rate": number(score["final_win_rate"]), "final_loss_rate": number(score["final_loss_rate"]),
-        "final_tie_rate": number(score["final_tie_rate"]), "win_rate_auc": number(score["win_rate_auc"]),
-        f"steps_to_win_rate_{round(target * 100)}": number(reached),
-        "max_win_rate": number(curve["smoothed"].max()) if len(curve) else None,
+        "final_win_rate": _number(score["final_win_rate"]), "final_loss_rate": _number(score["final_loss_rate"]),
+        "final_tie_rate": _number(score["final_tie_rate"]), "win_rate_auc": _number(score["win_rate_auc"]),
+        f"steps_to_win_rate_{round(target * 100)}": _number(reached),
+        "max_win_rate": _number(curve["smoothed"].max()) if len(curve) else None,
         "curve": {"env_steps": points["env_steps"].tolist(), "episode": points["episode"].tolist(),
                   "win_rate": [round(float(v), 4) for v in points["smoothed"]]},
     }  # fmt: skip
@@ -146,7 +152,7 @@ def tp_head_calibration(checkpoint: Path, episodes: int, seed: int = 0) -> dict:
 
 
 def frozen_study(args: argparse.Namespace) -> None:
-    """Run (or resume, or only re-read) a frozen study file and report it by win rate."""
+    """Run (or resume, or only re-read) a frozen study file and report it by win rate or by return."""
     study_file = args.study.resolve()
     name = yaml.safe_load(study_file.read_text()).get("name") or study_file.stem
     storage = (args.storage_path or REPO / "results").resolve()
@@ -155,25 +161,110 @@ def frozen_study(args: argparse.Namespace) -> None:
         if subprocess.run(command + (["--resume"] if args.resume else [])).returncode != 0:
             sys.exit(f"learning.py: the study {study_file} did not finish; continue it with --resume")
     study = load_study(storage / name)
+    if not outcomes.games(study.episodes).empty:
+        return win_rate_report(study, name, study_file, args)
+    if study.episodes.empty:
+        sys.exit(f"learning.py: {storage / name} has no episodes to report")
+    return return_report(study, name, study_file, args)
+
+
+def _study_path(study_file: Path) -> str:
+    return str(study_file.relative_to(REPO)) if study_file.is_relative_to(REPO) else str(study_file)
+
+
+def _calibration(study, trial: str, tp_coeff: float, episodes: int) -> dict | None:
+    """The TP head's calibration on the trial's final checkpoint (None for a baseline, or none asked)."""
+    checkpoint = study.trials.loc[study.trials["trial"] == trial, "checkpoint"].iloc[0]
+    if tp_coeff == 0 or episodes <= 0 or checkpoint is None:
+        return None
+    return tp_head_calibration(Path(checkpoint), episodes)
+
+
+def return_report(study, name: str, study_file: Path, args: argparse.Namespace) -> None:
+    """Report a study by episode return: per arm the summary's figures, per seed its return curve."""
+    window = args.window or RETURN_WINDOW
+    scores = trial_scores(study, window, threshold=args.threshold)
+    package_versions = versions(["ray", "torch"])
+    seeds = []
+    for _, score in scores.iterrows():
+        episodes = study.episodes[study.episodes["trial"] == score["trial"]]
+        curve = smoothed(episodes, window).iloc[window - 1 :]
+        points = curve.iloc[:: max(1, len(curve) // CURVE_POINTS)]
+        record = {
+            "tp_coeff": float(score["tp_coeff"]), "seed": int(score["seed"]), "episodes": int(score["episodes"]),
+            "final_return": _number(score["final_return"]), "auc": _number(score["auc"]),
+            "threshold": float(score["threshold"]), "steps_to_threshold": _number(score["steps_to_threshold"]),
+            "max_return": _number(curve["smoothed"].max()) if len(curve) else None,
+            "curve": {"env_steps": points["env_steps"].tolist(), "episode": points["episode"].tolist(),
+                      "return": [round(float(v), 3) for v in points["smoothed"]]},
+        }  # fmt: skip
+        calibration = _calibration(study, score["trial"], record["tp_coeff"], args.calibration_episodes)
+        if calibration is not None:
+            record["tp_calibration"] = calibration
+        seeds.append(record)
+    arms = []
+    for _, row in summarize(scores).iterrows():
+        mine = [s for s in seeds if s["tp_coeff"] == float(row["tp_coeff"])]
+        config = {
+            "study": name, "study_file": _study_path(study_file), "tp_coeff": float(row["tp_coeff"]),
+            "seeds": len(mine), "window_episodes": window, "threshold": float(row["threshold"]),
+            "reached_threshold": row["reached_threshold"], "verdict": row["verdict"],
+        }  # fmt: skip
+        figures = {key: _number(row[key]) for key in row.index if key.startswith(("final_return", "auc", "steps_to"))}
+        if row["tp_coeff"] != 0:
+            baseline = [s["final_return"] for s in seeds if s["tp_coeff"] == 0]
+            figures["final_return_p_improvement"] = stats.probability_of_improvement(
+                [s["final_return"] for s in mine], baseline
+            )
+            figures["auc_p_improvement"] = stats.probability_of_improvement(
+                [s["auc"] for s in mine], [s["auc"] for s in seeds if s["tp_coeff"] == 0]
+            )
+        arms.append(emit("learning_return", config, figures, package_versions))
+    out = _write_results(args, name, {"study": name, "window_episodes": window, "arms": arms, "seeds": seeds})
+    print(f"\n{'tp':>4} {'seed':>4} {'episodes':>8} {'final return':>12} {'max return':>10} {'steps to thr.':>13} "
+          f"{'AUC':>8} {'TP head: mean, std, corr(fraction elapsed)':>44}")  # fmt: skip
+    for s in seeds:
+        print(
+            f"{s['tp_coeff']:>4} {s['seed']:>4} {s['episodes']:>8} {s['final_return']:>12.2f} "
+            f"{s['max_return'] or 0:>10.2f} {_fmt(s['steps_to_threshold'], '{:,.0f}'):>13} {s['auc']:>8.2f} "
+            f"{_calibration_text(s.get('tp_calibration'))}"
+        )
+    print(f"per-seed curves and figures: {out}")
+
+
+def _calibration_text(head: dict | None) -> str:
+    if not head:
+        return ""
+    return f"{head['prediction_mean']:>30.2f}, {head['prediction_std']:.3f}, {head['corr_with_fraction_elapsed']:+.2f}"
+
+
+def _write_results(args: argparse.Namespace, name: str, results: dict) -> Path:
+    args.results_dir.mkdir(parents=True, exist_ok=True)
+    out = args.results_dir / f"learning_{name}.json"
+    out.write_text(json.dumps(results, indent=1))
+    return out
+
+
+def win_rate_report(study, name: str, study_file: Path, args: argparse.Namespace) -> None:
+    """Report a study of games with a winner by win rate: per arm the outcome summary, per seed its curve."""
+    args.window = args.window or WIN_RATE_WINDOW
     scores = outcomes.trial_outcome_scores(study, args.window)
-    if scores.empty:
-        sys.exit(f"learning.py: {storage / name} has no episodes with a win/loss/tie outcome to report")
     package_versions = versions(["ray", "torch"])
     target = round(args.target * 100)
     seeds = []
     for _, score in scores.iterrows():
         trial_games = outcomes.games(study.episodes[study.episodes["trial"] == score["trial"]]).sort_values("episode")
         record = _seed_record(trial_games, score, args.window, args.target)
-        checkpoint = study.trials.loc[study.trials["trial"] == score["trial"], "checkpoint"].iloc[0]
-        if record["tp_coeff"] != 0 and args.calibration_episodes > 0 and checkpoint is not None:
-            record["tp_calibration"] = tp_head_calibration(Path(checkpoint), args.calibration_episodes)
+        calibration = _calibration(study, score["trial"], record["tp_coeff"], args.calibration_episodes)
+        if calibration is not None:
+            record["tp_calibration"] = calibration
         seeds.append(record)
     arms = []
     for _, row in outcomes.summarize_outcomes(scores).iterrows():
         mine = [s for s in seeds if s["tp_coeff"] == float(row["tp_coeff"])]
         config = {
             "study": name,
-            "study_file": str(study_file.relative_to(REPO)) if study_file.is_relative_to(REPO) else str(study_file),
+            "study_file": _study_path(study_file),
             "tp_coeff": float(row["tp_coeff"]),
             "seeds": len(mine),
             "window_games": args.window,
@@ -187,13 +278,10 @@ def frozen_study(args: argparse.Namespace) -> None:
             if key.startswith(tuple(outcomes.WIN_RATE_METRICS))
         }
         arms.append(emit("learning_win_rate", config, figures, package_versions))
-    args.results_dir.mkdir(parents=True, exist_ok=True)
-    out = args.results_dir / f"learning_{name}.json"
-    out.write_text(
-        json.dumps(
-            {"study": name, "window_games": args.window, "target_win_rate": args.target, "arms": arms, "seeds": seeds},
-            indent=1,
-        )
+    out = _write_results(
+        args,
+        name,
+        {"study": name, "window_games": args.window, "target_win_rate": args.target, "arms": arms, "seeds": seeds},
     )
     print(
         f"\n{'tp':>4} {'seed':>4} {'games':>6} {'final win':>9} {'max win':>8} "
@@ -201,12 +289,7 @@ def frozen_study(args: argparse.Namespace) -> None:
     )
     for s in seeds:
         reached = s[f"steps_to_win_rate_{target}"]
-        head = s.get("tp_calibration")
-        calibration = (
-            f"{head['prediction_mean']:>30.2f}, {head['prediction_std']:.3f}, {head['corr_with_fraction_elapsed']:+.2f}"
-            if head
-            else ""
-        )
+        calibration = _calibration_text(s.get("tp_calibration"))
         print(
             f"{s['tp_coeff']:>4} {s['seed']:>4} {s['games']:>6} {s['final_win_rate']:>9.2f} "
             f"{s['max_win_rate'] or 0:>8.2f} "
@@ -226,10 +309,25 @@ def main() -> None:
         default=None,
         help="keep the studies here (default: a temp dir; with --study: ./results)",
     )
-    parser.add_argument("--study", type=Path, default=None, help="run this frozen study file and report it by win rate")
+    parser.add_argument(
+        "--study", type=Path, default=None, help="run this frozen study file and report it (win rate or return)"
+    )
     parser.add_argument("--resume", action="store_true", help="with --study: continue its interrupted run")
     parser.add_argument("--analyse-only", action="store_true", help="with --study: only re-read its finished folder")
-    parser.add_argument("--window", type=int, default=WIN_RATE_WINDOW, help="games in the win-rate moving average")
+    parser.add_argument(
+        "--window",
+        type=int,
+        default=None,
+        help=f"games (episodes) in the moving average (default: {WIN_RATE_WINDOW} for win rate, "
+        f"{RETURN_WINDOW} for return)",
+    )
+    parser.add_argument(
+        "--threshold",
+        type=float,
+        default=None,
+        help="with --study on an env without a winner: the return whose first crossing is reported "
+        "(default: the baseline's mean final return)",
+    )
     parser.add_argument(
         "--target", type=float, default=TARGET_WIN_RATE, help="win rate whose first crossing is reported"
     )

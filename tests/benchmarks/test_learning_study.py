@@ -79,12 +79,10 @@ def test_a_finished_study_is_reported_by_win_rate_per_arm_and_per_seed(tmp_path)
     assert "per-seed curves" in out
 
 
-def test_a_study_without_outcomes_is_refused_in_one_line(tmp_path):
-    study_file = write_study(tmp_path / "results", "no_outcomes")
-    for episodes in (tmp_path / "results" / "no_outcomes").glob("*/episodes.csv"):
-        rows = list(csv.reader(episodes.open()))
-        with episodes.open("w", newline="") as handle:
-            csv.writer(handle).writerows(row[:-1] for row in rows)  # Drop the outcome column (e.g. CartPole).
+def test_a_study_without_episodes_is_refused_in_one_line(tmp_path):
+    study_file = write_study(tmp_path / "results", "no_episodes")
+    for episodes in (tmp_path / "results" / "no_episodes").glob("*/episodes.csv"):
+        episodes.write_text(",".join(EPISODE_COLUMNS) + "\n")  # Trials that ended before their first episode.
     run = subprocess.run(
         [sys.executable, str(SCRIPT), "--study", str(study_file), "--analyse-only",
          "--storage-path", str(tmp_path / "results"), "--results-dir", str(tmp_path / "json")],
@@ -92,7 +90,7 @@ def test_a_study_without_outcomes_is_refused_in_one_line(tmp_path):
     )  # fmt: skip
     assert run.returncode != 0
     assert run.stderr.strip().splitlines() == [
-        f"learning.py: {tmp_path / 'results' / 'no_outcomes'} has no episodes with a win/loss/tie outcome to report"
+        f"learning.py: {tmp_path / 'results' / 'no_episodes'} has no episodes to report"
     ]
     assert not (tmp_path / "json").exists()
 
@@ -116,3 +114,67 @@ def test_each_tp_seed_reports_its_tp_heads_calibration_on_its_final_checkpoint(p
     assert 0.0 < head["prediction_mean"] < 1.0 and head["prediction_std"] >= 0.0
     assert -1.0 <= head["corr_with_fraction_elapsed"] <= 1.0
     assert "TP head: mean, std, corr" in out
+
+
+RETURN_CURVES = {  # (tp_coeff, seed) -> the trial's episode returns in order (an env with no winner).
+    (0.0, 0): [0, 0, 1, 1, 2, 2, 3, 3, 4, 4],
+    (0.0, 1): [0, 0, 0, 0, 1, 1, 1, 1, 2, 2],
+    (0.5, 0): [1, 1, 2, 2, 3, 3, 4, 4, 5, 5],
+    (0.5, 1): [0, 1, 1, 2, 2, 3, 3, 4, 4, 5],
+}
+
+
+def write_return_study(storage: Path, name: str) -> Path:
+    """A finished study of an env without outcomes (the outcome column empty), one episode per 100 steps."""
+    for index, ((coeff, seed), returns) in enumerate(RETURN_CURVES.items()):
+        trial = f"A3C_CartPole-v1_abcde_{index:05d}_{index}_seed={seed},coeff={coeff:.4f}"
+        trial_dir = storage / name / trial
+        trial_dir.mkdir(parents=True)
+        params = {"algorithm": "A3C", "env": {"id": "CartPole-v1"}, "network": "default", "seed": seed,
+                  "tp": {"coeff": coeff}}  # fmt: skip
+        (trial_dir / "params.json").write_text(json.dumps(params))
+        with (trial_dir / "episodes.csv").open("w", newline="") as handle:
+            writer = csv.writer(handle)
+            writer.writerow(EPISODE_COLUMNS)
+            for i, episode_return in enumerate(returns, start=1):
+                writer.writerow([trial[:27], i, i * STEPS_PER_GAME, float(i), float(episode_return), 50, ""])
+    study_file = storage / f"{name}.yaml"
+    study_file.write_text(f"name: {name}\n")
+    return study_file
+
+
+def test_a_study_without_winners_is_reported_by_return_per_arm_and_per_seed(tmp_path):
+    study_file = write_return_study(tmp_path / "results", "tiny_returns")
+    out = subprocess.run(
+        [sys.executable, str(SCRIPT), "--study", str(study_file), "--analyse-only",
+         "--storage-path", str(tmp_path / "results"), "--window", "4", "--threshold", "2",
+         "--results-dir", str(tmp_path / "json")],
+        capture_output=True, text=True, timeout=300, check=True,
+    ).stdout  # fmt: skip
+    arms = [json.loads(line) for line in out.splitlines() if line.startswith("{")]
+    assert [a["benchmark"] for a in arms] == ["learning_return", "learning_return"]
+    assert [a["config"]["tp_coeff"] for a in arms] == [0.0, 0.5]
+    baseline, tp = arms
+    # The 4-episode trailing mean reaches 2 in three of the four trials (seed 1's baseline peaks at 1.5).
+    assert baseline["config"]["reached_threshold"] == "1/2" and tp["config"]["reached_threshold"] == "2/2"
+    # Final return: the mean of the last 10% of episodes, here the last one (4 and 2; 5 and 5).
+    assert baseline["figures"]["final_return_mean"] == pytest.approx(3.0)
+    assert tp["figures"]["final_return_diff"] == pytest.approx(2.0)
+    assert tp["figures"]["final_return_p_improvement"] == pytest.approx(1.0)  # Every TP seed beats every baseline one.
+    assert baseline["figures"]["final_return_diff"] is None  # The baseline is the reference.
+
+    record = json.loads((tmp_path / "json" / "learning_tiny_returns.json").read_text())
+    assert record["window_episodes"] == 4
+    seeds = {(s["tp_coeff"], s["seed"]): s for s in record["seeds"]}
+    assert set(seeds) == set(RETURN_CURVES)
+    # Trailing means: baseline seed 0 reaches 2 at episode 7 ((1+2+2+3)/4), TP seed 0 at episode 5.
+    assert seeds[(0.0, 0)]["steps_to_threshold"] == 7 * STEPS_PER_GAME
+    assert seeds[(0.0, 1)]["steps_to_threshold"] is None
+    assert seeds[(0.5, 0)]["steps_to_threshold"] == 5 * STEPS_PER_GAME
+    for key, s in seeds.items():
+        returns = RETURN_CURVES[key]
+        assert s["episodes"] == len(returns) and s["final_return"] == returns[-1]
+        curve = s["curve"]
+        assert curve["episode"][0] == 4 and curve["episode"][-1] == len(returns)
+        assert curve["return"][-1] == pytest.approx(sum(returns[-4:]) / 4)
+        assert s["max_return"] == pytest.approx(max(curve["return"]))
