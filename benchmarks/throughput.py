@@ -230,8 +230,10 @@ def main() -> None:
     parser.add_argument("--measurement", help=argparse.SUPPRESS)  # Internal: one measurement, in a child process.
     args = parser.parse_args()
     if args.measurement:
-        print(json.dumps(run_measurement(json.loads(args.measurement))))
-        return
+        print(json.dumps(run_measurement(json.loads(args.measurement))), flush=True)
+        # Ray is shut down and the figures are out. Skip the interpreter's teardown: after APPO on
+        # Pong it aborts in Ray's C++ terminate handler (exit -6), which would discard the figures.
+        os._exit(0)
     environments = ["cartpole"] if args.quick else args.environments
     algorithms = ["A3C"] if args.quick else args.algorithms
     repeats, iterations, iteration_s = (1, 1, 1.0) if args.quick else (args.repeats, args.iterations, args.iteration_s)

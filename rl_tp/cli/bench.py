@@ -16,7 +16,7 @@ from pathlib import Path
 from rl_tp.cli.common import BAD_INPUT, FAILED, OK, OneLineParser, guarded
 
 PROG = "rl-tp bench"
-BENCHMARKS = ("pommerman_speed", "a3c_scaling", "throughput", "learning")
+BENCHMARKS = ("pommerman_speed", "a3c_scaling", "tp_overhead", "throughput", "learning")
 """In the order `make bench` runs them (the cheap ones first)."""
 
 

@@ -29,20 +29,32 @@ def tp_loss(predictions: torch.Tensor, targets: torch.Tensor, mask: torch.Tensor
     return squared_errors.sum() / torch.clamp(mask.sum(), min=1.0)
 
 
-def _pearson(x: np.ndarray, y: np.ndarray) -> float | None:
-    if x.size < 2:
+def _pooled_pearson(sums: np.ndarray) -> float | None:
+    """Pearson correlation from pooled sums `[n, Sx, Sy, Sxx, Syy, Sxy]`; None unless both sides vary."""
+    n, sx, sy, sxx, syy, sxy = sums
+    if n < 2:
         return None
-    x, y = x - x.mean(), y - y.mean()
-    scale = np.sqrt((x * x).sum() * (y * y).sum())
-    return float((x * y).sum() / scale) if scale > 0 else None
+    var_x, var_y = sxx - sx * sx / n, syy - sy * sy / n
+    # Rounding leaves ~1e-16 of Sxx where a side is constant: treat that as no variation.
+    if var_x <= _CONSTANT * sxx or var_y <= _CONSTANT * syy:
+        return None
+    return float(np.clip((sxy - sx * sy / n) / np.sqrt(var_x * var_y), -1.0, 1.0))
+
+
+_CONSTANT = 1e-12
 
 
 class TPStatistics:
-    """One module's TP diagnostics: the last batch of each update, the correlation over a window of updates."""
+    """One module's TP diagnostics: the last batch of each update, the correlation over a window of updates.
+
+    The window keeps each update's sums (steps, sum of predictions, of targets, of their squares and
+    of their product) rather than its steps, so the pooled correlation costs the same whatever the
+    window and the batch size: a handful of reductions per update.
+    """
 
     def __init__(self, window: int = DEFAULT_CORRELATION_WINDOW) -> None:
         self._last: tuple[torch.Tensor, ...] | None = None
-        self._window = collections.deque(maxlen=window)  # (valid predictions, valid targets) per update
+        self._window = collections.deque(maxlen=window)  # [n, Sp, St, Spp, Stt, Spt] of each update's valid steps
 
     def observe(self, predictions: torch.Tensor, targets: torch.Tensor, mask: torch.Tensor, loss: torch.Tensor) -> None:
         """Remember this minibatch (no computation: the update's last one is summarised)."""
@@ -52,22 +64,23 @@ class TPStatistics:
         """Statistics of the update just finished (None if TP saw no batch since the last call)."""
         if self._last is None:
             return None
-        predictions, targets, mask = (t.cpu().numpy().astype(np.float64).reshape(-1) for t in self._last[:3])
+        predictions, targets, mask = (t.cpu().numpy().reshape(-1) for t in self._last[:3])
         loss = self._last[3].item()
         self._last = None
+        # numpy, not torch: on a few hundred values each torch call costs more than its arithmetic.
         valid = mask > 0
-        predictions, targets = predictions[valid], targets[valid]
+        p, t = predictions[valid].astype(np.float64), targets[valid].astype(np.float64)
+        n, steps = p.size, valid.size
+        sp, st, spp, stt, spt = p.sum(), t.sum(), p @ p, t @ t, p @ t
         stats = {
             "tp_loss": loss,
-            "tp_prediction_mean": float(predictions.mean()) if valid.any() else 0.0,
-            "tp_target_mean": float(targets.mean()) if valid.any() else 0.0,
-            "tp_valid_fraction": float(valid.mean()) if valid.size else 0.0,
+            "tp_prediction_mean": float(sp / n) if n else 0.0,
+            "tp_target_mean": float(st / n) if n else 0.0,
+            "tp_valid_fraction": n / steps if steps else 0.0,
         }
         # Pearson correlation over the valid steps of the last `window` updates, when both vary.
-        self._window.append((predictions, targets))
-        correlation = _pearson(
-            np.concatenate([p for p, _ in self._window]), np.concatenate([t for _, t in self._window])
-        )
+        self._window.append((n, sp, st, spp, stt, spt))
+        correlation = _pooled_pearson(np.sum(self._window, axis=0))
         if correlation is not None:
             stats["tp_prediction_target_corr"] = correlation
         return stats

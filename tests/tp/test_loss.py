@@ -145,3 +145,19 @@ def test_tp_correlation_pools_the_last_window_of_updates():
     # The last two updates' four valid steps, pooled.
     expected = np.corrcoef([0.5, 0.4, 0.9, 0.7], [0.6, 0.2, 0.8, 1.0])[0, 1]
     assert stats["tp_prediction_target_corr"] == pytest.approx(expected, abs=1e-6)
+
+
+def test_tp_correlation_is_absent_while_the_predictions_do_not_vary():
+    statistics = TPStatistics(window=3)
+    for targets in ([0.1, 0.2, 0.3], [0.4, 0.5, 0.6]):
+        p, t = torch.full((3,), 0.62), torch.tensor(targets)
+        statistics.observe(p, t, torch.ones(3), tp_loss(p, t, torch.ones(3)))
+        stats = statistics.summarise()
+        assert "tp_prediction_target_corr" not in stats  # A constant head has no correlation, not a rounding one.
+    assert stats["tp_prediction_mean"] == pytest.approx(0.62)
+    assert stats["tp_target_mean"] == pytest.approx(0.5)
+    p, t = torch.tensor([0.1, 0.5, 0.9]), torch.tensor([0.9, 0.5, 0.1])
+    statistics.observe(p, t, torch.ones(3), tp_loss(p, t, torch.ones(3)))
+    # Pooled over the window: the constant updates' steps count too.
+    expected = np.corrcoef([0.62] * 6 + [0.1, 0.5, 0.9], [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.9, 0.5, 0.1])[0, 1]
+    assert statistics.summarise()["tp_prediction_target_corr"] == pytest.approx(expected, abs=1e-6)  # float32 inputs

@@ -1,0 +1,129 @@
+"""What TP costs an A3C worker, measured in one process: TP off and on in short interleaved windows.
+
+`throughput.py` measures TP off and on as whole distributed runs, each in a
+fresh process; on a 2-core machine two such runs differ by 5-20% for reasons
+that have nothing to do with TP (which core the driver lands on, what else
+ran), so its on/off ratios cannot tell 0.97 from 1.0. This script removes
+that noise: it builds two A3C workers (`A3CEnvRunner`, no Ray actor, no
+driver) with the same network and environment, one with TP off
+(`tp_coeff=0`, the baseline bit for bit) and one with TP on (0.5), and times
+their full per-update work (`sample_and_compute_gradients`: the K-env
+rollout, the learner connector with the TP targets, the loss, the gradients,
+the TP statistics and the metrics) in alternating windows of a few seconds,
+on one torch thread. Each pair of windows gives one ratio (TP on env steps/s
+over TP off); the figure is the median of the pairs with a bootstrap 95%
+interval. N, which the run's tracker actor would supply, is a constant here.
+
+What it leaves out is what TP adds outside a worker: the tracker actor
+(a third process, reported to once per rollout) and the driver applying the
+TP head's few extra gradients; `throughput.py`'s distributed rows hold those.
+
+    python benchmarks/tp_overhead.py           # CartPole and Mini Pommerman, K=1 and K=8; Pong K=1
+    python benchmarks/tp_overhead.py --quick   # CartPole K=1, two short pairs (CI checks its JSON)
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+import torch
+from benchlib import emit, versions
+from throughput import ENVIRONMENTS, build_config
+
+from rl_tp.algorithms.a3c.env_runner import A3CEnvRunner
+
+ASSUMED_MEAN_LENGTH = 100.0  # N for the TP targets (the tracker actor's figure in a real run).
+ROWS = [("cartpole", "A3C"), ("cartpole", "A3C_K8"), ("pommerman_rule_based", "A3C"),
+        ("pommerman_rule_based", "A3C_K8"), ("pong", "A3C")]  # fmt: skip
+
+
+def build_worker(environment: str, algorithm: str, tp_on: bool) -> A3CEnvRunner:
+    """One A3C worker in this process, configured as `throughput.py` configures its runs."""
+    config = build_config(algorithm, environment, tp_on, iteration_s=0).debugging(seed=0)
+    worker = A3CEnvRunner(config=config, worker_index=1, num_workers=1)
+    if tp_on:
+        for piece in worker.gradient_learner._tp_connector_pieces():
+            piece.mean_length_source = lambda: ASSUMED_MEAN_LENGTH
+    return worker
+
+
+def env_steps_per_s(worker: A3CEnvRunner, seconds: float) -> float:
+    """Env steps per second of `sample_and_compute_gradients` calls over about `seconds` of wall time."""
+    steps, start = 0, time.perf_counter()
+    while (elapsed := time.perf_counter() - start) < seconds:
+        steps += worker.sample_and_compute_gradients(weights=None, weights_version=0)["env_steps"]
+    return steps / elapsed
+
+
+def bootstrap_median_interval(values: np.ndarray, draws: int = 2_000, seed: int = 0) -> tuple[float, float]:
+    """95% percentile-bootstrap interval of the median of `values`."""
+    rng = np.random.default_rng(seed)
+    medians = np.median(rng.choice(values, size=(draws, values.size), replace=True), axis=1)
+    low, high = np.percentile(medians, [2.5, 97.5])
+    return float(low), float(high)
+
+
+def measure_row(environment: str, algorithm: str, pairs: int, window_s: float, warmup: int) -> dict[str, float]:
+    """Paired TP on/off figures of one environment and worker variant."""
+    workers = {tp_on: build_worker(environment, algorithm, tp_on) for tp_on in (False, True)}
+    try:
+        for worker in workers.values():
+            for _ in range(warmup):
+                worker.sample_and_compute_gradients(weights=None, weights_version=0)
+        rates = {False: [], True: []}
+        for pair in range(pairs):
+            # Alternate which side goes first, so slow drift on the machine favours neither.
+            for tp_on in (False, True) if pair % 2 == 0 else (True, False):
+                rates[tp_on].append(env_steps_per_s(workers[tp_on], window_s))
+        off, on = np.array(rates[False]), np.array(rates[True])
+        ratios = on / off
+        low, high = bootstrap_median_interval(ratios)
+        return {
+            "env_steps_per_s_tp_off": float(np.median(off)),
+            "env_steps_per_s_tp_on": float(np.median(on)),
+            "tp_overhead_ratio": float(np.median(ratios)),
+            "tp_overhead_ratio_ci_low": low,
+            "tp_overhead_ratio_ci_high": high,
+        }
+    finally:
+        for worker in workers.values():
+            worker.stop()
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="CartPole K=1, two short pairs")
+    parser.add_argument("--pairs", type=int, default=12, help="interleaved TP off/on window pairs per row")
+    parser.add_argument("--window-s", type=float, default=3.0, help="seconds per window")
+    args = parser.parse_args()
+    rows = ROWS[:1] if args.quick else ROWS
+    pairs, window_s, warmup = (2, 0.3, 2) if args.quick else (args.pairs, args.window_s, 10)
+    torch.set_num_threads(1)  # One worker per core, as in the distributed runs.
+    package_versions = versions(["ray", "torch", "gymnasium"])
+    results = []
+    for environment, algorithm in rows:
+        figures = measure_row(environment, algorithm, pairs, window_s, warmup)
+        config = {
+            "environment": environment,
+            "env_id": ENVIRONMENTS[environment][0],
+            "algorithm": algorithm,
+            "pairs": pairs,
+            "window_s": window_s,
+            "torch_threads": 1,
+        }
+        emit("tp_overhead_worker", config, figures, package_versions)
+        results.append((environment, algorithm, figures))
+    print()
+    print(f"{'environment':<22} {'variant':<8} {'TP off/s':>9} {'TP on/s':>9} {'on/off':>7} {'95% interval':>15}")
+    for environment, algorithm, f in results:
+        interval = f"{f['tp_overhead_ratio_ci_low']:.3f}-{f['tp_overhead_ratio_ci_high']:.3f}"
+        print(
+            f"{environment:<22} {algorithm:<8} {f['env_steps_per_s_tp_off']:>9,.0f} "
+            f"{f['env_steps_per_s_tp_on']:>9,.0f} {f['tp_overhead_ratio']:>7.3f} {interval:>15}"
+        )
+
+
+if __name__ == "__main__":
+    main()
