@@ -6,7 +6,7 @@
 # frozen before the TP arm ran (search log: benchmarks/RESULTS.md, session 7: lr 5e-4, 1e-3,
 # 2e-3). Seeds 20-24 are the evaluation seeds; they were not used to choose it.
 # "Learned" is fixed with it: a 100-episode moving-average return of at least 5 (random play
-# scores about 0.5). Report: python benchmarks/learning.py --study tune_configs/minatar_breakout.yaml --threshold 5
+# scores 0.39 in 10-step episodes). Report: python benchmarks/learning.py --study tune_configs/minatar_breakout.yaml --threshold 5
 # What differs from the paper's Atari setting (tune_configs/atari.yaml), and why:
 # - MinAtar's own network (preset minatar: Conv16 3x3, FC128, no LSTM) and game, not ALE frames;
 # - K = 8 envs per actor-learner, as in the Mini Pommerman workstation study;
