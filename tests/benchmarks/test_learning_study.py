@@ -22,34 +22,48 @@ NAMES = {"W": "win", "L": "loss", "T": "tie"}
 STEPS_PER_GAME = 100
 
 
-def write_study(storage: Path, name: str) -> Path:
-    """A finished Mini Pommerman study in the runner's layout: params.json, episodes.csv (one game per iteration)."""
-    for index, ((coeff, seed), games) in enumerate(GAMES.items()):
-        trial = f"A3C_rl_tp-MiniPommerman-v0_abcde_{index:05d}_{index}_seed={seed},coeff={coeff:.4f}"
+def write_trials(storage: Path, name: str, trials: dict, env: dict, network: str) -> Path:
+    """A finished study in the runner's layout: per trial params.json and episodes.csv, one episode per 100 steps.
+
+    `trials` maps (tp_coeff, seed) to the trial's episodes in order, each (return, outcome).
+    """
+    env_name = env["id"].replace("/", "-")
+    for index, ((coeff, seed), episodes) in enumerate(trials.items()):
+        trial = f"A3C_{env_name}_abcde_{index:05d}_{index}_seed={seed},coeff={coeff:.4f}"
         trial_dir = storage / name / trial
         trial_dir.mkdir(parents=True)
-        params = {"algorithm": "A3C", "env": {"id": "rl_tp/MiniPommerman-v0", "config": {"opponent": "static"}},
-                  "network": "paper_pommerman", "seed": seed, "tp": {"coeff": coeff}}  # fmt: skip
+        params = {"algorithm": "A3C", "env": env, "network": network, "seed": seed, "tp": {"coeff": coeff}}
         (trial_dir / "params.json").write_text(json.dumps(params))
         with (trial_dir / "episodes.csv").open("w", newline="") as handle:
             writer = csv.writer(handle)
             writer.writerow(EPISODE_COLUMNS)
-            for i, game in enumerate(games, start=1):
-                writer.writerow([trial[:27], i, i * STEPS_PER_GAME, float(i), RETURNS[game], 50, NAMES[game]])
+            for i, (episode_return, outcome) in enumerate(episodes, start=1):
+                writer.writerow([trial[:27], i, i * STEPS_PER_GAME, float(i), float(episode_return), 50, outcome])
     study_file = storage / f"{name}.yaml"
     study_file.write_text(f"name: {name}\n")
     return study_file
 
 
-def test_a_finished_study_is_reported_by_win_rate_per_arm_and_per_seed(tmp_path):
-    study_file = write_study(tmp_path / "results", "tiny_pommerman")
+def write_study(storage: Path, name: str) -> Path:
+    """A finished Mini Pommerman study: the games of `GAMES`, each with its outcome."""
+    trials = {key: [(RETURNS[game], NAMES[game]) for game in games] for key, games in GAMES.items()}
+    env = {"id": "rl_tp/MiniPommerman-v0", "config": {"opponent": "static"}}
+    return write_trials(storage, name, trials, env, "paper_pommerman")
+
+
+def analyse_only(study_file: Path, storage: Path, results_dir: Path, *options: str) -> tuple[str, list[dict]]:
+    """`learning.py --study FILE --analyse-only` on a finished study: its stdout and its JSON lines (one per arm)."""
     out = subprocess.run(
-        [sys.executable, str(SCRIPT), "--study", str(study_file), "--analyse-only",
-         "--storage-path", str(tmp_path / "results"), "--window", "4", "--target", "0.5",
-         "--results-dir", str(tmp_path / "json")],
+        [sys.executable, str(SCRIPT), "--study", str(study_file), "--analyse-only", "--storage-path", str(storage),
+         "--results-dir", str(results_dir), *options],
         capture_output=True, text=True, timeout=300, check=True,
     ).stdout  # fmt: skip
-    arms = [json.loads(line) for line in out.splitlines() if line.startswith("{")]
+    return out, [json.loads(line) for line in out.splitlines() if line.startswith("{")]
+
+
+def test_a_finished_study_is_reported_by_win_rate_per_arm_and_per_seed(tmp_path):
+    study_file = write_study(tmp_path / "results", "tiny_pommerman")
+    out, arms = analyse_only(study_file, tmp_path / "results", tmp_path / "json", "--window", "4", "--target", "0.5")
     assert [a["config"]["tp_coeff"] for a in arms] == [0.0, 0.5]
     baseline, tp = arms
     # A full 4-game window first holds >= 2 wins at game 6 (seed 0: LLWW) and at game 10 (seed 1: LLWW).
@@ -125,33 +139,14 @@ RETURN_CURVES = {  # (tp_coeff, seed) -> the trial's episode returns in order (a
 
 
 def write_return_study(storage: Path, name: str) -> Path:
-    """A finished study of an env without outcomes (the outcome column empty), one episode per 100 steps."""
-    for index, ((coeff, seed), returns) in enumerate(RETURN_CURVES.items()):
-        trial = f"A3C_CartPole-v1_abcde_{index:05d}_{index}_seed={seed},coeff={coeff:.4f}"
-        trial_dir = storage / name / trial
-        trial_dir.mkdir(parents=True)
-        params = {"algorithm": "A3C", "env": {"id": "CartPole-v1"}, "network": "default", "seed": seed,
-                  "tp": {"coeff": coeff}}  # fmt: skip
-        (trial_dir / "params.json").write_text(json.dumps(params))
-        with (trial_dir / "episodes.csv").open("w", newline="") as handle:
-            writer = csv.writer(handle)
-            writer.writerow(EPISODE_COLUMNS)
-            for i, episode_return in enumerate(returns, start=1):
-                writer.writerow([trial[:27], i, i * STEPS_PER_GAME, float(i), float(episode_return), 50, ""])
-    study_file = storage / f"{name}.yaml"
-    study_file.write_text(f"name: {name}\n")
-    return study_file
+    """A finished study of an env without winners: the returns of `RETURN_CURVES`, the outcome column empty."""
+    trials = {key: [(value, "") for value in returns] for key, returns in RETURN_CURVES.items()}
+    return write_trials(storage, name, trials, {"id": "CartPole-v1"}, "default")
 
 
 def test_a_study_without_winners_is_reported_by_return_per_arm_and_per_seed(tmp_path):
     study_file = write_return_study(tmp_path / "results", "tiny_returns")
-    out = subprocess.run(
-        [sys.executable, str(SCRIPT), "--study", str(study_file), "--analyse-only",
-         "--storage-path", str(tmp_path / "results"), "--window", "4", "--threshold", "2",
-         "--results-dir", str(tmp_path / "json")],
-        capture_output=True, text=True, timeout=300, check=True,
-    ).stdout  # fmt: skip
-    arms = [json.loads(line) for line in out.splitlines() if line.startswith("{")]
+    _, arms = analyse_only(study_file, tmp_path / "results", tmp_path / "json", "--window", "4", "--threshold", "2")
     assert [a["benchmark"] for a in arms] == ["learning_return", "learning_return"]
     assert [a["config"]["tp_coeff"] for a in arms] == [0.0, 0.5]
     baseline, tp = arms
