@@ -48,8 +48,8 @@ class TPStatistics:
     """One module's TP diagnostics: the last batch of each update, the correlation over a window of updates.
 
     The window keeps each update's sums (steps, sum of predictions, of targets, of their squares and
-    of their product) rather than its steps, so the pooled correlation costs the same whatever the
-    window and the batch size: a handful of reductions per update.
+    of their product) rather than its steps, so the pooled correlation costs a handful of
+    reductions per update whatever the batch size, and a sum over the window's six-number rows.
     """
 
     def __init__(self, window: int = DEFAULT_CORRELATION_WINDOW) -> None:
