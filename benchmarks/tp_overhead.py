@@ -33,6 +33,7 @@ from benchlib import emit, versions
 from throughput import ENVIRONMENTS, build_config
 
 from rl_tp.algorithms.a3c.env_runner import A3CEnvRunner
+from rl_tp.analysis.stats import bootstrap_interval
 
 ASSUMED_MEAN_LENGTH = 100.0  # N for the TP targets (the tracker actor's figure in a real run).
 ROWS = [("cartpole", "A3C"), ("cartpole", "A3C_K8"), ("pommerman_rule_based", "A3C"),
@@ -57,14 +58,6 @@ def env_steps_per_s(worker: A3CEnvRunner, seconds: float) -> float:
     return steps / elapsed
 
 
-def bootstrap_median_interval(values: np.ndarray, draws: int = 2_000, seed: int = 0) -> tuple[float, float]:
-    """95% percentile-bootstrap interval of the median of `values`."""
-    rng = np.random.default_rng(seed)
-    medians = np.median(rng.choice(values, size=(draws, values.size), replace=True), axis=1)
-    low, high = np.percentile(medians, [2.5, 97.5])
-    return float(low), float(high)
-
-
 def measure_row(environment: str, algorithm: str, pairs: int, window_s: float, warmup: int) -> dict[str, float]:
     """Paired TP on/off figures of one environment and worker variant."""
     workers = {tp_on: build_worker(environment, algorithm, tp_on) for tp_on in (False, True)}
@@ -79,7 +72,7 @@ def measure_row(environment: str, algorithm: str, pairs: int, window_s: float, w
                 rates[tp_on].append(env_steps_per_s(workers[tp_on], window_s))
         off, on = np.array(rates[False]), np.array(rates[True])
         ratios = on / off
-        low, high = bootstrap_median_interval(ratios)
+        low, high = bootstrap_interval(ratios, rng=np.random.default_rng(0), statistic=np.median)
         return {
             "env_steps_per_s_tp_off": float(np.median(off)),
             "env_steps_per_s_tp_on": float(np.median(on)),

@@ -70,15 +70,19 @@ def bootstrap_interval(
     resamples: int = BOOTSTRAP_RESAMPLES,
     confidence: float = CONFIDENCE,
     rng: np.random.Generator | None = None,
+    statistic: Callable[..., np.ndarray] = np.mean,
 ) -> tuple[float, float]:
-    """Percentile-bootstrap interval of the mean over seeds; NaNs for fewer than 2 values."""
+    """Percentile-bootstrap interval of `statistic` (the mean over seeds unless told); NaNs for fewer than 2 values.
+
+    `statistic` is vectorised as scipy's bootstrap calls it: `f(values, axis=-1)` (np.mean, np.median).
+    """
     data = _finite(values)
     if data.size < 2:
         return float("nan"), float("nan")
     if np.all(data == data[0]):
         return float(data[0]), float(data[0])
     result = scipy_stats.bootstrap(
-        (data,), np.mean, n_resamples=resamples, confidence_level=confidence, method="percentile", random_state=rng
+        (data,), statistic, n_resamples=resamples, confidence_level=confidence, method="percentile", random_state=rng
     )
     return float(result.confidence_interval.low), float(result.confidence_interval.high)
 
