@@ -108,11 +108,15 @@ def _number(value) -> float | None:
     return float(value) if value is not None and math.isfinite(float(value)) else None
 
 
+def _curve(trial_episodes, window: int, column: str):
+    """The trial's moving average of `column` from its first full window, and that curve thinned to ~CURVE_POINTS."""
+    curve = smoothed(trial_episodes, window, column).iloc[window - 1 :]
+    return curve, curve.iloc[:: max(1, len(curve) // CURVE_POINTS)]
+
+
 def _seed_record(trial_games, score: dict, window: int, target: float) -> dict:
     """One seed's figures and its win-rate curve, thinned to about CURVE_POINTS points."""
-    curve = smoothed(trial_games, window, outcomes.WIN).iloc[window - 1 :]
-    step = max(1, len(curve) // CURVE_POINTS)
-    points = curve.iloc[::step]
+    curve, points = _curve(trial_games, window, outcomes.WIN)
     reached = outcomes.steps_to_win_rate(trial_games, window, target)
     return {
         "tp_coeff": float(score["tp_coeff"]), "seed": int(score["seed"]), "games": int(score["games"]),
@@ -188,8 +192,7 @@ def return_report(study, name: str, study_file: Path, args: argparse.Namespace) 
     seeds = []
     for _, score in scores.iterrows():
         episodes = study.episodes[study.episodes["trial"] == score["trial"]]
-        curve = smoothed(episodes, window).iloc[window - 1 :]
-        points = curve.iloc[:: max(1, len(curve) // CURVE_POINTS)]
+        curve, points = _curve(episodes, window, "episode_return")
         record = {
             "tp_coeff": float(score["tp_coeff"]), "seed": int(score["seed"]), "episodes": int(score["episodes"]),
             "final_return": _number(score["final_return"]), "auc": _number(score["auc"]),
@@ -202,6 +205,7 @@ def return_report(study, name: str, study_file: Path, args: argparse.Namespace) 
         if calibration is not None:
             record["tp_calibration"] = calibration
         seeds.append(record)
+    baseline = [s for s in seeds if s["tp_coeff"] == 0]
     arms = []
     for _, row in summarize(scores).iterrows():
         mine = [s for s in seeds if s["tp_coeff"] == float(row["tp_coeff"])]
@@ -212,13 +216,10 @@ def return_report(study, name: str, study_file: Path, args: argparse.Namespace) 
         }  # fmt: skip
         figures = {key: _number(row[key]) for key in row.index if key.startswith(("final_return", "auc", "steps_to"))}
         if row["tp_coeff"] != 0:
-            baseline = [s["final_return"] for s in seeds if s["tp_coeff"] == 0]
-            figures["final_return_p_improvement"] = stats.probability_of_improvement(
-                [s["final_return"] for s in mine], baseline
-            )
-            figures["auc_p_improvement"] = stats.probability_of_improvement(
-                [s["auc"] for s in mine], [s["auc"] for s in seeds if s["tp_coeff"] == 0]
-            )
+            for metric in ("final_return", "auc"):
+                figures[f"{metric}_p_improvement"] = stats.probability_of_improvement(
+                    [s[metric] for s in mine], [s[metric] for s in baseline]
+                )
         arms.append(emit("learning_return", config, figures, package_versions))
     out = _write_results(args, name, {"study": name, "window_episodes": window, "arms": arms, "seeds": seeds})
     print(f"\n{'tp':>4} {'seed':>4} {'episodes':>8} {'final return':>12} {'max return':>10} {'steps to thr.':>13} "

@@ -29,6 +29,10 @@ def tp_loss(predictions: torch.Tensor, targets: torch.Tensor, mask: torch.Tensor
     return squared_errors.sum() / torch.clamp(mask.sum(), min=1.0)
 
 
+_CONSTANT = 1e-12
+"""Relative size of a sum of squares below which a side counts as constant (rounding, not variation)."""
+
+
 def _pooled_pearson(sums: np.ndarray) -> float | None:
     """Pearson correlation from pooled sums `[n, Sx, Sy, Sxx, Syy, Sxy]`; None unless both sides vary."""
     n, sx, sy, sxx, syy, sxy = sums
@@ -39,9 +43,6 @@ def _pooled_pearson(sums: np.ndarray) -> float | None:
     if var_x <= _CONSTANT * sxx or var_y <= _CONSTANT * syy:
         return None
     return float(np.clip((sxy - sx * sy / n) / np.sqrt(var_x * var_y), -1.0, 1.0))
-
-
-_CONSTANT = 1e-12
 
 
 class TPStatistics:
