@@ -1,4 +1,4 @@
-"""What TP costs an A3C worker, measured in one process: TP off and on in short interleaved windows.
+"""What TP costs an A3C worker, measured in one process: TP off and on alternating update by update.
 
 `throughput.py` measures TP off and on as whole distributed runs, each in a
 fresh process; on a 2-core machine two such runs differ by 5-20% for reasons
@@ -9,9 +9,11 @@ driver) with the same network and environment, one with TP off
 (`tp_coeff=0`, the baseline bit for bit) and one with TP on (0.5), and times
 their full per-update work (`sample_and_compute_gradients`: the K-env
 rollout, the learner connector with the TP targets, the loss, the gradients,
-the TP statistics and the metrics) in alternating windows of a few seconds,
-on one torch thread. Each pair of windows gives one ratio (TP on env steps/s
-over TP off); the figure is the median of the pairs with a bootstrap 95%
+the TP statistics and the metrics) on one torch thread, alternating between
+the two update by update, so that whatever else the machine does falls on
+both alike. The updates are grouped into blocks of a few seconds; each block
+gives one ratio (TP on env steps/s over TP off, each from that block's own
+updates); the figure is the median of the blocks with a bootstrap 95%
 interval. N, which the run's tracker actor would supply, is a constant here.
 
 What it leaves out is what TP adds outside a worker: the tracker actor
@@ -19,7 +21,7 @@ What it leaves out is what TP adds outside a worker: the tracker actor
 TP head's few extra gradients; `throughput.py`'s distributed rows hold those.
 
     python benchmarks/tp_overhead.py           # CartPole and Mini Pommerman, K=1 and K=8; Pong K=1
-    python benchmarks/tp_overhead.py --quick   # CartPole K=1, two short pairs (CI checks its JSON)
+    python benchmarks/tp_overhead.py --quick   # CartPole K=1, two short blocks (CI checks its JSON)
 """
 
 from __future__ import annotations
@@ -50,15 +52,20 @@ def build_worker(environment: str, algorithm: str, tp_on: bool) -> A3CEnvRunner:
     return worker
 
 
-def env_steps_per_s(worker: A3CEnvRunner, seconds: float) -> float:
-    """Env steps per second of `sample_and_compute_gradients` calls over about `seconds` of wall time."""
-    steps, start = 0, time.perf_counter()
-    while (elapsed := time.perf_counter() - start) < seconds:
-        steps += worker.sample_and_compute_gradients(weights=None, weights_version=0)["env_steps"]
-    return steps / elapsed
+def measure_block(workers: dict[bool, A3CEnvRunner], seconds: float, tp_first: bool) -> dict[bool, float]:
+    """Env steps/s of each worker over about `seconds` of wall time, the two alternating update by update."""
+    order = (True, False) if tp_first else (False, True)
+    steps, busy = dict.fromkeys(order, 0), dict.fromkeys(order, 0.0)
+    start = time.perf_counter()
+    while time.perf_counter() - start < seconds:
+        for tp_on in order:
+            update_start = time.perf_counter()
+            steps[tp_on] += workers[tp_on].sample_and_compute_gradients(weights=None, weights_version=0)["env_steps"]
+            busy[tp_on] += time.perf_counter() - update_start
+    return {tp_on: steps[tp_on] / busy[tp_on] for tp_on in order}
 
 
-def measure_row(environment: str, algorithm: str, pairs: int, window_s: float, warmup: int) -> dict[str, float]:
+def measure_row(environment: str, algorithm: str, blocks: int, block_s: float, warmup: int) -> dict[str, float]:
     """Paired TP on/off figures of one environment and worker variant."""
     workers = {tp_on: build_worker(environment, algorithm, tp_on) for tp_on in (False, True)}
     try:
@@ -66,10 +73,10 @@ def measure_row(environment: str, algorithm: str, pairs: int, window_s: float, w
             for _ in range(warmup):
                 worker.sample_and_compute_gradients(weights=None, weights_version=0)
         rates = {False: [], True: []}
-        for pair in range(pairs):
-            # Alternate which side goes first, so slow drift on the machine favours neither.
-            for tp_on in (False, True) if pair % 2 == 0 else (True, False):
-                rates[tp_on].append(env_steps_per_s(workers[tp_on], window_s))
+        for block in range(blocks):
+            # Alternate which side goes first, so neither always runs on the other's warm caches.
+            for tp_on, rate in measure_block(workers, block_s, tp_first=block % 2 == 1).items():
+                rates[tp_on].append(rate)
         off, on = np.array(rates[False]), np.array(rates[True])
         ratios = on / off
         low, high = bootstrap_interval(ratios, rng=np.random.default_rng(0), statistic=np.median)
@@ -87,23 +94,23 @@ def measure_row(environment: str, algorithm: str, pairs: int, window_s: float, w
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="CartPole K=1, two short pairs")
-    parser.add_argument("--pairs", type=int, default=12, help="interleaved TP off/on window pairs per row")
-    parser.add_argument("--window-s", type=float, default=3.0, help="seconds per window")
+    parser.add_argument("--quick", action="store_true", help="CartPole K=1, two short blocks")
+    parser.add_argument("--blocks", type=int, default=12, help="blocks of interleaved TP off/on updates per row")
+    parser.add_argument("--block-s", type=float, default=6.0, help="seconds per block (both workers together)")
     args = parser.parse_args()
     rows = ROWS[:1] if args.quick else ROWS
-    pairs, window_s, warmup = (2, 0.3, 2) if args.quick else (args.pairs, args.window_s, 10)
+    blocks, block_s, warmup = (2, 0.6, 2) if args.quick else (args.blocks, args.block_s, 10)
     torch.set_num_threads(1)  # One worker per core, as in the distributed runs.
     package_versions = versions(["ray", "torch", "gymnasium"])
     results = []
     for environment, algorithm in rows:
-        figures = measure_row(environment, algorithm, pairs, window_s, warmup)
+        figures = measure_row(environment, algorithm, blocks, block_s, warmup)
         config = {
             "environment": environment,
             "env_id": ENVIRONMENTS[environment][0],
             "algorithm": algorithm,
-            "pairs": pairs,
-            "window_s": window_s,
+            "blocks": blocks,
+            "block_s": block_s,
             "torch_threads": 1,
         }
         emit("tp_overhead_worker", config, figures, package_versions)

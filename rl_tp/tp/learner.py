@@ -3,8 +3,7 @@
 `TerminalPredictionLearnerMixin` goes in front of IMPALA's, APPO's or PPO's
 Torch learner. It adds the TP term after the base loss is computed, logs the
 TP diagnostics per module once per update (`rl_tp.tp.loss.TPStatistics`), gives the learner
-connector's TP piece its source
-of N, and keeps the tracker's window in the Learner's checkpoint state so a
+connector's TP piece its source of N, and keeps the tracker's window in the Learner's checkpoint state so a
 restored run continues with the same N. With `tp_coeff == 0` it returns the
 base loss object untouched: the baseline, bit for bit.
 """
@@ -86,9 +85,20 @@ class TerminalPredictionLearnerMixin:
         )
         return base_loss + tp_coeff * loss
 
+    log_tp_diagnostics_every_update = True
+    """False where the learner's metrics are reduced less often than once per update (A3C's workers),
+    which then call `log_tp_diagnostics` just before they reduce."""
+
     def after_gradient_based_update(self, *, timesteps: dict[str, Any]) -> None:
-        """Log the TP diagnostics once per update (not per minibatch), from its last minibatch."""
+        """Close the update's TP statistics (not per minibatch) and, by default, log its diagnostics."""
         super().after_gradient_based_update(timesteps=timesteps)
+        for statistics in self._tp_statistics.values():
+            statistics.end_update()
+        if self.log_tp_diagnostics_every_update:
+            self.log_tp_diagnostics()
+
+    def log_tp_diagnostics(self) -> None:
+        """Log each module's TP diagnostics of its latest update (nothing for a module with no update since)."""
         for module_id, statistics in self._tp_statistics.items():
             stats = statistics.summarise()
             if stats is None:

@@ -5,13 +5,16 @@ EnvRunners report completed episode lengths to it (batched, once per
 pooled over every worker of a run, and one per algorithm instance so parallel
 Tune trials never share a count. `TrackerClient` is the caller's side: it
 fires reports without waiting and answers N from its last reply while keeping
-exactly one request in flight, so neither sampling nor learning ever blocks on
-the tracker.
+at most one request in flight, asked at most every `POLL_INTERVAL_S`, so
+neither sampling nor learning ever blocks on the tracker, and a fast learner
+(an A3C worker on CartPole makes ~100 updates a second) does not keep the
+tracker's process busy answering a figure that moves slowly.
 """
 
 from __future__ import annotations
 
 import logging
+import time
 import uuid
 from typing import Any
 
@@ -23,6 +26,9 @@ from rl_tp.tp.estimators import make_estimator
 logger = logging.getLogger(__name__)
 
 TRACKER_NAME_PREFIX = "tp_tracker_"
+
+POLL_INTERVAL_S = 0.1
+"""Shortest time between two of a client's requests for N: N lags the tracker by at most this plus a round trip."""
 
 
 @ray.remote(num_cpus=0, max_restarts=-1, max_task_retries=-1)
@@ -70,6 +76,7 @@ class TrackerClient:
         self.handle = handle
         self._pending: ray.ObjectRef | None = None
         self._latest: float | None = None
+        self._requested_at = -float("inf")
 
     def report(self, lengths: list[int]) -> None:
         """Send completed episode lengths; fire and forget."""
@@ -79,10 +86,14 @@ class TrackerClient:
     def latest_mean(self) -> float | None:
         """Return the most recent N answered by the tracker, never waiting for it.
 
-        Collects the reply to the request in flight if it has arrived, then sends
-        the next one. A tracker that died and restarted answers None until it has
-        data again, so targets are masked rather than computed from a stale N.
+        At most every `POLL_INTERVAL_S`: collects the reply to the request in
+        flight if it has arrived, then sends the next one. A tracker that died
+        and restarted answers None until it has data again, so targets are
+        masked rather than computed from a stale N.
         """
+        now = time.perf_counter()
+        if now - self._requested_at < POLL_INTERVAL_S:
+            return self._latest
         if self._pending is not None:
             ready, _ = ray.wait([self._pending], timeout=0)
             if not ready:
@@ -93,6 +104,7 @@ class TrackerClient:
                 logger.warning("TP tracker did not answer (%s); TP targets are masked until it does.", error)
                 self._latest = None
         self._pending = self.handle.mean.remote()
+        self._requested_at = now
         return self._latest
 
     @property
@@ -104,3 +116,4 @@ class TrackerClient:
         """Overwrite the cached N (after restoring the tracker from a checkpoint)."""
         self._latest = value
         self._pending = None
+        self._requested_at = -float("inf")

@@ -137,6 +137,22 @@ def test_one_gradient_step_on_a_two_step_rollout_matches_hand_computation():
         np.testing.assert_allclose(param.detach(), before[name] - 1e-4 * g / (g.abs() + 1e-8), rtol=1e-5, atol=1e-7)
 
 
+def test_central_adam_steps_as_torchs_default_adam_bit_for_bit():
+    # The central learner's Adam is torch's multi-tensor ("foreach") one, for speed: the same arithmetic.
+    central = _learner()
+    reference = {name: p.detach().clone().requires_grad_(True) for name, p in central.named_parameters()}
+    adam = torch.optim.Adam(list(reference.values()), lr=1e-4)
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        gradients = {name: rng.normal(size=p.shape).astype(np.float32) for name, p in reference.items()}
+        central.apply_named_gradients(gradients)
+        for name, p in reference.items():
+            p.grad = torch.from_numpy(gradients[name])
+        adam.step()
+    for name, param in central.named_parameters():
+        assert torch.equal(param.detach(), reference[name].detach()), name
+
+
 def test_gradient_clipping_caps_the_global_norm():
     clipped = _learner(grad_clip=1e-3, grad_clip_by="global_norm")
     gradients = clipped.compute_gradients_from_episodes([_two_step_rollout()])

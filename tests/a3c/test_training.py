@@ -118,3 +118,10 @@ def test_requests_in_flight_must_be_a_positive_integer(cartpole_config, bad):
     config = cartpole_config().env_runners(max_requests_in_flight_per_env_runner=bad)
     with pytest.raises(ValueError, match="max_requests_in_flight_per_env_runner must be an integer >= 1"):
         config.validate()
+
+
+@pytest.mark.parametrize("bad", [-0.1, "0.25", True, float("nan")])
+def test_metrics_report_interval_must_be_seconds_at_least_zero(cartpole_config, bad):
+    config = cartpole_config().training(metrics_report_interval_s=bad)
+    with pytest.raises(ValueError, match="metrics_report_interval_s must be a number of seconds >= 0"):
+        config.validate()

@@ -29,14 +29,19 @@ MEAN_LENGTH = 4.0  # The N the TP targets are checked against.
 
 
 def _worker(
-    num_envs: int = K, tp_coeff: float = 0.5, truncate: bool = False, on_episode_end=None, model_config=None
+    num_envs: int = K,
+    tp_coeff: float = 0.5,
+    truncate: bool = False,
+    on_episode_end=None,
+    model_config=None,
+    metrics_report_interval_s: float = 0.25,
 ) -> A3CEnvRunner:
     config = (
         A3CConfig()
         .environment(StepCounterEnv, env_config={"length": EPISODE_LENGTH, "truncate": truncate})
         .env_runners(num_envs_per_env_runner=num_envs)
         .rl_module(model_config=model_config or {"fcnet_hiddens": [8]})
-        .training(t_max=T_MAX, gamma=GAMMA, grad_clip=None)
+        .training(t_max=T_MAX, gamma=GAMMA, grad_clip=None, metrics_report_interval_s=metrics_report_interval_s)
         .debugging(seed=0)
     )
     if on_episode_end is not None:
@@ -125,6 +130,7 @@ def test_gradient_over_k_envs_matches_hand_computation():
 
     gradients = worker.gradient_learner.compute_gradients_from_episodes(chunks)
 
+    worker.gradient_learner.log_tp_diagnostics()  # What a worker does when it reports its metrics.
     logged = worker.gradient_learner.metrics.peek(DEFAULT_MODULE_ID)
     assert logged["policy_loss"] == pytest.approx(policy.item(), rel=1e-5)
     assert logged["vf_loss"] == pytest.approx(value.item(), rel=1e-5)
@@ -188,3 +194,25 @@ def test_env_to_module_connectors_are_refused():
     config = A3CConfig().environment("CartPole-v1").env_runners(env_to_module_connector=lambda env, spaces, device: [])
     with pytest.raises(ValueError, match="runs no env-to-module or module-to-env connector"):
         config.validate()
+
+
+def test_worker_reports_its_metrics_at_most_once_per_interval_and_loses_none():
+    worker = _worker(metrics_report_interval_s=3600.0)
+    first, *later = [worker.sample_and_compute_gradients() for _ in range(4)]
+    assert first["env_runner_metrics"] is not None and first["learner_metrics"] is not None
+    assert all(r["env_runner_metrics"] is None and r["learner_metrics"] is None for r in later)
+    # The three unreported rollouts are held on the worker, not dropped: the next report has them all.
+    held = worker.get_metrics()
+    assert held["num_env_steps_sampled"].peek() == sum(r["env_steps"] for r in later) == 3 * T_MAX * K
+    # The learner's report carries the latest update's loss terms and TP diagnostics.
+    learned = worker.gradient_learner.report_metrics()[DEFAULT_MODULE_ID]
+    assert {"policy_loss", "vf_loss", "entropy", "tp_loss", "tp_valid_fraction"} <= set(learned)
+
+
+def test_worker_with_interval_zero_reports_with_every_update():
+    worker = _worker(metrics_report_interval_s=0.0)
+    results = [worker.sample_and_compute_gradients() for _ in range(3)]
+    assert all(r["env_runner_metrics"] is not None and r["learner_metrics"] is not None for r in results)
+    for result in results:
+        assert result["env_runner_metrics"]["num_env_steps_sampled"].peek() == result["env_steps"]
+        assert "tp_loss" in result["learner_metrics"][DEFAULT_MODULE_ID]

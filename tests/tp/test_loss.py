@@ -91,6 +91,7 @@ def test_positive_coeff_adds_coeff_times_tp_loss():
     torch.testing.assert_close(total, zero_loss + 0.75 * loss)
     statistics = TPStatistics()
     statistics.observe(fwd_out[TP_PREDICTIONS], batch[TP_TARGETS], mask, loss)
+    statistics.end_update()
     assert 0.0 <= statistics.summarise()["tp_prediction_mean"] <= 1.0
 
 
@@ -122,6 +123,7 @@ def test_tp_loss_is_masked_mean_squared_error():
     assert loss.item() == pytest.approx((0.25 + 0.0 + 0.25) / 3)
     statistics = TPStatistics()
     statistics.observe(predictions, targets, mask, loss)
+    statistics.end_update()
     stats = statistics.summarise()
     assert stats["tp_loss"] == pytest.approx(loss.item())
     assert stats["tp_valid_fraction"] == pytest.approx(0.75)
@@ -132,6 +134,7 @@ def test_tp_loss_is_masked_mean_squared_error():
     empty = tp_loss(predictions, targets, torch.zeros(4))
     empty_statistics = TPStatistics()
     empty_statistics.observe(predictions, targets, torch.zeros(4), empty)
+    empty_statistics.end_update()
     assert empty.item() == 0.0 and "tp_prediction_target_corr" not in empty_statistics.summarise()
 
 
@@ -141,10 +144,30 @@ def test_tp_correlation_pools_the_last_window_of_updates():
     for predictions, targets in batches:
         p, t = torch.tensor(predictions), torch.tensor(targets)
         statistics.observe(p, t, torch.ones(2), tp_loss(p, t, torch.ones(2)))
+        statistics.end_update()
         stats = statistics.summarise()
     # The last two updates' four valid steps, pooled.
     expected = np.corrcoef([0.5, 0.4, 0.9, 0.7], [0.6, 0.2, 0.8, 1.0])[0, 1]
     assert stats["tp_prediction_target_corr"] == pytest.approx(expected, abs=1e-6)
+
+
+def test_tp_summary_taken_after_several_updates_is_that_of_the_latest_with_every_update_in_the_window():
+    # An A3C worker summarises only when it reports its metrics: the updates in between still count.
+    deferred, eager = TPStatistics(window=2), TPStatistics(window=2)
+    batches = [([0.1, 0.2], [0.0, 0.3]), ([0.5, 0.4], [0.6, 0.2]), ([0.9, 0.7], [0.8, 1.0])]
+    for predictions, targets in batches:
+        p, t = torch.tensor(predictions), torch.tensor(targets)
+        for statistics in (deferred, eager):
+            statistics.observe(p, t, torch.ones(2), tp_loss(p, t, torch.ones(2)))
+            statistics.end_update()
+        eager_stats = eager.summarise()
+    deferred_stats = deferred.summarise()
+    assert deferred_stats == pytest.approx(eager_stats)
+    assert deferred_stats["tp_loss"] == pytest.approx(((0.9 - 0.8) ** 2 + (0.7 - 1.0) ** 2) / 2)
+    assert deferred_stats["tp_prediction_mean"] == pytest.approx(0.8)
+    assert deferred.summarise() is None  # Nothing new since.
+    deferred.end_update()  # No minibatch since the last update: nothing to close.
+    assert deferred.summarise() is None
 
 
 def test_tp_correlation_is_absent_while_the_predictions_do_not_vary():
@@ -152,12 +175,14 @@ def test_tp_correlation_is_absent_while_the_predictions_do_not_vary():
     for targets in ([0.1, 0.2, 0.3], [0.4, 0.5, 0.6]):
         p, t = torch.full((3,), 0.62), torch.tensor(targets)
         statistics.observe(p, t, torch.ones(3), tp_loss(p, t, torch.ones(3)))
+        statistics.end_update()
         stats = statistics.summarise()
         assert "tp_prediction_target_corr" not in stats  # A constant head has no correlation, not a rounding one.
     assert stats["tp_prediction_mean"] == pytest.approx(0.62)
     assert stats["tp_target_mean"] == pytest.approx(0.5)
     p, t = torch.tensor([0.1, 0.5, 0.9]), torch.tensor([0.9, 0.5, 0.1])
     statistics.observe(p, t, torch.ones(3), tp_loss(p, t, torch.ones(3)))
+    statistics.end_update()
     # Pooled over the window: the constant updates' steps count too.
     expected = np.corrcoef([0.62] * 6 + [0.1, 0.5, 0.9], [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.9, 0.5, 0.1])[0, 1]
     assert statistics.summarise()["tp_prediction_target_corr"] == pytest.approx(expected, abs=1e-6)  # float32 inputs

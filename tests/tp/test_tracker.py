@@ -6,6 +6,7 @@ from ray.rllib.algorithms.algorithm import Algorithm
 from ray.rllib.algorithms.ppo import PPOConfig
 
 from rl_tp import with_terminal_prediction
+from rl_tp.tp import tracker as tracker_module
 from rl_tp.tp.tracker import EpisodeLengthTracker, TrackerClient
 from tests.tp.helpers import StepCounterEnv
 from tests.waiting import ray_transient, wait_until
@@ -55,6 +56,19 @@ def test_client_never_blocks_and_restarted_tracker_masks_until_new_data():
     )
     client.report([30])
     assert _eventually(client.latest_mean, timeout_s=30) == pytest.approx(30.0)
+
+
+def test_client_asks_at_most_once_per_poll_interval(monkeypatch):
+    tracker = EpisodeLengthTracker.remote("mean", 100, 0.99)
+    client = TrackerClient(tracker)
+    monkeypatch.setattr(tracker_module, "POLL_INTERVAL_S", 3600.0)
+    assert client.latest_mean() is None  # Sends the first request (before any length was reported).
+    client.report([12])
+    _eventually(lambda: ray.get(tracker.mean.remote()) == 12.0, what="the tracker to hold the report")
+    # Within the interval the client neither collects the reply nor asks again: it keeps its answer.
+    assert all(client.latest_mean() is None for _ in range(100))
+    monkeypatch.setattr(tracker_module, "POLL_INTERVAL_S", 0.0)
+    assert _eventually(client.latest_mean) == pytest.approx(12.0)
 
 
 def test_lengths_are_pooled_over_two_env_runners():

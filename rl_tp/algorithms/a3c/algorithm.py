@@ -111,8 +111,9 @@ class A3C(Algorithm):
             result = self._collect(ref)
             if result is not None:
                 self._apply(result)
-                env_runner_metrics.append(result["env_runner_metrics"])
-                learner_metrics.append(result["learner_metrics"])
+                if result["env_runner_metrics"] is not None:  # Reported every `metrics_report_interval_s`.
+                    env_runner_metrics.append(result["env_runner_metrics"])
+                    learner_metrics.append(result["learner_metrics"])
         if env_runner_metrics:
             self.metrics.aggregate(env_runner_metrics, key=ENV_RUNNER_RESULTS)
             self.metrics.aggregate(learner_metrics, key=LEARNER_RESULTS)

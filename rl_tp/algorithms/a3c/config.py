@@ -52,6 +52,7 @@ class A3CConfig(AlgorithmConfig):
         self.rmsprop_epsilon = 0.1
         self.wait_timeout_s = 0.1
         self.update_log_window = 1000
+        self.metrics_report_interval_s = 0.25
         self.num_torch_threads = 1
 
     @property
@@ -70,6 +71,7 @@ class A3CConfig(AlgorithmConfig):
         rmsprop_epsilon: float | None = NotProvided,
         wait_timeout_s: float | None = NotProvided,
         update_log_window: int | None = NotProvided,
+        metrics_report_interval_s: float | None = NotProvided,
         num_torch_threads: int | None = NotProvided,
         **kwargs,
     ) -> A3CConfig:
@@ -85,6 +87,13 @@ class A3CConfig(AlgorithmConfig):
             wait_timeout_s: Longest the driver blocks waiting for any worker's gradients
                 before handing control back to RLlib's iteration loop (0.1 s).
             update_log_window: How many per-update records (`a3c/updates`) results keep.
+            metrics_report_interval_s: Shortest time between two reports of a worker's EnvRunner
+                and Learner metrics (0.25 s). A worker reduces its metrics and sends them
+                with its gradients only once this much time has passed since its last
+                report; in between they accumulate on the worker (counters add up,
+                windowed means keep their windows). Reducing RLlib's metrics and
+                aggregating them on the driver cost 2-3 ms per update, as much as a
+                CartPole rollout's gradient. 0 reports with every update.
             num_torch_threads: Torch intra-op threads of each worker and of the driver
                 process holding the central learner (1: each worker is one single-threaded
                 actor-learner; A3C's per-rollout tensors are too small to gain from more,
@@ -101,6 +110,7 @@ class A3CConfig(AlgorithmConfig):
             ("rmsprop_epsilon", rmsprop_epsilon),
             ("wait_timeout_s", wait_timeout_s),
             ("update_log_window", update_log_window),
+            ("metrics_report_interval_s", metrics_report_interval_s),
             ("num_torch_threads", num_torch_threads),
         ]:
             if value is not NotProvided:
@@ -146,6 +156,9 @@ class A3CConfig(AlgorithmConfig):
             )
         if self.wait_timeout_s <= 0:
             config_error(self, "wait_timeout_s must be > 0 (0 would busy-spin the driver)")
+        interval = self.metrics_report_interval_s
+        if isinstance(interval, bool) or not isinstance(interval, (int, float)) or not interval >= 0:
+            config_error(self, f"metrics_report_interval_s must be a number of seconds >= 0, got {interval!r}")
 
     def get_default_learner_class(self):
         from rl_tp.algorithms.a3c.learner import A3CTorchLearner

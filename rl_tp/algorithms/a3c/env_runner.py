@@ -62,6 +62,7 @@ class A3CEnvRunner(SingleAgentEnvRunner):
     def make_module(self) -> None:
         self.gradient_learner = None
         self._tracker_attached = None
+        self._last_metrics_report = -float("inf")
         self._observations: np.ndarray | None = None
         if self.env is None:
             super().make_module()
@@ -102,7 +103,8 @@ class A3CEnvRunner(SingleAgentEnvRunner):
 
         Returns the gradients keyed by parameter name, the metadata the driver
         records per update (worker index, weights version used, env steps,
-        episode chunks) and this worker's EnvRunner and Learner metrics.
+        episode chunks) and this worker's EnvRunner and Learner metrics, or None
+        for both if the worker reported them less than `metrics_report_interval_s` ago.
         """
         if weights is not None:
             self.set_module_weights(weights, weights_version)
@@ -112,8 +114,8 @@ class A3CEnvRunner(SingleAgentEnvRunner):
         sampled = time.perf_counter()
         # Taken before the learner connector renames and elongates the chunks.
         chunks = [(str(e.id_), int(e.t_started), len(e), bool(e.is_done)) for e in episodes]
-        env_runner_metrics = self.get_metrics()
         gradients = self.gradient_learner.compute_gradients_from_episodes(episodes)
+        report = self._metrics_report_due()
         return {
             "gradients": gradients,
             "worker_index": self.worker_index,
@@ -122,9 +124,16 @@ class A3CEnvRunner(SingleAgentEnvRunner):
             "episode_chunks": chunks,
             "sample_s": sampled - start,
             "gradient_s": time.perf_counter() - sampled,
-            "env_runner_metrics": env_runner_metrics,
-            "learner_metrics": self.gradient_learner.metrics.reduce(),
+            "env_runner_metrics": self.get_metrics() if report else None,
+            "learner_metrics": self.gradient_learner.report_metrics() if report else None,
         }
+
+    def _metrics_report_due(self) -> bool:
+        now = time.perf_counter()
+        if now - self._last_metrics_report < self.config.metrics_report_interval_s:
+            return False
+        self._last_metrics_report = now
+        return True
 
     def sample_rollout(self) -> tuple[list[SingleAgentEpisode], int]:
         """`t_max` locksteps of all K envs: the episode chunks (for the learner) and the env steps taken.
