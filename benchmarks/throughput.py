@@ -22,6 +22,7 @@ learning.
 
     python benchmarks/throughput.py            # every variant x environment, 3 repeats
     python benchmarks/throughput.py --quick    # A3C (K=1) on CartPole, one repeat (CI checks its JSON)
+    python benchmarks/throughput.py --baseline ../base --algorithms A3C   # this code vs ../base's, TP on
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ import resource
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import gymnasium as gym
 import ray
@@ -184,11 +186,20 @@ def run_measurement(task: dict) -> dict[str, float]:
         ray.shutdown()
 
 
-def in_fresh_process(task: dict) -> dict[str, float]:
-    """Run one measurement in a new Python process and return its figures (its last stdout line)."""
-    command = [sys.executable, __file__, "--measurement", json.dumps(task)]
+def in_fresh_process(task: dict, checkout: Path | None = None) -> dict[str, float]:
+    """Run one measurement in a new Python process and return its figures (its last stdout line).
+
+    With `checkout` (another rl-tp checkout, e.g. a `git worktree` of an earlier commit) the
+    measurement runs that checkout's code: its `benchmarks/throughput.py`, with its directory
+    first on the path of the process and of the Ray workers it starts.
+    """
+    script, cwd, env = __file__, None, None
+    if checkout is not None:
+        script, cwd = str(checkout / "benchmarks" / "throughput.py"), str(checkout)
+        env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(checkout), os.environ.get("PYTHONPATH")]))}
+    command = [sys.executable, script, "--measurement", json.dumps(task)]
     try:
-        child = subprocess.run(command, capture_output=True, text=True, timeout=3600)
+        child = subprocess.run(command, capture_output=True, text=True, timeout=3600, cwd=cwd, env=env)
     except subprocess.TimeoutExpired:
         sys.exit(f"throughput.py: measurement {json.dumps(task)} ran past 3600 s")
     if child.returncode != 0:
@@ -219,6 +230,35 @@ def reference_rates(environment: str, num_envs: int, quick: bool, package_versio
     return rates
 
 
+def compare_with_baseline(
+    baseline: Path, algorithms: list[str], environments: list[str], task_settings: dict, repeats: int, versions_: dict
+) -> None:
+    """TP on, this checkout against `baseline`'s code, alternating run by run: the speed-up of a change."""
+    rows = []
+    for environment in environments:
+        for algorithm in algorithms:
+            task = {"kind": "training", "algorithm": algorithm, "environment": environment, "tp_on": True}
+            task.update(task_settings)
+            medians = interleaved_medians(
+                ["here", "baseline"],
+                lambda side, task=task: in_fresh_process(task, baseline if side == "baseline" else None),
+                repeats,
+            )
+            here, base = medians["here"]["env_steps_per_s"], medians["baseline"]["env_steps_per_s"]
+            config = {"algorithm": algorithm, "environment": environment, "repeats": repeats, "baseline": str(baseline)}
+            config.update(task_settings)
+            figures = {"env_steps_per_s_here": here, "env_steps_per_s_baseline": base, "ratio_to_baseline": here / base}
+            emit("throughput_vs_baseline", config, figures, versions_)
+            rows.append((algorithm, environment, figures))
+    print()
+    print(f"{'variant':<10} {'environment':<22} {'here/s':>9} {'baseline/s':>10} {'ratio':>6}")
+    for algorithm, environment, f in rows:
+        print(
+            f"{algorithm:<10} {environment:<22} {f['env_steps_per_s_here']:>9,.0f} "
+            f"{f['env_steps_per_s_baseline']:>10,.0f} {f['ratio_to_baseline']:>6.2f}"
+        )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="A3C on CartPole, one short repeat")
@@ -227,6 +267,12 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3, help="interleaved repeats per variant (median)")
     parser.add_argument("--iterations", type=int, default=3, help="timed iterations per measurement")
     parser.add_argument("--iteration-s", type=float, default=10.0, help="min_time_s_per_iteration")
+    parser.add_argument(
+        "--baseline",
+        type=Path,
+        help="another rl-tp checkout (e.g. `git worktree add ../base <commit>`): measure TP on here and there, "
+        "alternating, instead of the full table",
+    )
     parser.add_argument("--measurement", help=argparse.SUPPRESS)  # Internal: one measurement, in a child process.
     args = parser.parse_args()
     if args.measurement:
@@ -239,6 +285,12 @@ def main() -> None:
     repeats, iterations, iteration_s = (1, 1, 1.0) if args.quick else (args.repeats, args.iterations, args.iteration_s)
     ceiling_steps = 2_000 if args.quick else 20_000
     package_versions = versions(["ray", "torch", "gymnasium", "ale-py", "numba", "stable_baselines3"])
+    if args.baseline is not None:
+        if not (args.baseline / "benchmarks" / "throughput.py").is_file():
+            sys.exit(f"throughput.py: --baseline {args.baseline}: not an rl-tp checkout (no benchmarks/throughput.py)")
+        settings = {"iterations": iterations, "iteration_s": iteration_s}
+        compare_with_baseline(args.baseline.resolve(), algorithms, environments, settings, repeats, package_versions)
+        return
 
     rows: list[tuple] = []
     for environment in environments:

@@ -58,3 +58,31 @@ def test_quick_throughput_benchmark_prints_complete_json():
     assert {f"time_{key}_tp_on" for key in breakdown} <= set(training["figures"])
     assert training["figures"]["time_idle_or_other_cores_tp_on"] <= training["machine"]["cores"]
     assert "on/off" in out  # The human-readable table follows the JSON.
+
+
+def test_quick_comparison_with_a_baseline_checkout_runs_both_sides(tmp_path):
+    # The baseline here is this checkout itself: the plumbing is what is tested, not a speed-up.
+    root = SCRIPT.parents[1]
+    run = subprocess.run(
+        [sys.executable, str(SCRIPT), "--quick", "--baseline", str(root)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        check=True,
+    )
+    (record,) = [json.loads(line) for line in run.stdout.splitlines() if line.startswith("{")]
+    assert record["benchmark"] == "throughput_vs_baseline"
+    assert record["config"]["baseline"] == str(root) and record["config"]["algorithm"] == "A3C"
+    figures = record["figures"]
+    assert figures["env_steps_per_s_here"] > 0 and figures["env_steps_per_s_baseline"] > 0
+    assert figures["ratio_to_baseline"] == figures["env_steps_per_s_here"] / figures["env_steps_per_s_baseline"]
+    assert "baseline/s" in run.stdout
+
+    missing = subprocess.run(
+        [sys.executable, str(SCRIPT), "--quick", "--baseline", str(tmp_path)], capture_output=True, text=True
+    )
+    assert missing.returncode != 0
+    assert (
+        missing.stderr.strip()
+        == f"throughput.py: --baseline {tmp_path}: not an rl-tp checkout (no benchmarks/throughput.py)"
+    )
