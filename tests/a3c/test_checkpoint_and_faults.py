@@ -29,8 +29,13 @@ def test_a3c_tp_checkpoint_restores_and_training_continues(ray_session, cartpole
     config = cartpole_config(seconds_per_iteration=1.0).env_runners(num_envs_per_env_runner=num_envs)
     algo = rl_tp.with_terminal_prediction(config, tp_coeff=0.5).build_algo()
     try:
-        # Save once the tracker holds completed episodes (its actor starts asynchronously).
-        saved = train_until(algo, lambda _: ray.get(algo._rl_tp_tracker.num_reported.remote()) > 0)[-1]
+        # Save once the tracker holds completed episodes (its actor starts asynchronously) and an
+        # update has been applied: RLlib's `Learner.set_state` keeps a Learner's own weights version
+        # when the checkpoint's is 0, so a checkpoint from before any update cannot show the rollback.
+        saved = train_until(
+            algo,
+            lambda _: ray.get(algo._rl_tp_tracker.num_reported.remote()) > 0 and _central(algo).weights_version > 0,
+        )[-1]
         path = algo.save(str(tmp_path / "ckpt")).checkpoint.path
         saved_weights, saved_version = _weights(algo), _central(algo).weights_version
     finally:

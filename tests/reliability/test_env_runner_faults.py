@@ -99,7 +99,11 @@ def check_survived(algo, before, initial_weights, results, in_flight_steps):
 
 
 def test_a3c_worker_process_dies_and_rejoins_with_current_weights(ray_session):
-    config = two_cartpole_workers(A3CConfig())
+    # Workers report their step counts with every update, so the episodes recorded can be held
+    # against the steps counted below. (By default a worker reports every 0.25 s: the count then
+    # trails the recorded episodes by up to that much sampling, and a killed worker takes its
+    # unreported counts with it; docs/a3c.md.)
+    config = two_cartpole_workers(A3CConfig().training(metrics_report_interval_s=0))
     algo = config.build_algo()
     try:
         crash = {}

@@ -14,6 +14,7 @@ import ray
 from ray.rllib.algorithms.ppo import PPOConfig
 
 import rl_tp
+import rl_tp.tp.tracker
 from rl_tp.tp.callbacks import INACTIVE_WARNING
 from rl_tp.tp.learner import TRACKER_STATE_KEY
 from tests.reliability.envs import NeverEndingEnv
@@ -46,7 +47,10 @@ def local_learner(algo):
     return algo.learner_group._learner
 
 
-def test_killed_tracker_restarts_masks_targets_and_restores_from_checkpoint(ray_session, tmp_path):
+def test_killed_tracker_restarts_masks_targets_and_restores_from_checkpoint(ray_session, tmp_path, monkeypatch):
+    # Every `latest_mean` call polls (no 0.1 s throttle: tests/tp/test_tracker.py covers it), so the
+    # steps below see each request and reply of the Learner's client as they happen.
+    monkeypatch.setattr(rl_tp.tp.tracker, "POLL_INTERVAL_S", 0.0)
     algo = ppo_tp().build_algo()
     try:
         tracker = algo._rl_tp_tracker
