@@ -2,9 +2,10 @@
 
 `TerminalPredictionLearnerMixin` goes in front of IMPALA's, APPO's or PPO's
 Torch learner. It adds the TP term after the base loss is computed, logs the
-TP diagnostics per module once per update (`rl_tp.tp.loss.TPStatistics`), gives the learner
-connector's TP piece its source of N, and keeps the tracker's window in the Learner's checkpoint state so a
-restored run continues with the same N. With `tp_coeff == 0` it returns the
+TP diagnostics per module of each update (`rl_tp.tp.loss.TPStatistics`; A3C's
+workers log them when they report their metrics), gives the learner
+connector's TP piece its source of N, and keeps the tracker's window in the
+Learner's checkpoint state so a restored run continues with the same N. With `tp_coeff == 0` it returns the
 base loss object untouched: the baseline, bit for bit.
 """
 

@@ -7,8 +7,8 @@ The diagnostics cost nothing on the loss path: `TPStatistics.observe` only
 keeps references to the last minibatch's detached tensors, `end_update`
 reduces them once per update (PPO's many minibatch steps, or one A3C rollout,
 make one update), and `summarise` turns the latest update into the logged
-figures only when they are logged. The prediction-target correlation over one short batch
-says little (a 20-step A3C rollout covers a sliver of an episode), so it is
+figures only when they are logged. The prediction-target correlation over one
+short batch says little (a 20-step A3C rollout covers a sliver of an episode), so it is
 taken over the valid steps of the last `window` updates.
 """
 
