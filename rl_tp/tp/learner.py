@@ -1,4 +1,8 @@
-"""The TP loss on RLlib's Torch learners: `L = L_base + tp_coeff * L_TP`.
+"""The TP loss on RLlib's Torch learners: `L = L_base + w * L_TP`, w from lambda_TP = `tp_coeff`.
+
+`tp_coeff` is lambda_TP in the paper's units; `rl_tp.tp.units` turns it into the
+weight w of the TP mean squared error in each learner's loss (lambda_TP on A3C's
+summed loss, lambda_TP / 20 on the mean-reduced losses of IMPALA, APPO and PPO).
 
 `TerminalPredictionLearnerMixin` goes in front of IMPALA's, APPO's or PPO's
 Torch learner. It adds the TP term after the base loss is computed, logs the
@@ -25,6 +29,7 @@ from rl_tp.tp.columns import TP_MASK, TP_PREDICTIONS, TP_TARGETS
 from rl_tp.tp.loss import TPStatistics, tp_loss
 from rl_tp.tp.targets import AddTerminalPredictionTargets
 from rl_tp.tp.tracker import TrackerClient
+from rl_tp.tp.units import tp_loss_weight
 
 logger = logging.getLogger(__name__)
 
@@ -33,7 +38,7 @@ CHECKPOINT_TIMEOUT_S = 60.0
 
 
 class TerminalPredictionLearnerMixin:
-    """Adds `tp_coeff * L_TP` to the base learner's per-module loss."""
+    """Adds `w * L_TP` to the base learner's per-module loss, w = `tp_loss_weight(lambda_TP = tp_coeff)`."""
 
     def build(self) -> None:
         super().build()
@@ -84,7 +89,7 @@ class TerminalPredictionLearnerMixin:
         self._tp_statistics.setdefault(module_id, TPStatistics()).observe(
             fwd_out[TP_PREDICTIONS], batch[TP_TARGETS], mask, loss
         )
-        return base_loss + tp_coeff * loss
+        return base_loss + tp_loss_weight(self, config, tp_coeff) * loss
 
     log_tp_diagnostics_every_update = True
     """False where the learner's metrics are reduced less often than once per update (A3C's workers),

@@ -45,17 +45,33 @@ def test_bootstrap_slots_of_zero_padded_recurrent_batches():
 
 
 def test_loss_terms_by_hand():
-    logp = torch.tensor([math.log(0.5), math.log(0.2), 123.0])
-    entropy = torch.tensor([0.6, 0.4, 99.0])
-    values = torch.tensor([1.0, 2.0, 50.0])
-    targets = torch.tensor([3.0, 1.5, 0.0])
-    mask = torch.tensor([True, True, False])  # the third step is a bootstrap slot
-    terms = a3c_loss_terms(logp, entropy, values, targets, mask)
-    # Advantages: 3 - 1 = 2 and 1.5 - 2 = -0.5.
-    assert terms["policy_loss"].item() == pytest.approx(-(math.log(0.5) * 2 + math.log(0.2) * -0.5) / 2)
-    assert terms["vf_loss"].item() == pytest.approx((2.0**2 + 0.5**2) / 2)
-    assert terms["entropy"].item() == pytest.approx(0.5)
-    assert terms["advantage_mean"].item() == pytest.approx(0.75)
+    logp = torch.tensor([math.log(0.5), math.log(0.2), 123.0, math.log(0.4)])
+    entropy = torch.tensor([0.6, 0.4, 99.0, 0.2])
+    values = torch.tensor([1.0, 2.0, 50.0, 0.0])
+    targets = torch.tensor([3.0, 1.5, 0.0, 1.0])
+    mask = torch.tensor([True, True, False, True])  # the third step is a bootstrap slot
+    # Advantages: 3 - 1 = 2, 1.5 - 2 = -0.5 and 1 - 0 = 1.
+    policy_sum = -(math.log(0.5) * 2 + math.log(0.2) * -0.5 + math.log(0.4) * 1)
+    squares_sum = 2.0**2 + 0.5**2 + 1.0**2
+    # The paper's reduction: sums over the steps, averaged over K = 2 envs; value 0.5 * A^2.
+    summed = a3c_loss_terms(logp, entropy, values, targets, mask, reduction="sum", num_envs=2)
+    assert summed["policy_loss"].item() == pytest.approx(policy_sum / 2)
+    assert summed["vf_loss"].item() == pytest.approx(0.5 * squares_sum / 2)
+    assert summed["entropy"].item() == pytest.approx(1.2 / 2)
+    assert summed["advantage_mean"].item() == pytest.approx(2.5 / 3)
+    # All means over the three valid steps; value A^2.
+    means = a3c_loss_terms(logp, entropy, values, targets, mask, reduction="mean", num_envs=2)
+    assert means["policy_loss"].item() == pytest.approx(policy_sum / 3)
+    assert means["vf_loss"].item() == pytest.approx(squares_sum / 3)
+    assert means["entropy"].item() == pytest.approx(1.2 / 3)
+    assert means["advantage_mean"].item() == pytest.approx(2.5 / 3)
+    with pytest.raises(ValueError, match=r"loss_reduction must be one of \('sum', 'mean'\), got 'median'"):
+        a3c_loss_terms(logp, entropy, values, targets, mask, reduction="median")
+
+
+def test_unknown_loss_reduction_is_rejected_by_the_config():
+    with pytest.raises(ValueError, match="loss_reduction must be one of"):
+        A3CConfig().environment("CartPole-v1").training(loss_reduction="median").validate()
 
 
 def test_advantages_are_constants_for_the_policy_gradient():
@@ -113,9 +129,10 @@ def test_one_gradient_step_on_a_two_step_rollout_matches_hand_computation():
     adv = torch.tensor([r0 - v0, r1 - v1])
     logp = torch.log_softmax(logits, -1)[torch.arange(2), torch.tensor([1, 0])]
     entropy = -(torch.softmax(logits, -1) * torch.log_softmax(logits, -1)).sum(-1)
-    policy = -(logp * adv).mean()
-    value = ((torch.tensor([r0, r1]) - values[:2]) ** 2).mean()
-    loss = policy + 0.5 * value - 0.01 * entropy.mean()
+    # The paper's reduction (the default): sums over the rollout's steps, value 0.5 * (R - V)^2.
+    policy = -(logp * adv).sum()
+    value = (0.5 * (torch.tensor([r0, r1]) - values[:2]) ** 2).sum()
+    loss = policy + 0.5 * value - 0.01 * entropy.sum()
     params = dict(worker.named_parameters())
     expected = dict(zip(params, torch.autograd.grad(loss, list(params.values())), strict=True))
 
@@ -124,7 +141,7 @@ def test_one_gradient_step_on_a_two_step_rollout_matches_hand_computation():
     logged = worker.metrics.peek(DEFAULT_MODULE_ID)
     assert logged["policy_loss"] == pytest.approx(policy.item(), rel=1e-5)
     assert logged["vf_loss"] == pytest.approx(value.item(), rel=1e-5)
-    assert logged["entropy"] == pytest.approx(entropy.mean().item(), rel=1e-5)
+    assert logged["entropy"] == pytest.approx(entropy.sum().item(), rel=1e-5)
     assert logged["advantage_mean"] == pytest.approx(adv.mean().item(), rel=1e-5)
     assert set(gradients) == set(expected)
     for name, grad in gradients.items():

@@ -35,13 +35,20 @@ def _worker(
     on_episode_end=None,
     model_config=None,
     metrics_report_interval_s: float = 0.25,
+    loss_reduction: str = "sum",
 ) -> A3CEnvRunner:
     config = (
         A3CConfig()
         .environment(StepCounterEnv, env_config={"length": EPISODE_LENGTH, "truncate": truncate})
         .env_runners(num_envs_per_env_runner=num_envs)
         .rl_module(model_config=model_config or {"fcnet_hiddens": [8]})
-        .training(t_max=T_MAX, gamma=GAMMA, grad_clip=None, metrics_report_interval_s=metrics_report_interval_s)
+        .training(
+            t_max=T_MAX,
+            gamma=GAMMA,
+            grad_clip=None,
+            metrics_report_interval_s=metrics_report_interval_s,
+            loss_reduction=loss_reduction,
+        )
         .debugging(seed=0)
     )
     if on_episode_end is not None:
@@ -93,10 +100,19 @@ def test_one_env_rollouts_are_exactly_t_max_steps():
         assert env_steps == T_MAX == sum(len(c) for c in chunks)
 
 
-def test_gradient_over_k_envs_matches_hand_computation():
-    worker = _worker()
+@pytest.mark.parametrize("num_envs", [1, K], ids=["K=1", f"K={K}"])
+@pytest.mark.parametrize("reduction", ["sum", "mean"])
+def test_gradient_matches_the_papers_formula_by_hand(num_envs, reduction):
+    """The A3C-TP loss written out as the authors' code reduces it ("sum"), and the all-means option.
+
+    sum:  (1/K) [ sum_t (-log pi * A - 0.01 * H) + 0.5 * sum_t 0.5 * A^2 ] + lambda * mean_t (p - y)^2
+    mean: mean_t(-log pi * A) + 0.5 * mean_t A^2 - 0.01 * mean_t H + (lambda / t_max) * mean_t (p - y)^2
+    with lambda = 0.5 (the paper's units) and the sums over every step of the worker's K envs.
+    """
+    lambda_tp = 0.5
+    worker = _worker(num_envs=num_envs, tp_coeff=lambda_tp, loss_reduction=reduction)
     worker.sample_rollout()  # Move the envs off their reset so chunks continue and end mid-rollout.
-    chunks, _ = worker.sample_rollout()
+    chunks, env_steps = worker.sample_rollout()
     assert any(c.is_terminated for c in chunks) and any(c.t_started > 0 for c in chunks)
     module = worker.module
     by_hand = copy.deepcopy(chunks)  # The learner connector elongates its chunks in place.
@@ -123,8 +139,15 @@ def test_gradient_over_k_envs_matches_hand_computation():
         # TP target of each step: its index in its own env's episode over N.
         targets = torch.clamp(obs[:-1, 0] / MEAN_LENGTH, max=1.0)
         tp_terms.append((module.predict_terminal(out[Columns.EMBEDDINGS][:-1]) - targets) ** 2)
-    policy, value, entropy, tp = (torch.cat(t).mean() for t in (policy_terms, value_terms, entropies, tp_terms))
-    loss = policy + 0.5 * value - 0.01 * entropy + 0.5 * tp
+    policy_t, squared_t, entropy_t, tp_t = (torch.cat(t) for t in (policy_terms, value_terms, entropies, tp_terms))
+    assert len(policy_t) == env_steps == T_MAX * num_envs
+    tp = tp_t.mean()
+    if reduction == "sum":
+        policy, value, entropy = (t.sum() / num_envs for t in (policy_t, 0.5 * squared_t, entropy_t))
+        loss = policy + 0.5 * value - 0.01 * entropy + lambda_tp * tp
+    else:
+        policy, value, entropy = policy_t.mean(), squared_t.mean(), entropy_t.mean()
+        loss = policy + 0.5 * value - 0.01 * entropy + lambda_tp / T_MAX * tp
     params = dict(worker.gradient_learner.named_parameters())
     expected = dict(zip(params, torch.autograd.grad(loss, list(params.values()), allow_unused=True), strict=True))
 

@@ -15,6 +15,7 @@ from rl_tp import with_terminal_prediction
 from rl_tp._seams.rllib import learner_connector
 from rl_tp.tp.columns import TP_MASK, TP_PREDICTIONS, TP_TARGETS
 from rl_tp.tp.loss import TPStatistics, tp_loss
+from rl_tp.tp.units import PAPER_T_MAX
 from tests.tp.helpers import StepCounterEnv
 
 MODULE_ID = "default_policy"
@@ -78,7 +79,9 @@ def test_zero_coeff_is_the_base_loss_bit_for_bit(config_class):
     assert base_loss.item() != 0.0
 
 
-def test_positive_coeff_adds_coeff_times_tp_loss():
+def test_positive_coeff_adds_lambda_in_the_papers_units_times_tp_loss():
+    # PPO's loss is a mean over the batch: lambda_TP = 0.75 weighs the TP MSE 0.75 / 20, the balance
+    # the paper's summed 20-step A3C loss gave it.
     base_config = _base_config(PPOConfig)
     episodes = _episodes(base_config)
     zero_learner = _learner(with_terminal_prediction(base_config, tp_coeff=0.0))
@@ -88,7 +91,8 @@ def test_positive_coeff_adds_coeff_times_tp_loss():
     mask = batch[TP_MASK] * batch[Columns.LOSS_MASK].float()
     loss = tp_loss(fwd_out[TP_PREDICTIONS], batch[TP_TARGETS], mask)
     assert loss.item() > 0
-    torch.testing.assert_close(total, zero_loss + 0.75 * loss)
+    assert PAPER_T_MAX == 20
+    torch.testing.assert_close(total, zero_loss + 0.75 / 20 * loss)
     statistics = TPStatistics()
     statistics.observe(fwd_out[TP_PREDICTIONS], batch[TP_TARGETS], mask, loss)
     statistics.end_update()

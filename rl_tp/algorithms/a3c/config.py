@@ -1,7 +1,9 @@
 """`A3CConfig`: the settings of the paper's asynchronous advantage actor-critic.
 
-Defaults follow the A3C-TP paper: `t_max = 20` steps per rollout, Adam with
-learning rate 1e-4, gamma 0.99, `L = policy + 0.5 * value - 0.01 * entropy`.
+Defaults follow the A3C-TP paper and its authors' code: `t_max = 20` steps per
+rollout, Adam with learning rate 1e-4, gamma 0.99,
+`L = policy + 0.5 * value - 0.01 * entropy` with each term summed over the
+rollout's steps (`loss_reduction="sum"`; docs/a3c.md).
 One env per EnvRunner (each worker is one of the paper's actor-learner
 threads); the central learner lives on the driver (`num_learners = 0`).
 """
@@ -14,6 +16,7 @@ from ray.rllib.core.rl_module.rl_module import RLModuleSpec
 
 from rl_tp._seams.rllib import config_error, user_env_runner_connectors
 from rl_tp.algorithms.a3c.env_runner import A3CEnvRunner
+from rl_tp.algorithms.a3c.learner import LOSS_REDUCTIONS
 from rl_tp.algorithms.a3c.returns import AddNStepReturns
 
 OPTIMIZERS = ("adam", "rmsprop_shared")
@@ -39,7 +42,11 @@ class A3CConfig(AlgorithmConfig):
         self.env_runner_cls = A3CEnvRunner
         self.lr = 1e-4
         self.gamma = 0.99
-        self.grad_clip = 40.0
+        # No gradient clipping, as the authors' code: Adam (and RMSProp) divide each step by the
+        # gradient's running scale, so one large rollout gradient moves no weight by more than a few
+        # lr. Under the summed loss a clip of 40 (rl-tp's default up to session 8) would bind far
+        # more often than it did on the mean loss it was set for. `grad_clip=40.0` restores it.
+        self.grad_clip = None
         self.grad_clip_by = "global_norm"
         self.min_time_s_per_iteration = 10
         # A short health probe: while a crashed worker restarts, the others keep being served.
@@ -47,6 +54,7 @@ class A3CConfig(AlgorithmConfig):
         # A3C-specific.
         self.vf_loss_coeff = 0.5
         self.entropy_coeff = 0.01
+        self.loss_reduction = "sum"
         self.optimizer = "adam"
         self.rmsprop_alpha = 0.99
         self.rmsprop_epsilon = 0.1
@@ -66,6 +74,7 @@ class A3CConfig(AlgorithmConfig):
         t_max: int | None = NotProvided,
         vf_loss_coeff: float | None = NotProvided,
         entropy_coeff: float | None = NotProvided,
+        loss_reduction: str | None = NotProvided,
         optimizer: str | None = NotProvided,
         rmsprop_alpha: float | None = NotProvided,
         rmsprop_epsilon: float | None = NotProvided,
@@ -81,6 +90,11 @@ class A3CConfig(AlgorithmConfig):
             t_max: Env steps per rollout and gradient (sets `rollout_fragment_length`).
             vf_loss_coeff: Weight of the value loss (0.5).
             entropy_coeff: Weight of the entropy bonus (0.01).
+            loss_reduction: "sum" (default, the A3C-TP authors' code): the policy, value
+                (`0.5 * (R - V)^2`) and entropy terms summed over each env's steps of the
+                rollout, averaged over the worker's K envs; "mean": each term averaged over
+                the rollout's steps, value `(R - V)^2` (rl-tp up to session 8). lambda_TP is in
+                the paper's units under both (`rl_tp.tp.units`).
             optimizer: "adam" (default) or "rmsprop_shared" (RMSProp whose statistics,
                 held by the central learner, are shared by all workers).
             rmsprop_alpha, rmsprop_epsilon: RMSProp decay (0.99) and epsilon (0.1).
@@ -105,6 +119,7 @@ class A3CConfig(AlgorithmConfig):
         for name, value in [
             ("vf_loss_coeff", vf_loss_coeff),
             ("entropy_coeff", entropy_coeff),
+            ("loss_reduction", loss_reduction),
             ("optimizer", optimizer),
             ("rmsprop_alpha", rmsprop_alpha),
             ("rmsprop_epsilon", rmsprop_epsilon),
@@ -121,6 +136,8 @@ class A3CConfig(AlgorithmConfig):
         super().validate()
         if self.optimizer not in OPTIMIZERS:
             config_error(self, f"A3C optimizer must be one of {OPTIMIZERS}, got {self.optimizer!r}")
+        if self.loss_reduction not in LOSS_REDUCTIONS:
+            config_error(self, f"A3C loss_reduction must be one of {LOSS_REDUCTIONS}, got {self.loss_reduction!r}")
         if self.in_evaluation:
             return  # Evaluation EnvRunners only sample; the worker checks below do not apply.
         if self.num_env_runners < 1:

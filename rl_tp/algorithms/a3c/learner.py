@@ -27,33 +27,68 @@ from rl_tp.tp.learner import TerminalPredictionLearnerMixin
 NamedGradients = dict[str, np.ndarray]
 
 
+LOSS_REDUCTIONS = ("sum", "mean")
+"""How `a3c_loss_terms` reduces the terms over a rollout's steps (`A3CConfig.training(loss_reduction=...)`)."""
+
+
 def a3c_loss_terms(
     logp: torch.Tensor,
     entropy: torch.Tensor,
     values: torch.Tensor,
     value_targets: torch.Tensor,
     mask: torch.Tensor,
+    *,
+    reduction: str = "sum",
+    num_envs: int = 1,
 ) -> dict[str, torch.Tensor]:
-    """The three A3C loss terms, averaged over the valid steps of the rollout.
+    """The three A3C loss terms of one worker's rollout, reduced over its valid steps.
 
-    policy  = -mean(log pi(a_t|s_t) * A_t), with A_t = R_t - V(s_t) held constant
-    value   = mean((R_t - V(s_t))^2)
-    entropy = mean(H(pi(.|s_t)))
-    Advantages are not normalised (the paper's A3C).
+    With A_t = R_t - V(s_t) (held constant in the policy term, not normalised: the paper's A3C):
+
+    reduction "sum" (the default, as the A3C-TP authors' code reduces it): each term is summed
+    over the rollout's steps of each env and averaged over the `num_envs` (K) envs of a
+    vectorised worker, so K does not change the balance between the terms:
+        policy  = -(1/K) sum_t log pi(a_t|s_t) * A_t
+        value   =  (1/K) sum_t 0.5 * A_t^2
+        entropy =  (1/K) sum_t H(pi(.|s_t))
+    reduction "mean" (rl-tp up to session 8): each term is averaged over the valid steps:
+        policy  = -mean(log pi * A),  value = mean(A^2),  entropy = mean(H)
+
+    `advantage_mean` (a diagnostic) is the mean advantage under either reduction.
     """
+    if reduction not in LOSS_REDUCTIONS:
+        raise ValueError(f"A3C loss_reduction must be one of {LOSS_REDUCTIONS}, got {reduction!r}")
     mask = mask.to(values.dtype)
     num_valid = torch.clamp(mask.sum(), min=1.0)
     advantages = (value_targets - values).detach()
+    squared_errors = torch.square(value_targets - values) * mask
+    if reduction == "sum":
+        divisor, value_term = float(num_envs), 0.5 * squared_errors.sum()
+    else:
+        divisor, value_term = num_valid, squared_errors.sum()
     return {
-        "policy_loss": -(logp * advantages * mask).sum() / num_valid,
-        "vf_loss": (torch.square(value_targets - values) * mask).sum() / num_valid,
-        "entropy": (entropy * mask).sum() / num_valid,
+        "policy_loss": -(logp * advantages * mask).sum() / divisor,
+        "vf_loss": value_term / divisor,
+        "entropy": (entropy * mask).sum() / divisor,
         "advantage_mean": (advantages * mask).sum() / num_valid,
     }
 
 
 class A3CTorchLearner(TorchLearner):
-    """`L = policy + vf_loss_coeff * value - entropy_coeff * entropy` on one worker's rollout."""
+    """`L = policy + vf_loss_coeff * value - entropy_coeff * entropy` on one worker's rollout.
+
+    The A3C-TP loss end to end, on a rollout of T <= t_max steps from each of a worker's K envs,
+    with the default "sum" reduction (the authors' code) and `TPA3CTorchLearner`'s TP term:
+
+        L = (1/K) sum_k [ sum_t ( -log pi(a_t|s_t) * A_t - entropy_coeff * H_t )
+                          + vf_loss_coeff * sum_t 0.5 * A_t^2 ]
+            + lambda_TP * mean_t (p_t - y_t)^2
+
+    with A_t = R_t - V(s_t) (n-step returns, `returns.py`), entropy_coeff 0.01, vf_loss_coeff 0.5
+    and lambda_TP 0.5 in the paper; the TP mean is over all K*T valid steps.
+    `tests/a3c/test_vectorised.py::test_gradient_matches_the_papers_formula_by_hand` holds the
+    gradients to this formula written out by hand (K = 1 and K > 1).
+    """
 
     def configure_optimizers_for_module(self, module_id: ModuleID, config=None) -> None:
         params = self.get_parameters(self.module[module_id])
@@ -79,9 +114,20 @@ class A3CTorchLearner(TorchLearner):
             values=values,
             value_targets=value_targets(batch, values),
             mask=mask,
+            reduction=config.loss_reduction,
+            num_envs=config.num_envs_per_env_runner,
         )
         self.metrics.log_dict({k: v.detach() for k, v in terms.items()}, key=module_id, window=1)
         return terms["policy_loss"] + config.vf_loss_coeff * terms["vf_loss"] - config.entropy_coeff * terms["entropy"]
+
+    def tp_lambda_divisor(self, config) -> float:
+        """lambda_TP (the paper's units) over the weight of the TP mean squared error in this loss.
+
+        Under the "sum" reduction the loss is the paper's, so lambda_TP weighs the TP MSE as it
+        stands (1). Under "mean" the policy term is a mean over the rollout's t_max steps instead of
+        a sum, so the same balance needs lambda_TP / t_max (`rl_tp.tp.units`).
+        """
+        return 1.0 if config.loss_reduction == "sum" else float(config.t_max)
 
     def compute_gradients_from_episodes(self, episodes: list[EpisodeType]) -> NamedGradients:
         """Worker side: the (clipped) gradients of the A3C loss on `episodes`, by parameter name.
