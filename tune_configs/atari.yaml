@@ -16,6 +16,8 @@ env:
   config:
     game: {grid_search: [Pong, Breakout, CrazyClimber, Qbert, BeamRider, SpaceInvaders]}
 network: paper_atari
+# Units: tp.coeff is lambda_TP in the paper's units: A3C's default loss sums its terms over each
+# rollout as the authors' code does, and weighs the TP mean squared error by tp.coeff (docs/tp.md).
 tp:
   coeff: {grid_search: [0.0, 0.5]}
   estimator: mean

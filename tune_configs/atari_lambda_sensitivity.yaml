@@ -13,6 +13,8 @@ env:
   config:
     game: {grid_search: [Pong, Breakout]}
 network: paper_atari
+# Units: tp.coeff is lambda_TP in the paper's units: A3C's default loss sums its terms over each
+# rollout as the authors' code does, and weighs the TP mean squared error by tp.coeff (docs/tp.md).
 tp:
   coeff: {grid_search: [0.25, 0.5, 0.75, 1.0]}
 seeds: [0, 1, 2]

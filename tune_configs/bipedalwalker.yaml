@@ -10,6 +10,8 @@ algorithm: A3C
 env:
   id: BipedalWalker-v3
 network: paper_bipedal
+# Units: tp.coeff is lambda_TP in the paper's units: A3C's default loss sums its terms over each
+# rollout as the authors' code does, and weighs the TP mean squared error by tp.coeff (docs/tp.md).
 tp:
   coeff: {grid_search: [0.0, 0.5]}
 seeds: [0, 1, 2]

@@ -16,6 +16,8 @@ env:
   config:
     game: {grid_search: [Pong, Breakout, CrazyClimber, Qbert, BeamRider, SpaceInvaders]}
 network: paper_atari
+# Units: tp.coeff is lambda_TP in the paper's units: IMPALA's loss is a mean over the batch, so
+# the TP mean squared error is weighed tp.coeff / 20, the paper's per-step balance (docs/tp.md).
 tp:
   coeff: {grid_search: [0.0, 0.5]}
   estimator: mean

@@ -20,6 +20,10 @@ env:
   id: rl_tp/MinAtar-v0
   config: {game: breakout, max_episode_steps: 10000}
 network: minatar
+# Units: tp.coeff is lambda_TP in the paper's units: A3C's default loss sums its terms over each
+# rollout as the authors' code does, and weighs the TP mean squared error by tp.coeff (docs/tp.md).
+# The session-7 results of this file (benchmarks/results/learning_minatar_breakout.json) came
+# from the all-means A3C loss, where tp.coeff 0.5 was about 10 in these units.
 tp:
   coeff: {grid_search: [0.0, 0.5]}
 seeds: [20, 21, 22, 23, 24]

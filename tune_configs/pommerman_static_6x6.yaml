@@ -20,6 +20,10 @@ env:
   id: rl_tp/MiniPommerman-v0
   config: {opponent: static, board_size: 6, num_rigid: 4, num_wood: 4, num_items: 2}
 network: paper_pommerman
+# Units: tp.coeff is lambda_TP in the paper's units: A3C's default loss sums its terms over each
+# rollout as the authors' code does, and weighs the TP mean squared error by tp.coeff (docs/tp.md).
+# The session-4 results of this file (benchmarks/results/learning_pommerman_static_6x6.json) came
+# from the all-means A3C loss, where tp.coeff 0.5 was about 10 in these units.
 tp:
   coeff: {grid_search: [0.0, 0.5]}
 seeds: [10, 11, 12, 13, 14]

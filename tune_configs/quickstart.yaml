@@ -6,6 +6,8 @@ algorithm: A3C
 env:
   id: CartPole-v1
 network: default            # RLlib's default MLP
+# Units: tp.coeff is lambda_TP in the paper's units: A3C's default loss sums its terms over each
+# rollout as the authors' code does, and weighs the TP mean squared error by tp.coeff (docs/tp.md).
 tp:
   coeff: {grid_search: [0.0, 0.5]}   # 0.0 is the A3C baseline
 seeds: [0, 1]

@@ -73,8 +73,10 @@ def with_terminal_prediction(
 
     Args:
         config: An `IMPALAConfig`, `APPOConfig`, `PPOConfig` or `rl_tp` `A3CConfig`.
-        tp_coeff: lambda_TP (>= 0, default 0.5); 0 trains the base algorithm exactly.
-            May be a `ray.tune.grid_search([...])`.
+        tp_coeff: lambda_TP in the paper's units (>= 0, default 0.5, the paper's); 0 trains the
+            base algorithm exactly. May be a `ray.tune.grid_search([...])`. Each learner turns it
+            into the weight its loss needs (`rl_tp.tp.units`): lambda_TP on A3C's summed loss,
+            lambda_TP / 20 on the mean losses of IMPALA, APPO and PPO.
         **options: `clip` (default True), `estimator` ("mean" of the last `window`
             episodes, default, or "ema" with `ema_decay`), `window` (100), `ema_decay` (0.99).
     """
