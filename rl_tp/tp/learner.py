@@ -57,6 +57,16 @@ class TerminalPredictionLearnerMixin:
             if isinstance(p, AddTerminalPredictionTargets)
         ]
 
+    def fix_mean_episode_length(self, mean_length: float | None) -> None:
+        """Make the TP targets `i / mean_length` from this fixed N instead of the run's tracker actor.
+
+        For a learner used without a tracker (a test that checks targets against a known N, a
+        benchmark that times one worker in-process): N is then exactly known and no actor runs.
+        None masks every target out, as before any episode has ended.
+        """
+        for piece in self._tp_connector_pieces():
+            piece.mean_length_source = lambda: mean_length
+
     def attach_tp_tracker(self, handle, owns_tracker: bool = False) -> None:
         """Point this Learner (and its TP connector piece) at the run's tracker actor.
 

@@ -55,8 +55,7 @@ def _worker(
         config = config.callbacks(on_episode_end=on_episode_end)
     config = rl_tp.with_terminal_prediction(config, tp_coeff=tp_coeff)
     worker = A3CEnvRunner(config=config, worker_index=1, num_workers=1)
-    for piece in worker.gradient_learner._tp_connector_pieces():
-        piece.mean_length_source = lambda: MEAN_LENGTH
+    worker.gradient_learner.fix_mean_episode_length(MEAN_LENGTH)
     return worker
 
 

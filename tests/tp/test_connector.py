@@ -52,8 +52,7 @@ def test_targets_equal_true_step_index_over_n(config_class, lstm):
     assert any(chunk.t_started > 0 for chunk in chunks), "the test needs chunks that start mid-episode"
 
     learner = config.build_learner(env=StepCounterEnv({"length": EPISODE_LENGTH}))
-    (piece,) = learner._tp_connector_pieces()
-    piece.mean_length_source = lambda: N
+    learner.fix_mean_episode_length(N)
     batch = learner_connector(learner)(
         rl_module=learner.module, batch={}, episodes=copy.deepcopy(chunks), shared_data={}, metrics=learner.metrics
     )["default_policy"]

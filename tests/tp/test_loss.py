@@ -43,8 +43,8 @@ def _episodes(config):
 
 
 def _batch_and_loss(learner, episodes, mean_length=9.0):
-    for piece in getattr(learner, "_tp_connector_pieces", lambda: [])():
-        piece.mean_length_source = lambda: mean_length
+    if hasattr(learner, "fix_mean_episode_length"):  # A TP learner (the baseline's has no TP targets).
+        learner.fix_mean_episode_length(mean_length)
     batch = learner_connector(learner)(
         rl_module=learner.module, batch={}, episodes=copy.deepcopy(episodes), shared_data={}, metrics=learner.metrics
     )[MODULE_ID]
