@@ -6,9 +6,19 @@ not an emulator frame, so a study can learn on 2 cores; and, as in
 Atari, an episode ends when the agent fails (Freeway: when its 2,500 steps
 are up), which is what Terminal Prediction predicts.
 
-This env wraps `minatar.Environment` itself, not MinAtar's own gymnasium ids
+This env plays MinAtar's own game modules (`minatar/environments/<game>.py`)
+but not through `minatar.Environment` nor MinAtar's own gymnasium ids
 (`MinAtar/Breakout-v1`, ...), so the choices below are ours, each for a reason:
 
+- **Import:** `import minatar` (and so any `minatar.*` import) runs MinAtar's
+  package `__init__`, whose `Environment` module imports matplotlib.pyplot and
+  seaborn to draw the screen: 1.7 s on an idle 2-core machine, several times
+  that under load (benchmarks/RESULTS.md, session 9), in every process that
+  makes the env (every env runner of every trial). The game modules need only numpy,
+  so `MinAtarGame` loads them from MinAtar's files without the package and
+  re-states `minatar.Environment`'s sticky actions and seeding (MinAtar
+  1.0.15); tests/envs/test_minatar_import.py checks it against
+  `minatar.Environment` step for step.
 - **Observation:** MinAtar's bool state of shape (10, 10, C) (channels last,
   one plane per object kind; C is 4 to 10 by game) as float32 in {0, 1},
   **channels first** (C, 10, 10): rl_tp's conv presets (`minatar`, and
@@ -34,6 +44,10 @@ This env wraps `minatar.Environment` itself, not MinAtar's own gymnasium ids
 
 from __future__ import annotations
 
+import importlib.util
+import sys
+from pathlib import Path
+from types import ModuleType
 from typing import Any
 
 from rl_tp._extras import require
@@ -41,7 +55,6 @@ from rl_tp._extras import require
 require("minatar")
 
 import gymnasium as gym  # noqa: E402
-import minatar  # noqa: E402
 import numpy as np  # noqa: E402
 
 from rl_tp.envs import MINATAR_ENV_ID  # noqa: E402, F401  (the id this env is registered under)
@@ -49,6 +62,65 @@ from rl_tp.envs import MINATAR_ENV_ID  # noqa: E402, F401  (the id this env is r
 MINATAR_GAMES = ("breakout", "asterix", "freeway", "seaquest", "space_invaders")
 STICKY_ACTION_PROBABILITY = 0.1  # MinAtar's default, as in its paper
 NOOP = 0  # MinAtar's action 0 in every game
+FULL_ACTION_SET_SIZE = 6  # MinAtar's actions in every game: n, l, u, r, d, f
+
+
+def _load_games() -> dict[str, ModuleType]:
+    """MinAtar's game modules, each executed from its file without importing the `minatar` package.
+
+    `importlib.util.find_spec` of a top-level name locates the package without running its
+    `__init__` (the one that imports matplotlib and seaborn). Each module is entered in
+    `sys.modules` as `_rl_tp_minatar_<game>`, a name without dots, so that pickle finds the
+    game classes by name; as importing this module loads all five, a pickled env also loads
+    in a fresh process.
+    """
+    (package_dir,) = importlib.util.find_spec("minatar").submodule_search_locations
+    games = {}
+    for game in MINATAR_GAMES:
+        name = f"_rl_tp_minatar_{game}"
+        spec = importlib.util.spec_from_file_location(name, Path(package_dir) / "environments" / f"{game}.py")
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[name] = module
+        spec.loader.exec_module(module)
+        games[game] = module
+    return games
+
+
+_GAMES = _load_games()
+
+
+class MinAtarGame:
+    """One MinAtar game with MinAtar's sticky actions and single RNG: `minatar.Environment` without its display.
+
+    The same steps as MinAtar 1.0.15's `Environment`, re-stated so that making an env does not
+    import matplotlib and seaborn (see the module docstring): one `np.random.RandomState` draws
+    the sticky actions and, once seeded, the game's randomness too.
+    """
+
+    def __init__(self, game: str, sticky_action_prob: float, difficulty_ramping: bool) -> None:
+        self.random = np.random.RandomState()
+        self.env = _GAMES[game].Env(ramping=difficulty_ramping)
+        self.sticky_action_prob = sticky_action_prob
+        self.last_action = NOOP
+
+    def seed(self, seed: int) -> None:
+        """One new RNG, seeded, for the sticky actions and the game alike."""
+        self.random = np.random.RandomState(seed)
+        self.env.random = self.random
+
+    def act(self, action: int) -> tuple[float, bool]:
+        """One step; with probability `sticky_action_prob` the previous action is played instead."""
+        if self.random.rand() < self.sticky_action_prob:
+            action = self.last_action
+        self.last_action = action
+        return self.env.act(action)
+
+    def reset(self) -> None:
+        self.env.reset()
+
+    def state(self) -> np.ndarray:
+        """The game's bool (10, 10, C) planes, channels last."""
+        return self.env.state()
 
 
 class MinAtarEnv(gym.Env):
@@ -64,7 +136,7 @@ class MinAtarEnv(gym.Env):
         use_minimal_action_set: bool = True,
         max_episode_steps: int | None = None,
     ) -> None:
-        """One MinAtar game, made by `minatar.Environment`.
+        """One MinAtar game, played by `MinAtarGame`.
 
         Args:
             game: one of `MINATAR_GAMES`.
@@ -81,20 +153,19 @@ class MinAtarEnv(gym.Env):
         if max_episode_steps is not None and max_episode_steps < 1:
             raise ValueError(f"max_episode_steps must be >= 1 or None, got {max_episode_steps}")
         self.game = game
-        self._minatar = minatar.Environment(
-            env_name=game, sticky_action_prob=sticky_action_prob, difficulty_ramping=difficulty_ramping
-        )
-        actions = self._minatar.minimal_action_set() if use_minimal_action_set else range(self._minatar.num_actions())
+        self._minatar = MinAtarGame(game, sticky_action_prob, difficulty_ramping)
+        game_env = self._minatar.env
+        actions = game_env.minimal_action_set() if use_minimal_action_set else range(FULL_ACTION_SET_SIZE)
         self._actions = tuple(int(a) for a in actions)
         self._max_episode_steps = max_episode_steps
         self._steps = 0
-        rows, columns, channels = self._minatar.state_shape()
+        rows, columns, channels = game_env.state_shape()
         self.action_space = gym.spaces.Discrete(len(self._actions))
         self.observation_space = gym.spaces.Box(0.0, 1.0, (channels, rows, columns), np.float32)
 
     @property
-    def minatar(self) -> minatar.Environment:
-        """MinAtar's environment (its state, difficulty ramp, sticky-action probability)."""
+    def minatar(self) -> MinAtarGame:
+        """The MinAtar game played (its state, last action, sticky-action probability; the game itself as `.env`)."""
         return self._minatar
 
     def reset(

@@ -21,6 +21,9 @@ _MEMORY = 6  # recently visited positions kept by rule 8
 _DR = np.array(C.DIR_ROW, np.int64)
 _DC = np.array(C.DIR_COL, np.int64)
 _SEARCH_ORDER = np.array([C.UP, C.DOWN, C.LEFT, C.RIGHT], np.int64)
+# Rule 1 marks the four directions of a bomb on the agent's own cell in this order, not the
+# search order; with all four dangerous the first escaping one in marking order is taken.
+_OWN_BOMB_ORDER = np.array([C.RIGHT, C.LEFT, C.UP, C.DOWN], np.int64)
 _WANDER_ORDER = np.array([C.STOP, C.LEFT, C.RIGHT, C.UP, C.DOWN], np.int64)
 _POWERUPS = np.array([C.EXTRA_BOMB, C.INCR_RANGE, C.KICK], np.int64)
 
@@ -218,7 +221,7 @@ def simple_agent_act(board, bombs, counts, agents, agent_id, recent, memory, rng
         nmarks = 0
         if cell == me:
             for k in range(4):
-                marks[k] = _SEARCH_ORDER[k]
+                marks[k] = _OWN_BOMB_ORDER[k]
             nmarks = 4
         elif br == my_r:
             marks[0] = C.RIGHT if bc > my_c else C.LEFT
