@@ -57,13 +57,28 @@ def train_until(algo, done: Callable[[list], bool], seconds: float = ACTOR_START
 
     For what arrives with training (a restarted worker's updates, the TP tracker's first
     episodes). Reaching the deadline is not a failure by itself: the caller's assertions on the
-    results say what was missing.
+    results say what was missing. `done` must read a missing key as "not yet" (`metric`): on a
+    loaded machine an iteration may apply no update, and until the first one a result has no
+    `learners` key at all.
     """
     deadline = Deadline(seconds)
     results = [algo.train()]
     while not done(results) and deadline.remaining() > 0:
         results.append(algo.train())
     return results
+
+
+def metric(result: dict[str, Any], path: str, default: Any = None) -> Any:
+    """The value at `path` ("learners/default_policy/tp_loss", as Tune names it) in `result`, or `default`.
+
+    For `train_until` predicates: a key an iteration did not report (yet) is `default`, not a KeyError.
+    """
+    value: Any = result
+    for key in path.split("/"):
+        if not isinstance(value, dict) or key not in value:
+            return default
+        value = value[key]
+    return value
 
 
 def wait_until(

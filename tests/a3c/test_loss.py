@@ -148,7 +148,7 @@ def test_one_gradient_step_on_a_two_step_rollout_matches_hand_computation():
         np.testing.assert_allclose(grad, expected[name].numpy(), rtol=1e-4, atol=1e-7)
 
     # Adam's first step moves each weight by lr * g / (|g| + eps) (bias-corrected moments).
-    assert central.apply_named_gradients(gradients) == 1
+    assert central.apply_named_gradients(gradients, env_steps_sampled_lifetime=2) == 1
     for name, param in central.named_parameters():
         g = expected[name]
         np.testing.assert_allclose(param.detach(), before[name] - 1e-4 * g / (g.abs() + 1e-8), rtol=1e-5, atol=1e-7)
@@ -160,14 +160,72 @@ def test_central_adam_steps_as_torchs_default_adam_bit_for_bit():
     reference = {name: p.detach().clone().requires_grad_(True) for name, p in central.named_parameters()}
     adam = torch.optim.Adam(list(reference.values()), lr=1e-4)
     rng = np.random.default_rng(0)
-    for _ in range(5):
+    for update in range(5):
         gradients = {name: rng.normal(size=p.shape).astype(np.float32) for name, p in reference.items()}
-        central.apply_named_gradients(gradients)
+        central.apply_named_gradients(gradients, env_steps_sampled_lifetime=20 * (update + 1))
         for name, p in reference.items():
             p.grad = torch.from_numpy(gradients[name])
         adam.step()
     for name, param in central.named_parameters():
         assert torch.equal(param.detach(), reference[name].detach()), name
+
+
+LR_SCHEDULE = [[0, 1e-3], [100, 1e-4]]
+"""Linear from 1e-3 at 0 env steps to 1e-4 at 100, then constant: five 20-step updates cover it."""
+
+
+def _scheduled_lr(env_steps: int) -> float:
+    return float(np.interp(env_steps, *zip(*LR_SCHEDULE, strict=True)))
+
+
+def test_lr_schedule_advances_with_the_env_steps_of_the_applied_updates():
+    # RLlib's order: the update that takes the count to t leaves lr(t) for the next update.
+    central = _learner(lr=LR_SCHEDULE)
+    optimizer = central.get_optimizer(DEFAULT_MODULE_ID)
+    ones = {name: np.ones(p.shape, np.float32) for name, p in central.named_parameters()}
+    applied, previous = [], 0
+    for env_steps in range(20, 161, 20):
+        assert optimizer.param_groups[0]["lr"] == pytest.approx(_scheduled_lr(previous), rel=1e-6)
+        before = {name: p.detach().clone() for name, p in central.named_parameters()}
+        central.apply_named_gradients(ones, env_steps_sampled_lifetime=env_steps)
+        # With a constant gradient Adam's bias-corrected step is lr * g / (|g| + eps): every weight moves by lr.
+        moves = torch.cat([(before[name] - p.detach()).flatten() for name, p in central.named_parameters()])
+        applied.append(moves.mean().item())
+        np.testing.assert_allclose(moves.numpy(), applied[-1], rtol=1e-2)
+        assert optimizer.param_groups[0]["lr"] == pytest.approx(_scheduled_lr(env_steps), rel=1e-6)
+        # The lr the learner reports (`learners/<module>/default_optimizer_learning_rate`) is the one it set.
+        reported = central.metrics.peek((DEFAULT_MODULE_ID, "default_optimizer_learning_rate"))
+        assert reported == pytest.approx(_scheduled_lr(env_steps), rel=1e-6)
+        central.metrics.reduce()  # As the driver does: the next peek sees the next update only.
+        previous = env_steps
+    expected = [_scheduled_lr(t) for t in range(0, 141, 20)]  # 1e-3, 8.2e-4, ..., 1e-4, 1e-4, 1e-4
+    np.testing.assert_allclose(applied, expected, rtol=1e-2)
+
+
+def test_lr_schedule_runs_on_the_shared_rmsprop():
+    central = _learner(lr=LR_SCHEDULE, optimizer="rmsprop_shared")
+    ones = {name: np.ones(p.shape, np.float32) for name, p in central.named_parameters()}
+    central.apply_named_gradients(ones, env_steps_sampled_lifetime=50)
+    assert central.get_optimizer(DEFAULT_MODULE_ID).param_groups[0]["lr"] == pytest.approx(5.5e-4, rel=1e-6)
+
+
+def test_a_workers_learner_neither_sets_nor_reports_an_lr():
+    # It never steps its optimizer: the central learner's lr is the only one that is applied.
+    worker = _learner(lr=LR_SCHEDULE)
+    worker.compute_gradients_from_episodes([_two_step_rollout()])
+    logged = worker.metrics.peek(DEFAULT_MODULE_ID)
+    assert "policy_loss" in logged and "default_optimizer_learning_rate" not in logged
+
+
+@pytest.mark.parametrize("schedule", [[[0, 0.01], [1000, 0.0]], "0.01", True])
+def test_entropy_coeff_must_be_a_number(schedule):
+    config = A3CConfig().environment("CartPole-v1").training(entropy_coeff=schedule)
+    with pytest.raises(ValueError, match=r"A3C's entropy_coeff must be a number \(only lr takes"):
+        config.validate()
+
+
+def test_entropy_coeff_accepts_numpy_floats():
+    A3CConfig().environment("CartPole-v1").training(entropy_coeff=np.float32(0.02)).validate()
 
 
 def test_gradient_clipping_caps_the_global_norm():

@@ -2,11 +2,13 @@
 
 import numpy as np
 import pytest
+from ray.rllib.core import DEFAULT_MODULE_ID
 
 import rl_tp
 from rl_tp.algorithms import A3C
+from rl_tp.algorithms.a3c.algorithm import ENV_STEPS_APPLIED_LIFETIME
 from rl_tp.algorithms.a3c.learner import TPA3CTorchLearner
-from tests.waiting import train_until
+from tests.waiting import ACTOR_START_S, Deadline, metric, train_until
 
 T_MAX = 20
 
@@ -76,7 +78,9 @@ def test_tp_metrics_appear_only_with_tp_on(ray_session, cartpole_config):
     algo = config.build_algo()
     try:
         # N becomes known once the tracker actor is up and episodes have finished.
-        results = train_until(algo, lambda results: results[-1]["learners"]["default_policy"]["tp_valid_fraction"] > 0)
+        results = train_until(
+            algo, lambda results: metric(results[-1], "learners/default_policy/tp_valid_fraction", 0) > 0
+        )
         central = algo.learner_group.foreach_learner(lambda learner: learner).result_or_errors[0].get()
         assert hasattr(central.module["default_policy"], "tp_head")
     finally:
@@ -87,6 +91,60 @@ def test_tp_metrics_appear_only_with_tp_on(ray_session, cartpole_config):
     assert stats["tp_episode_len_mean"] > 0
     assert 0 < stats["tp_target_mean"] <= 1
     assert results[-1]["a3c"]["updates_per_s"] > 0
+
+
+LR_SCHEDULE = [[0, 1e-3], [4000, 1e-4]]
+STEPS_APPLIED = "learners/__all_modules__/num_env_steps_trained_lifetime"
+LR_REPORTED = "learners/default_policy/default_optimizer_learning_rate"
+
+
+def _scheduled_lr(env_steps: float) -> float:
+    return float(np.interp(env_steps, *zip(*LR_SCHEDULE, strict=True)))
+
+
+def test_lr_schedule_follows_the_env_steps_applied_and_is_checkpointed(ray_session, cartpole_config, tmp_path):
+    # Every update reports, so an iteration's reported lr holds that iteration's updates only.
+    config = cartpole_config(seconds_per_iteration=0.5).training(lr=LR_SCHEDULE, metrics_report_interval_s=0)
+    algo = config.build_algo()
+
+    def central_lr() -> float:
+        return algo._central_learner.get_optimizer(DEFAULT_MODULE_ID).param_groups[0]["lr"]
+
+    try:
+        results, observed = [], []  # observed: (env steps applied, central lr) after each iteration
+        checkpoint = None  # Saved after the first iteration with an update.
+        deadline = Deadline(ACTOR_START_S)
+        while deadline.remaining() > 0 and not (len(observed) >= 2 and observed[-1][0] > observed[-2][0] >= 4000):
+            results.append(algo.train())
+            observed.append((metric(results[-1], STEPS_APPLIED, 0), central_lr()))
+            if checkpoint is None and observed[-1][0] > 0:
+                checkpoint = algo.save(str(tmp_path / "ckpt")).checkpoint.path
+                saved_steps, saved_lr = observed[-1]
+        # Past the schedule's end, with an iteration of updates all beyond it.
+        assert len(observed) >= 2 and observed[-1][0] > observed[-2][0] >= 4000, observed
+        # The clock is the env steps of the rollouts applied: every update's, as its record says.
+        assert observed[-1][0] == sum(steps for r in results for _, _, _, steps, _ in r["a3c"]["updates"])
+        for steps, lr in observed:
+            assert lr == pytest.approx(_scheduled_lr(steps), rel=1e-6), (steps, lr)
+        assert any(1e-4 * 1.01 < lr < 1e-3 * 0.99 for _, lr in observed), observed  # Not only its two ends.
+        # The lr reported is the central learner's, of the iteration's own updates.
+        for previous, result in zip([(0, 1e-3), *observed], results, strict=False):
+            reported = metric(result, LR_REPORTED)
+            if result["a3c"]["updates"]:
+                end = metric(result, STEPS_APPLIED)
+                assert _scheduled_lr(end) * (1 - 1e-6) <= reported <= _scheduled_lr(previous[0]) * (1 + 1e-6)
+        assert metric(results[-1], LR_REPORTED) == pytest.approx(1e-4, rel=1e-6)
+
+        # Restored, the clock and the lr go back to the checkpoint's and go on from there.
+        algo.restore(checkpoint)
+        assert algo.metrics.peek(ENV_STEPS_APPLIED_LIFETIME) == saved_steps > 0
+        assert saved_lr == pytest.approx(_scheduled_lr(saved_steps), rel=1e-6)
+        assert central_lr() == saved_lr
+        result = train_until(algo, lambda results: metric(results[-1], STEPS_APPLIED, 0) > saved_steps)[-1]
+        assert metric(result, STEPS_APPLIED) > saved_steps
+        assert central_lr() == pytest.approx(_scheduled_lr(metric(result, STEPS_APPLIED)), rel=1e-6)
+    finally:
+        algo.stop()
 
 
 def test_two_requests_in_flight_keep_each_worker_queued_and_send_weights_only_when_new(ray_session, cartpole_config):

@@ -15,7 +15,7 @@ from rl_tp.algorithms import A3CConfig
 from rl_tp.envs.minatar import MINATAR_ENV_ID, MINATAR_GAMES, MinAtarEnv
 from rl_tp.models import MinAtarCatalog, apply_network_preset
 from rl_tp.models.catalog import TorchConvTrunk
-from tests.waiting import train_until
+from tests.waiting import metric, train_until
 
 # Per game: (channels, minimal action set size), from MinAtar 1.0.15.
 GAMES = {"breakout": (4, 3), "asterix": (4, 5), "freeway": (7, 3), "seaquest": (10, 6), "space_invaders": (6, 4)}
@@ -152,7 +152,9 @@ def test_a3c_tp_trains_on_minatar_breakout(ray_session):
     algo = config.build_algo()
     try:
         # Breakout's random episodes last about 10 steps: TP's N is known after the first ones.
-        results = train_until(algo, lambda results: results[-1]["learners"]["default_policy"]["tp_valid_fraction"] > 0)
+        results = train_until(
+            algo, lambda results: metric(results[-1], "learners/default_policy/tp_valid_fraction", 0) > 0
+        )
     finally:
         algo.stop()
     stats = results[-1]["learners"]["default_policy"]

@@ -48,6 +48,9 @@ from rl_tp.algorithms.a3c.config import A3CConfig
 UPDATES_KEY = "a3c"
 """Results key of A3C's own metrics (`a3c/updates`, `a3c/env_steps_per_s`, ...)."""
 
+ENV_STEPS_APPLIED_LIFETIME = (LEARNER_RESULTS, ALL_MODULES, NUM_ENV_STEPS_TRAINED_LIFETIME)
+"""Env steps of every rollout whose gradients the central learner applied: the lr schedule's clock."""
+
 
 class A3C(Algorithm):
     """A3C and, with `rl_tp.with_terminal_prediction(A3CConfig(), ...)`, A3C-TP."""
@@ -116,7 +119,9 @@ class A3C(Algorithm):
                     learner_metrics.append(result["learner_metrics"])
         if env_runner_metrics:
             self.metrics.aggregate(env_runner_metrics, key=ENV_RUNNER_RESULTS)
-            self.metrics.aggregate(learner_metrics, key=LEARNER_RESULTS)
+            # The central learner's own metrics (the lr it applied, `<optimizer>_learning_rate`) join the
+            # workers' reports, which also drains them: nothing else ever reduces them.
+            self.metrics.aggregate([self._central_learner.metrics.reduce(), *learner_metrics], key=LEARNER_RESULTS)
         self._log_rates()
 
     def _collect(self, ref: ray.ObjectRef) -> dict[str, Any] | None:
@@ -131,9 +136,18 @@ class A3C(Algorithm):
             return None
 
     def _apply(self, result: dict[str, Any]) -> None:
-        """One optimizer step with one worker's gradients; that worker gets the new weights and its next request."""
-        version_after = self._central_learner.apply_named_gradients(result["gradients"])
+        """One optimizer step with one worker's gradients; that worker gets the new weights and its next request.
+
+        The lr schedule's clock is the env steps of every rollout applied so far, this one
+        included (`learners/__all_modules__/num_env_steps_trained_lifetime`, checkpointed with
+        the metrics): RLlib's `num_env_steps_sampled_lifetime` as the driver knows it exactly,
+        where the EnvRunners' own count trails by up to `metrics_report_interval_s`.
+        """
         env_steps = result["env_steps"]
+        env_steps_lifetime = self.metrics.peek(ENV_STEPS_APPLIED_LIFETIME, default=0) + env_steps
+        version_after = self._central_learner.apply_named_gradients(
+            result["gradients"], env_steps_sampled_lifetime=env_steps_lifetime
+        )
         self._dispatch(result["worker_index"])
         self.metrics.log_value(
             (UPDATES_KEY, "updates"),
@@ -154,9 +168,7 @@ class A3C(Algorithm):
         self.metrics.log_value((UPDATES_KEY, "worker_gradient_s"), result["gradient_s"], reduce="mean", window=100)
         self.metrics.log_value((UPDATES_KEY, "num_updates_lifetime"), 1, reduce="lifetime_sum")
         self.metrics.log_value((LEARNER_RESULTS, ALL_MODULES, NUM_ENV_STEPS_TRAINED), env_steps, reduce="sum")
-        self.metrics.log_value(
-            (LEARNER_RESULTS, ALL_MODULES, NUM_ENV_STEPS_TRAINED_LIFETIME), env_steps, reduce="lifetime_sum"
-        )
+        self.metrics.log_value(ENV_STEPS_APPLIED_LIFETIME, env_steps, reduce="lifetime_sum")
         self._rate_updates += 1
         self._rate_env_steps += env_steps
 

@@ -10,6 +10,8 @@ threads); the central learner lives on the driver (`num_learners = 0`).
 
 from __future__ import annotations
 
+import numbers
+
 from ray.rllib.algorithms.algorithm_config import AlgorithmConfig, NotProvided
 from ray.rllib.connectors.learner import AddOneTsToEpisodesAndTruncate
 from ray.rllib.core.rl_module.rl_module import RLModuleSpec
@@ -89,7 +91,7 @@ class A3CConfig(AlgorithmConfig):
         Args:
             t_max: Env steps per rollout and gradient (sets `rollout_fragment_length`).
             vf_loss_coeff: Weight of the value loss (0.5).
-            entropy_coeff: Weight of the entropy bonus (0.01).
+            entropy_coeff: Weight of the entropy bonus (0.01); a number, not a schedule.
             loss_reduction: "sum" (default, the A3C-TP authors' code): the policy, value
                 (`0.5 * (R - V)^2`) and entropy terms summed over each env's steps of the
                 rollout, averaged over the worker's K envs; "mean": each term averaged over
@@ -138,6 +140,13 @@ class A3CConfig(AlgorithmConfig):
             config_error(self, f"A3C optimizer must be one of {OPTIMIZERS}, got {self.optimizer!r}")
         if self.loss_reduction not in LOSS_REDUCTIONS:
             config_error(self, f"A3C loss_reduction must be one of {LOSS_REDUCTIONS}, got {self.loss_reduction!r}")
+        # The workers' loss reads entropy_coeff as a number and knows no env-step count to schedule it by.
+        if isinstance(self.entropy_coeff, bool) or not isinstance(self.entropy_coeff, numbers.Real):
+            config_error(
+                self,
+                f"A3C's entropy_coeff must be a number (only lr takes a [[t, value], ...] schedule), "
+                f"got {self.entropy_coeff!r}",
+            )
         if self.in_evaluation:
             return  # Evaluation EnvRunners only sample; the worker checks below do not apply.
         if self.num_env_runners < 1:

@@ -18,6 +18,8 @@ import torch
 from ray.rllib.core.columns import Columns
 from ray.rllib.core.learner.learner import Learner
 from ray.rllib.core.learner.torch.torch_learner import TorchLearner
+from ray.rllib.utils.annotations import override
+from ray.rllib.utils.metrics import NUM_ENV_STEPS_SAMPLED_LIFETIME
 from ray.rllib.utils.typing import EpisodeType, ModuleID
 
 from rl_tp._seams.rllib import learner_connector, set_weights_seq_no, weights_seq_no
@@ -102,6 +104,10 @@ class A3CTorchLearner(TorchLearner):
         else:
             optimizer = torch.optim.Adam(params, foreach=True)
         self.register_optimizer(module_id=module_id, optimizer=optimizer, params=params, lr_or_lr_schedule=config.lr)
+        # RLlib starts an lr schedule at its first value as a tensor, which the multi-tensor Adam and
+        # RMSprop refuse ("lr as a Tensor is not supported"); a float is the same lr.
+        for group in optimizer.param_groups:
+            group["lr"] = float(group["lr"])
 
     def compute_loss_for_module(self, *, module_id: ModuleID, config, batch: dict[str, Any], fwd_out: dict[str, Any]):
         module = self.module[module_id].unwrapped()
@@ -155,8 +161,15 @@ class A3CTorchLearner(TorchLearner):
         """Worker side: this learner's metrics since its last report, reduced for the driver to aggregate."""
         return self.metrics.reduce()
 
-    def apply_named_gradients(self, named_gradients: NamedGradients) -> int:
-        """Central side: one optimizer step with one worker's gradients; returns the new weights version."""
+    def apply_named_gradients(self, named_gradients: NamedGradients, *, env_steps_sampled_lifetime: int) -> int:
+        """Central side: one optimizer step with one worker's gradients; returns the new weights version.
+
+        `env_steps_sampled_lifetime` is the run's env steps once this worker's rollout is
+        counted. After the step it goes to RLlib's `after_gradient_based_update`, which moves
+        an lr schedule (`lr=[[0, a], [t, b]]`) to its value there, for the next update: the
+        order RLlib's own learners keep, so the update that takes the count to t leaves lr(t)
+        for the next one. Without that call the schedule would never advance.
+        """
         gradients = {}
         for name, param in self.named_parameters():
             # As `zero_grad(set_to_none=True)` on every optimizer: a parameter the worker sent
@@ -165,9 +178,22 @@ class A3CTorchLearner(TorchLearner):
             if name in named_gradients:
                 gradients[param] = torch.tensor(named_gradients[name], device=self.device)
         self.apply_gradients(gradients)
+        self.after_gradient_based_update(timesteps={NUM_ENV_STEPS_SAMPLED_LIFETIME: env_steps_sampled_lifetime})
         version = weights_seq_no(self) + 1
         set_weights_seq_no(self, version)  # RLlib's own count of updates, checkpointed with the learner.
         return version
+
+    @override(Learner)
+    def after_gradient_based_update(self, *, timesteps: dict[str, Any]) -> None:
+        """RLlib's part (step the lr schedules, log `<optimizer>_learning_rate`) only where an optimizer steps.
+
+        A worker's learner calls this after each rollout's gradients, for the TP statistics,
+        with no env-step count (`timesteps={}`): it never steps its optimizer, so its lr is
+        never applied, and RLlib's part would pin it at the schedule's first value and report
+        that as the lr. Only the central learner, which passes the count, runs it.
+        """
+        if NUM_ENV_STEPS_SAMPLED_LIFETIME in timesteps:
+            super().after_gradient_based_update(timesteps=timesteps)
 
     def named_parameters(self) -> list[tuple[str, torch.nn.Parameter]]:
         """`(module_id/param_name, param)` for every parameter of every module."""
