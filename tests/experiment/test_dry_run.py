@@ -17,6 +17,7 @@ EXPECTED_TRIALS = {
     "pommerman_static.yaml": 2 * 3,
     "pommerman_static_6x6.yaml": 2 * 5,  # the workstation study: 2 coefficients x 5 evaluation seeds
     "minatar_breakout.yaml": 2 * 5,  # the second domain: 2 coefficients x 5 evaluation seeds
+    "minatar_breakout_lambda.yaml": 5 * 3,  # the lambda_TP sweep: the baseline and 4 coefficients x 3 seeds
     "pommerman_rule_based.yaml": 2 * 3,
     "impala_atari.yaml": 6 * 2 * 3,
 }
