@@ -1,20 +1,35 @@
-"""What every benchmark script shares: machine facts, versions, JSON lines, interleaved medians.
+"""What every benchmark script shares: machine facts, versions, the code's commit, JSON lines, interleaved medians.
 
 Each script prints one JSON line per measurement (`benchmark`, `config`,
-`figures`, `machine`, `versions`) and then a short table. Comparisons are
-ratios of figures measured in the same run, interleaved (A, B, A, B, ...), and
-each figure is the median of its repeats, so slow drift on a shared machine
-hits both sides alike.
+`figures`, `machine`, `versions`, `commit`, and `label` when the run was
+given one) and then a short table. Comparisons are ratios of figures measured
+in the same run, interleaved (A, B, A, B, ...), and each figure is the median
+of its repeats, so slow drift on a shared machine hits both sides alike.
+
+`commit` is the code that was measured: `git rev-parse HEAD` of the checkout
+that `rl_tp` is imported from, with `+dirty` when that checkout's files differ
+from the commit. A row measured with another checkout's `rl_tp` on
+`PYTHONPATH` (an older commit, for comparison) therefore names that commit,
+and says with `benchmark_commit` which checkout's script measured it; `label`
+(each script's `--label`) says in words what such a row is.
 """
 
 from __future__ import annotations
 
+import argparse
+import importlib.util
 import json
 import os
 import platform
 import statistics
 from collections.abc import Callable, Iterable, Sequence
 from importlib import metadata
+from pathlib import Path
+
+from rl_tp.recording.code_record import checkout_commit as rl_tp_checkout_commit
+
+RESULTS_FOLDER = "benchmarks/results"
+"""Where the rows are saved: a new results file there does not make the measured code dirty."""
 
 
 def machine() -> dict[str, object]:
@@ -36,17 +51,53 @@ def versions(packages: Iterable[str]) -> dict[str, str]:
     return found
 
 
+def checkout_commit(path: Path) -> str:
+    """The commit of the git checkout holding `path` (rl-tp's own rule, `+dirty` if the code differs from it).
+
+    Rows being written under `benchmarks/results/` do not make a checkout dirty: they are not the code measured.
+    """
+    return rl_tp_checkout_commit(path, exclude=(RESULTS_FOLDER,))
+
+
+def code_provenance() -> dict[str, str]:
+    """`commit` of the measured `rl_tp`, and `benchmark_commit` when the script's own checkout differs."""
+    measured = checkout_commit(Path(importlib.util.find_spec("rl_tp").origin))
+    script = checkout_commit(Path(__file__))
+    return {"commit": measured} if script == measured else {"commit": measured, "benchmark_commit": script}
+
+
+_RUN: dict[str, str] | None = None
+"""What every row of this run says about its code (and its label), fixed by `begin_run`."""
+
+
+def begin_run(label: str | None = None) -> dict[str, str]:
+    """Fix what the rows of this run record about the code measured: call it before measuring.
+
+    Taken once, so edits made to the tree while a long run goes on do not change what its rows
+    say was measured. A script that does not call it gets it at its first row.
+    """
+    global _RUN
+    _RUN = {**code_provenance(), **({"label": label} if label else {})}
+    return _RUN
+
+
 def emit(benchmark: str, config: dict, figures: dict, package_versions: dict[str, str]) -> dict:
-    """Print one measurement as a JSON line and return it."""
+    """Print one measurement as a JSON line (with the measured commit and the run's label) and return it."""
     record = {
         "benchmark": benchmark,
         "config": config,
         "figures": figures,
         "machine": machine(),
         "versions": package_versions,
+        **(_RUN if _RUN is not None else begin_run()),
     }
     print(json.dumps(record), flush=True)
     return record
+
+
+def add_label_argument(parser: argparse.ArgumentParser) -> None:
+    """`--label TEXT`: what the rows are, in words (e.g. a comparison run with an older commit's code)."""
+    parser.add_argument("--label", help='recorded in every row, e.g. "session 7\'s code, for comparison"')
 
 
 def interleaved_medians(

@@ -16,7 +16,11 @@ continues an interrupted run, `--analyse-only` re-reads a finished one) and
 reports it: a game with a winner (Mini Pommerman) by win rate
 (`rl_tp.analysis.outcomes`), any other env by episode return
 (`rl_tp.analysis.summary`; `--threshold` is the return whose first crossing is
-reported). Per arm a JSON line, and per seed the curve, final figure, AUC,
+reported). `--window`, `--threshold` and `--target` default to the study
+file's `report:` keys (`window`, `threshold`, `win_rate_target`) as the run
+recorded them in every trial's `params.json`, which `rl-tp analyze` reads too:
+with them, both tools give the same steps to the same threshold. Per arm a
+JSON line, and per seed the curve, final figure, AUC,
 env steps to the target and, for TP seeds, the TP head's calibration on its
 final checkpoint (`--calibration-episodes` sampled games) in
 `benchmarks/results/learning_<study>.json`.
@@ -42,7 +46,7 @@ from rl_tp.analysis import outcomes, stats
 from rl_tp.analysis.calibration import calibrate, fraction_and_prediction
 from rl_tp.analysis.curves import smoothed
 from rl_tp.analysis.rollout import play, restore
-from rl_tp.analysis.study import load_study
+from rl_tp.analysis.study import load_results
 from rl_tp.analysis.summary import summarize, trial_scores
 
 
@@ -93,6 +97,7 @@ def study_file(name: str, task: Task, seeds: int, env_steps: int, directory: Pat
         "resources": {"env_runners": 1, "cpus_per_trial": 1},
         "checkpoint": {"frequency": 0, "keep": 1},
         "rllib": {"training": {"lr": LEARNING_RATE}, "reporting": {"min_time_s_per_iteration": 2}},
+        "report": {"threshold": task.threshold, "window": WINDOW},  # So `rl-tp analyze` scores it alike.
     }
     path = directory / f"{name}.yaml"
     path.write_text(yaml.safe_dump(study))
@@ -117,12 +122,12 @@ def _curve(trial_episodes, window: int, column: str):
 def _seed_record(trial_games, score: dict, window: int, target: float) -> dict:
     """One seed's figures and its win-rate curve, thinned to about CURVE_POINTS points."""
     curve, points = _curve(trial_games, window, outcomes.WIN)
-    reached = outcomes.steps_to_win_rate(trial_games, window, target)
+    steps = outcomes.steps_column(target)
     return {
         "tp_coeff": float(score["tp_coeff"]), "seed": int(score["seed"]), "games": int(score["games"]),
         "final_win_rate": _number(score["final_win_rate"]), "final_loss_rate": _number(score["final_loss_rate"]),
         "final_tie_rate": _number(score["final_tie_rate"]), "win_rate_auc": _number(score["win_rate_auc"]),
-        f"steps_to_win_rate_{round(target * 100)}": _number(reached),
+        steps: _number(score[steps]),
         "max_win_rate": _number(curve["smoothed"].max()) if len(curve) else None,
         "curve": {"env_steps": points["env_steps"].tolist(), "episode": points["episode"].tolist(),
                   "win_rate": [round(float(v), 4) for v in points["smoothed"]]},
@@ -164,7 +169,7 @@ def frozen_study(args: argparse.Namespace) -> None:
         command = [sys.executable, "-m", "rl_tp.tune", str(study_file), "--storage-path", str(storage)]
         if subprocess.run(command + (["--resume"] if args.resume else [])).returncode != 0:
             sys.exit(f"learning.py: the study {study_file} did not finish; continue it with --resume")
-    study = load_study(storage / name)
+    study = load_results(storage / name)
     if not outcomes.games(study.episodes).empty:
         return win_rate_report(study, name, study_file, args)
     if study.episodes.empty:
@@ -186,8 +191,8 @@ def _calibration(study, trial: str, tp_coeff: float, episodes: int) -> dict | No
 
 def return_report(study, name: str, study_file: Path, args: argparse.Namespace) -> None:
     """Report a study by episode return: per arm the summary's figures, per seed its return curve."""
-    window = args.window or RETURN_WINDOW
-    scores = trial_scores(study, window, threshold=args.threshold)
+    window = args.window or study.reporting.window or RETURN_WINDOW
+    scores = trial_scores(study, window, threshold=args.threshold)  # None: the study file's report.threshold.
     package_versions = versions(["ray", "torch"])
     seeds = []
     for _, score in scores.iterrows():
@@ -221,7 +226,11 @@ def return_report(study, name: str, study_file: Path, args: argparse.Namespace) 
                     [s[metric] for s in mine], [s[metric] for s in baseline]
                 )
         arms.append(emit("learning_return", config, figures, package_versions))
-    out = _write_results(args, name, {"study": name, "window_episodes": window, "arms": arms, "seeds": seeds})
+    out = _write_results(
+        args,
+        name,
+        {"study": name, "code": _trials_code(study), "window_episodes": window, "arms": arms, "seeds": seeds},
+    )
     print(f"\n{'tp':>4} {'seed':>4} {'episodes':>8} {'final return':>12} {'max return':>10} {'steps to thr.':>13} "
           f"{'AUC':>8} {'TP head: mean, std, corr(fraction elapsed)':>44}")  # fmt: skip
     for s in seeds:
@@ -239,6 +248,13 @@ def _calibration_text(head: dict | None) -> str:
     return f"{head['prediction_mean']:>30.2f}, {head['prediction_std']:.3f}, {head['corr_with_fraction_elapsed']:+.2f}"
 
 
+def _trials_code(study) -> dict:
+    """What code ran the trials (the study folder's code.json), so a result says which loss and units made it."""
+    if study.code:
+        return study.code
+    return {"note": f"{study.path} has no code.json (run before rl-tp recorded it): the trials' code is unknown"}
+
+
 def _write_results(args: argparse.Namespace, name: str, results: dict) -> Path:
     args.results_dir.mkdir(parents=True, exist_ok=True)
     out = args.results_dir / f"learning_{name}.json"
@@ -248,14 +264,17 @@ def _write_results(args: argparse.Namespace, name: str, results: dict) -> Path:
 
 def win_rate_report(study, name: str, study_file: Path, args: argparse.Namespace) -> None:
     """Report a study of games with a winner by win rate: per arm the outcome summary, per seed its curve."""
-    args.window = args.window or WIN_RATE_WINDOW
-    scores = outcomes.trial_outcome_scores(study, args.window)
+    window = args.window or study.reporting.window or WIN_RATE_WINDOW
+    target = args.target if args.target is not None else study.reporting.win_rate_target
+    target = TARGET_WIN_RATE if target is None else target
+    scores = outcomes.trial_outcome_scores(study, window, target)
     package_versions = versions(["ray", "torch"])
-    target = round(args.target * 100)
+    steps, reached = outcomes.steps_column(target), outcomes.reached_column(target)
+    metrics = outcomes.win_rate_metrics(outcomes.scored_thresholds(scores))
     seeds = []
     for _, score in scores.iterrows():
         trial_games = outcomes.games(study.episodes[study.episodes["trial"] == score["trial"]]).sort_values("episode")
-        record = _seed_record(trial_games, score, args.window, args.target)
+        record = _seed_record(trial_games, score, window, target)
         calibration = _calibration(study, score["trial"], record["tp_coeff"], args.calibration_episodes)
         if calibration is not None:
             record["tp_calibration"] = calibration
@@ -268,33 +287,37 @@ def win_rate_report(study, name: str, study_file: Path, args: argparse.Namespace
             "study_file": _study_path(study_file),
             "tp_coeff": float(row["tp_coeff"]),
             "seeds": len(mine),
-            "window_games": args.window,
-            f"reached_win_rate_{target}": (
-                f"{sum(s[f'steps_to_win_rate_{target}'] is not None for s in mine)}/{len(mine)}"
-            ),
+            "window_games": window,
+            reached: row[reached],
         }
         figures = {
             key: (float(row[key]) if math.isfinite(float(row[key])) else None)
             for key in row.index
-            if key.startswith(tuple(outcomes.WIN_RATE_METRICS))
+            if key.startswith(metrics)
         }
         arms.append(emit("learning_win_rate", config, figures, package_versions))
     out = _write_results(
         args,
         name,
-        {"study": name, "window_games": args.window, "target_win_rate": args.target, "arms": arms, "seeds": seeds},
+        {
+            "study": name,
+            "code": _trials_code(study),
+            "window_games": window,
+            "target_win_rate": target,
+            "arms": arms,
+            "seeds": seeds,
+        },
     )
     print(
         f"\n{'tp':>4} {'seed':>4} {'games':>6} {'final win':>9} {'max win':>8} "
-        f"{f'steps to {args.target:.0%}':>14} {'AUC':>6} {'TP head: mean, std, corr(fraction elapsed)':>44}"
+        f"{f'steps to {outcomes.percent(target)}%':>14} {'AUC':>6} {'TP head: mean, std, corr(fraction elapsed)':>44}"
     )
     for s in seeds:
-        reached = s[f"steps_to_win_rate_{target}"]
         calibration = _calibration_text(s.get("tp_calibration"))
         print(
             f"{s['tp_coeff']:>4} {s['seed']:>4} {s['games']:>6} {s['final_win_rate']:>9.2f} "
             f"{s['max_win_rate'] or 0:>8.2f} "
-            f"{_fmt(reached, '{:,.0f}'):>14} {s['win_rate_auc']:>6.3f} {calibration}"
+            f"{_fmt(s[steps], '{:,.0f}'):>14} {s['win_rate_auc']:>6.3f} {calibration}"
         )
     print(f"per-seed curves and figures: {out}")
 
@@ -319,18 +342,22 @@ def main() -> None:
         "--window",
         type=int,
         default=None,
-        help=f"games (episodes) in the moving average (default: {WIN_RATE_WINDOW} for win rate, "
-        f"{RETURN_WINDOW} for return)",
+        help=f"games (episodes) in the moving average (default: the study file's report.window, else "
+        f"{WIN_RATE_WINDOW} for win rate, {RETURN_WINDOW} for return)",
     )
     parser.add_argument(
         "--threshold",
         type=float,
         default=None,
         help="with --study on an env without a winner: the return whose first crossing is reported "
-        "(default: the baseline's mean final return)",
+        "(default: the study file's report.threshold, else the baseline's mean final return)",
     )
     parser.add_argument(
-        "--target", type=float, default=TARGET_WIN_RATE, help="win rate whose first crossing is reported"
+        "--target",
+        type=float,
+        default=None,
+        help=f"win rate whose first crossing is reported (default: the study file's report.win_rate_target, "
+        f"else {TARGET_WIN_RATE})",
     )
     parser.add_argument(
         "--results-dir", type=Path, default=RESULTS_DIR, help="with --study: where learning_<study>.json goes"
@@ -356,8 +383,8 @@ def main() -> None:
         command = [sys.executable, "-m", "rl_tp.tune", str(config_path), "--storage-path", str(storage), "--name", name]
         if subprocess.run(command, stdout=subprocess.DEVNULL).returncode != 0:
             sys.exit(f"learning.py: the {task} study failed; its trials' error.txt files are under {storage / name}")
-        study = load_study(storage / name)
-        table = summarize(trial_scores(study, WINDOW, threshold=TASKS[task].threshold))
+        study = load_results(storage / name)
+        table = summarize(trial_scores(study, WINDOW))  # The threshold: the study file's report.threshold.
         for _, row in table.iterrows():
             figures = {  # Non-finite (e.g. a threshold never reached) is reported as null.
                 key: float(row[key]) if math.isfinite(float(row[key])) else None

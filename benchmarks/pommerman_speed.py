@@ -13,7 +13,7 @@ import statistics
 import time
 
 import numpy as np
-from benchlib import emit, versions
+from benchlib import add_label_argument, begin_run, emit, versions
 
 from rl_tp.envs.pommerman import MiniPommermanEnv
 
@@ -47,7 +47,9 @@ def reset_ms(resets: int, seed: int) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="a few seconds, one repeat")
+    add_label_argument(parser)
     args = parser.parse_args()
+    begin_run(args.label)
     steps, resets, repeats = (5_000, 200, 1) if args.quick else (200_000, 5_000, 3)
     # Warm up (numba loads or compiles its kernels on first call).
     for opponent in ("static", "random", "rule_based"):

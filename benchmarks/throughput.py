@@ -39,7 +39,7 @@ from pathlib import Path
 import gymnasium as gym
 import ray
 import references
-from benchlib import emit, interleaved_medians, versions
+from benchlib import add_label_argument, begin_run, checkout_commit, emit, interleaved_medians, versions
 from ray.rllib.algorithms.appo import APPOConfig
 from ray.rllib.algorithms.impala import IMPALAConfig
 from ray.rllib.algorithms.ppo import PPOConfig
@@ -235,6 +235,7 @@ def compare_with_baseline(
 ) -> None:
     """TP on, this checkout against `baseline`'s code, alternating run by run: the speed-up of a change."""
     rows = []
+    baseline_commit = checkout_commit(baseline)  # Taken before measuring, as `begin_run` takes this checkout's.
     for environment in environments:
         for algorithm in algorithms:
             task = {"kind": "training", "algorithm": algorithm, "environment": environment, "tp_on": True}
@@ -245,7 +246,13 @@ def compare_with_baseline(
                 repeats,
             )
             here, base = medians["here"]["env_steps_per_s"], medians["baseline"]["env_steps_per_s"]
-            config = {"algorithm": algorithm, "environment": environment, "repeats": repeats, "baseline": str(baseline)}
+            config = {
+                "algorithm": algorithm,
+                "environment": environment,
+                "repeats": repeats,
+                "baseline": str(baseline),
+                "baseline_commit": baseline_commit,
+            }
             config.update(task_settings)
             figures = {"env_steps_per_s_here": here, "env_steps_per_s_baseline": base, "ratio_to_baseline": here / base}
             emit("throughput_vs_baseline", config, figures, versions_)
@@ -273,6 +280,7 @@ def main() -> None:
         help="another rl-tp checkout (e.g. `git worktree add ../base <commit>`): measure TP on here and there, "
         "alternating, instead of the full table",
     )
+    add_label_argument(parser)
     parser.add_argument("--measurement", help=argparse.SUPPRESS)  # Internal: one measurement, in a child process.
     args = parser.parse_args()
     if args.measurement:
@@ -280,6 +288,7 @@ def main() -> None:
         # Ray is shut down and the figures are out. Skip the interpreter's teardown: after APPO on
         # Pong it aborts in Ray's C++ terminate handler (exit -6), which would discard the figures.
         os._exit(0)
+    begin_run(args.label)
     environments = ["cartpole"] if args.quick else args.environments
     algorithms = ["A3C"] if args.quick else args.algorithms
     repeats, iterations, iteration_s = (1, 1, 1.0) if args.quick else (args.repeats, args.iterations, args.iteration_s)

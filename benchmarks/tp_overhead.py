@@ -31,7 +31,7 @@ import time
 
 import numpy as np
 import torch
-from benchlib import emit, versions
+from benchlib import add_label_argument, begin_run, emit, versions
 from throughput import ENVIRONMENTS, build_config
 
 from rl_tp.algorithms.a3c.env_runner import A3CEnvRunner
@@ -47,8 +47,7 @@ def build_worker(environment: str, algorithm: str, tp_on: bool) -> A3CEnvRunner:
     config = build_config(algorithm, environment, tp_on, iteration_s=0).debugging(seed=0)
     worker = A3CEnvRunner(config=config, worker_index=1, num_workers=1)
     if tp_on:
-        for piece in worker.gradient_learner._tp_connector_pieces():
-            piece.mean_length_source = lambda: ASSUMED_MEAN_LENGTH
+        worker.gradient_learner.fix_mean_episode_length(ASSUMED_MEAN_LENGTH)
     return worker
 
 
@@ -97,7 +96,9 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="CartPole K=1, two short blocks")
     parser.add_argument("--blocks", type=int, default=12, help="blocks of interleaved TP off/on updates per row")
     parser.add_argument("--block-s", type=float, default=6.0, help="seconds per block (both workers together)")
+    add_label_argument(parser)
     args = parser.parse_args()
+    begin_run(args.label)
     rows = ROWS[:1] if args.quick else ROWS
     blocks, block_s, warmup = (2, 0.6, 2) if args.quick else (args.blocks, args.block_s, 10)
     torch.set_num_threads(1)  # One worker per core, as in the distributed runs.

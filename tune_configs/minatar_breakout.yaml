@@ -6,7 +6,7 @@
 # frozen before the TP arm ran (search log: benchmarks/RESULTS.md, session 7: lr 5e-4, 1e-3,
 # 2e-3). Seeds 20-24 are the evaluation seeds; they were not used to choose it.
 # "Learned" is fixed with it: a 100-episode moving-average return of at least 5 (random play
-# scores 0.39 in 10-step episodes). Report: python benchmarks/learning.py --study tune_configs/minatar_breakout.yaml --threshold 5
+# scores 0.39 in 10-step episodes). Report: python benchmarks/learning.py --study tune_configs/minatar_breakout.yaml
 # What differs from the paper's Atari setting (tune_configs/atari.yaml), and why:
 # - MinAtar's own network (preset minatar: Conv16 3x3, FC128, no LSTM) and game, not ALE frames;
 # - K = 8 envs per actor-learner, as in the Mini Pommerman workstation study;
@@ -38,6 +38,8 @@ checkpoint:
   keep: 2
 failures:
   max_failures: 3
+# How it is scored (rl-tp analyze and benchmarks/learning.py read this; docs/studies.md, report:)
+report: {window: 100, threshold: 5}
 rllib:
   training:
     lr: 2.0e-3

@@ -9,7 +9,7 @@
 # all-means study's evaluation seeds (20-24) are not reused.
 # "Learned" is the frozen study's: a 100-episode moving-average return of at least 5.
 # Compute: 1 CPU per trial, 2 trials at a time on a 2-core machine (about 1 hour in all).
-# Run and report: python benchmarks/learning.py --study tune_configs/minatar_breakout_lambda.yaml --threshold 5
+# Run and report: python benchmarks/learning.py --study tune_configs/minatar_breakout_lambda.yaml
 name: minatar_breakout_lambda
 algorithm: A3C
 env:
@@ -30,6 +30,8 @@ checkpoint:
   keep: 2
 failures:
   max_failures: 3
+# How it is scored (rl-tp analyze and benchmarks/learning.py read this; docs/studies.md, report:)
+report: {window: 100, threshold: 5}
 rllib:
   training:
     lr: 2.0e-3

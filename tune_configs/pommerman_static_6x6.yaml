@@ -38,6 +38,8 @@ checkpoint:
   keep: 2
 failures:
   max_failures: 3
+# How it is scored (rl-tp analyze and benchmarks/learning.py read this; docs/studies.md, report:)
+report: {window: 500, win_rate_target: 0.6}
 rllib:
   training:
     lr: 5.0e-4

@@ -4,20 +4,23 @@ At step i (0 at reset) of an episode of T steps the true fraction of the
 episode elapsed is i / T, the TP target `min(1, i/N)` with N = T. A
 well-trained head lies on the diagonal; the paper's head, trained towards the
 *mean* length N, flattens out for episodes much shorter or longer than N.
-Steps are pooled over the rolled-out episodes into equal-width bins.
+Steps are pooled over the rolled-out episodes into equal-width bins, and over
+seeds: one seed's head can be collapsed (a constant prediction) while the
+others track the episode, so a study's calibration pools the final
+checkpoints of all its TP seeds (`pooled_calibration`) and says how many.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from rl_tp.analysis.rollout import EpisodeRollout
 
 CALIBRATION_EPISODES = 5
-"""Episodes rolled out per setting for the calibration plot."""
+"""Episodes each TP seed's final checkpoint plays for the calibration plot."""
 
 BINS = 10
 
@@ -27,13 +30,15 @@ BINS = 10
 # line averaged over seeds, and one class for both would blur what each field means.
 @dataclass(frozen=True)
 class Calibration:
-    """Per bin of true fraction elapsed: bin centre, mean and std of the prediction, number of steps."""
+    """Per bin of true fraction elapsed: bin centre, mean and std of the prediction, number of steps; and the
+    episodes (with a TP head) and seeds (checkpoints) the steps come from."""
 
     fraction: np.ndarray
     predicted: np.ndarray
     std: np.ndarray
     counts: np.ndarray
     episodes: int
+    seeds: int
 
 
 def fraction_and_prediction(rollouts: Sequence[EpisodeRollout]) -> tuple[np.ndarray, np.ndarray]:
@@ -46,7 +51,8 @@ def fraction_and_prediction(rollouts: Sequence[EpisodeRollout]) -> tuple[np.ndar
 
 
 def calibrate(rollouts: Sequence[EpisodeRollout], bins: int = BINS) -> Calibration:
-    """Bin every step's TP prediction by the true fraction of its episode elapsed."""
+    """Bin every step's TP prediction by the true fraction of its episode elapsed (the roll-outs of one checkpoint:
+    one seed, if any of them has a TP head)."""
     fraction, prediction = fraction_and_prediction(rollouts)
     edges = np.linspace(0.0, 1.0, bins + 1)
     centres = (edges[:-1] + edges[1:]) / 2
@@ -58,4 +64,15 @@ def calibrate(rollouts: Sequence[EpisodeRollout], bins: int = BINS) -> Calibrati
             counts[b] = values.size
             if values.size:
                 mean[b], std[b] = values.mean(), values.std()
-    return Calibration(centres, mean, std, counts, sum(1 for r in rollouts if r.tp_predictions.size))
+    episodes = sum(1 for r in rollouts if r.tp_predictions.size)
+    return Calibration(centres, mean, std, counts, episodes, int(episodes > 0))
+
+
+def pooled_calibration(per_seed: Sequence[Sequence[EpisodeRollout]], bins: int = BINS) -> Calibration:
+    """One calibration of every step of every seed's roll-outs (`per_seed`: one checkpoint's each).
+
+    Each seed's episodes count alike, so one collapsed seed shows as spread, not as the whole
+    picture; `seeds` counts the seeds whose roll-outs have a TP head.
+    """
+    pooled = calibrate([rollout for rollouts in per_seed for rollout in rollouts], bins)
+    return replace(pooled, seeds=sum(1 for rollouts in per_seed if any(r.tp_predictions.size for r in rollouts)))

@@ -273,40 +273,60 @@ def _metric_curves(iterations: pd.DataFrame, metric: str) -> Curve:
     return mean_over_seeds(curves, "env_steps")
 
 
-def _calibration_panel(ax: Axes, calibration: Calibration | None) -> None:
+def calibration_label(algorithm: str, coeff: float, tp_coeffs: list[float], calibration: Calibration) -> str:
+    """`A3C-TP: 3 seeds, 15 episodes`: the coefficient's legend label and what its pooled calibration holds."""
+    seeds = f"{calibration.seeds} seed{'s' if calibration.seeds != 1 else ''}"
+    episodes = f"{calibration.episodes} episode{'s' if calibration.episodes != 1 else ''}"
+    return f"{coefficient_label(algorithm, coeff, tp_coeffs)}: {seeds}, {episodes}"
+
+
+def _calibration_panel(
+    ax: Axes, calibrations: dict[float, Calibration], algorithm: str, tp_coeffs: list[float]
+) -> None:
+    """One line per TP coefficient: its seeds' final checkpoints pooled, with how many seeds and episodes."""
     ax.plot([0, 1], [0, 1], color="grey", linestyle="--", linewidth=1, label="perfect")
-    if calibration is not None and calibration.counts.sum():
+    shown_any = False
+    for coeff, calibration in sorted(calibrations.items()):
         shown = calibration.counts > 0
+        if not shown.any():
+            continue
         ax.errorbar(
             calibration.fraction[shown],
             calibration.predicted[shown],
             yerr=calibration.std[shown],
-            color=TP_COLOR,
+            color=coefficient_color(coeff, tp_coeffs),
             marker="o",
             capsize=3,
-            label=f"TP head ({calibration.episodes} episodes)",
+            label=calibration_label(algorithm, coeff, tp_coeffs, calibration),
         )
-    else:
+        shown_any = True
+    if not shown_any:
         ax.text(0.5, 0.5, "no checkpoint rolled out", ha="center", va="center", transform=ax.transAxes, fontsize=8)
     ax.set(
         xlim=(0, 1),
         ylim=(0, 1.05),
         xlabel="true fraction of the episode elapsed",
         ylabel="predicted closeness to the end",
-        title="calibration",
+        title="calibration: final checkpoints, seeds pooled",
     )
+    ax.title.set_fontsize(9)
     ax.legend(fontsize=8)
 
 
-def tp_diagnostics_figure(study: Study, calibration: dict[str, Calibration] | None = None) -> Figure:
-    """Per setting: TP loss and prediction/target correlation over training, and the calibration plot."""
+def tp_diagnostics_figure(study: Study, calibration: dict[str, dict[float, Calibration]] | None = None) -> Figure:
+    """Per setting: TP loss and prediction/target correlation over training, and the calibration plot.
+
+    `calibration` is `report.study_calibration(...)`: per setting, per TP coefficient.
+    """
     settings = sorted(study.trials["setting"].unique())
     figure = _new_figure(max(1, len(settings)), 3)
     axes = _axes(figure)
     for row, setting in enumerate(settings):
         iterations = study.iterations[(study.iterations["setting"] == setting) & (study.iterations["tp_coeff"] != 0)]
-        algorithm = study.trials.loc[study.trials["setting"] == setting, "algorithm"].iloc[0]
-        tp_coeffs = sorted(iterations["tp_coeff"].unique())
+        trials = study.trials[study.trials["setting"] == setting]
+        algorithm = trials["algorithm"].iloc[0]
+        # From the trials, not the iterations: a coefficient whose trials report nothing yet keeps its colour.
+        tp_coeffs = sorted(trials.loc[trials["tp_coeff"] != 0, "tp_coeff"].unique())
         for column, (metric, label) in enumerate(
             (("tp_loss", "TP loss (MSE)"), ("tp_prediction_target_corr", "corr(prediction, target)"))
         ):
@@ -329,7 +349,7 @@ def tp_diagnostics_figure(study: Study, calibration: dict[str, Calibration] | No
                 ax.text(
                     0.5, 0.5, "no TP metric logged yet", ha="center", va="center", transform=ax.transAxes, fontsize=8
                 )
-        _calibration_panel(axes[row, 2], (calibration or {}).get(setting))
+        _calibration_panel(axes[row, 2], (calibration or {}).get(setting, {}), algorithm, tp_coeffs)
     figure.suptitle("Terminal Prediction diagnostics (TP trials, mean ± std over seeds)", fontsize=10)
     return _compact_counts(figure)
 

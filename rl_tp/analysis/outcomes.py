@@ -11,14 +11,15 @@ curves (`curves`), taken over a 0/1 win indicator, so with a window of W games
 it is the share of the last W games won (a running share over the first W-1).
 Scores per trial: the win-rate curve's AUC against env steps (its mean
 height, as `stats.area_under_curve`), the env steps until it first reaches 50%
-and 80% (counted only once a full window of games is behind it: a share of a
-handful of games is not a win rate; NaN if never), the final win rate and the
-final win / loss / tie split (the share of each over the last 10% of games, as
-`stats.final_performance`). Per arm (setting and TP coefficient): mean +- std
-over seeds with a bootstrap interval, TP minus the setting's baseline with a
-bootstrap interval and Welch's p (`stats.estimates`), and, for the final win
-rate and the AUC, the probability that a TP seed beats a baseline seed
-(`stats.probability_of_improvement`) with a bootstrap interval.
+and 80% and the study's own target (`report.win_rate_target` in the study
+file, `Study.reporting`; counted only once a full window of games is behind
+it: a share of a handful of games is not a win rate; NaN if never), the final
+win rate and the final win / loss / tie split (the share of each over the last
+10% of games, as `stats.final_performance`). Per arm (setting and TP
+coefficient): mean +- std over seeds with a bootstrap interval, TP minus the
+setting's baseline with a bootstrap interval and Welch's p (`stats.estimates`),
+and, for the final win rate and the AUC, the probability that a TP seed beats a
+baseline seed (`stats.probability_of_improvement`) with a bootstrap interval.
 """
 
 from __future__ import annotations
@@ -33,26 +34,53 @@ from rl_tp.recording.outcomes import OUTCOMES, WIN
 from rl_tp.recording.tables import OUTCOME
 
 WIN_RATE_THRESHOLDS = (0.5, 0.8)
-WIN_RATE_METRICS = (
-    "final_win_rate",
-    "final_loss_rate",
-    "final_tie_rate",
-    "win_rate_auc",
-    "steps_to_win_rate_50",
-    "steps_to_win_rate_80",
-)
+"""Win rates whose first crossing every win-rate table scores; a study's `report.win_rate_target` is added."""
+RATE_METRICS = ("final_win_rate", "final_loss_rate", "final_tie_rate", "win_rate_auc")
 IMPROVEMENT_METRICS = ("final_win_rate", "win_rate_auc")
 """Scores where higher is better for certain, so "TP beats the baseline" has one meaning."""
+STEPS_PREFIX = "steps_to_win_rate_"
+REACHED_PREFIX = "reached_win_rate_"
+
+
+def percent(threshold: float) -> str:
+    """`50` for 0.5, `62.5` for 0.625: a win rate as the column names and labels write it."""
+    return f"{threshold * 100:g}"
 
 
 def steps_column(threshold: float) -> str:
     """`steps_to_win_rate_50` for 0.5: the per-trial score's column name."""
-    return f"steps_to_win_rate_{round(threshold * 100)}"
+    return STEPS_PREFIX + percent(threshold)
 
 
 def reached_column(threshold: float) -> str:
     """`reached_win_rate_50` for 0.5: the summary's column saying how many seeds got there ("2/3")."""
-    return f"reached_win_rate_{round(threshold * 100)}"
+    return REACHED_PREFIX + percent(threshold)
+
+
+def win_rate_thresholds(target: float | None = None) -> tuple[float, ...]:
+    """The win rates whose first crossing is scored: 50%, 80% and `target` (a study's own), in order."""
+    return tuple(sorted(set(WIN_RATE_THRESHOLDS) | ({target} if target is not None else set())))
+
+
+def scored_thresholds(table: pd.DataFrame) -> tuple[float, ...]:
+    """The win rates a table of `trial_outcome_scores` or `summarize_outcomes` scores, read from its columns.
+
+    The tables carry them in their column names, so a table says itself which targets it holds.
+    """
+    found = set()
+    for column in map(str, table.columns):
+        for prefix in (STEPS_PREFIX, REACHED_PREFIX):
+            if column.startswith(prefix):
+                try:
+                    found.add(float(column.removeprefix(prefix)) / 100)
+                except ValueError:
+                    pass  # `steps_to_win_rate_50_mean`: an estimate's column, not a threshold's.
+    return tuple(sorted(found))
+
+
+def win_rate_metrics(thresholds: tuple[float, ...]) -> tuple[str, ...]:
+    """Every per-trial score of a win-rate table that scores `thresholds`."""
+    return RATE_METRICS + tuple(steps_column(threshold) for threshold in thresholds)
 
 
 def has_outcomes(episodes: pd.DataFrame) -> bool:
@@ -92,12 +120,13 @@ def steps_to_win_rate(trial_games: pd.DataFrame, window: int, threshold: float) 
     return reached if np.isfinite(reached) else None
 
 
-def trial_outcome_scores(study: Study, window: int) -> pd.DataFrame:
+def trial_outcome_scores(study: Study, window: int, target: float | None = None) -> pd.DataFrame:
     """One row per trial that has games: the number of games, the final win / loss / tie shares, AUC and
-    steps to 50%/80%.
+    steps to 50%, 80% and `target` (None: the study file's `report.win_rate_target`, if it has one).
 
     Empty for a study whose episodes carry no outcome.
     """
+    thresholds = win_rate_thresholds(target if target is not None else study.reporting.win_rate_target)
     rows = []
     for _, trial in study.trials.iterrows():
         played = games(study.episodes[study.episodes["trial"] == trial["trial"]]).sort_values("episode")
@@ -108,7 +137,7 @@ def trial_outcome_scores(study: Study, window: int) -> pd.DataFrame:
         row["games"] = len(played)
         row.update({f"final_{outcome}_rate": stats.final_performance(played[outcome]) for outcome in OUTCOMES})
         row["win_rate_auc"] = stats.area_under_curve(by_step.x, by_step.y)
-        for threshold in WIN_RATE_THRESHOLDS:
+        for threshold in thresholds:
             reached = steps_to_win_rate(played, window, threshold)
             row[steps_column(threshold)] = float("nan") if reached is None else reached
         rows.append(row)
@@ -136,7 +165,8 @@ def summarize_outcomes(scores: pd.DataFrame, resamples: int = stats.BOOTSTRAP_RE
     """One row per (setting, tp_coeff) of `trial_outcome_scores`: every score over seeds, and TP against the baseline.
 
     Columns: `win_rate_seeds` (trials with games), `games` (all of theirs),
-    `reached_win_rate_50`/`_80` ("2/3": seeds that got there), and per score
+    `reached_win_rate_50`/`_80` ("2/3": seeds that got there; also for every other
+    win rate `scores` has steps to, `scored_thresholds`), and per score
     `<score>_mean/_std/_ci_low/_ci_high/_diff/_diff_ci_low/_diff_ci_high/_p_value`
     (`stats.estimates`); for `IMPROVEMENT_METRICS` also `<score>_p_improvement`
     with its `_ci_low`/`_ci_high`. `seed` fixes the bootstrap's random stream.
@@ -144,14 +174,15 @@ def summarize_outcomes(scores: pd.DataFrame, resamples: int = stats.BOOTSTRAP_RE
     if scores.empty:
         return pd.DataFrame()
     rng = np.random.default_rng(seed)
+    thresholds = scored_thresholds(scores)
     rows = []
     for keys, group in scores.groupby(GROUP_KEYS, sort=True):
         baseline = scores[(scores["setting"] == keys[0]) & (scores["tp_coeff"] == 0)]
         is_tp = keys[3] != 0 and len(baseline) > 0
         row = dict(zip(GROUP_KEYS, keys, strict=True), win_rate_seeds=len(group), games=int(group["games"].sum()))
-        for threshold in WIN_RATE_THRESHOLDS:
+        for threshold in thresholds:
             row[reached_column(threshold)] = f"{int(group[steps_column(threshold)].notna().sum())}/{len(group)}"
-        for metric in WIN_RATE_METRICS:
+        for metric in win_rate_metrics(thresholds):
             values = group[metric].to_numpy(dtype=float)
             control = baseline[metric].to_numpy(dtype=float) if is_tp else None
             row.update(
@@ -166,8 +197,8 @@ def summarize_outcomes(scores: pd.DataFrame, resamples: int = stats.BOOTSTRAP_RE
 
 
 def study_win_rates(
-    study: Study, window: int, resamples: int = stats.BOOTSTRAP_RESAMPLES, seed: int = 0
+    study: Study, window: int, resamples: int = stats.BOOTSTRAP_RESAMPLES, seed: int = 0, target: float | None = None
 ) -> pd.DataFrame:
-    """`summarize_outcomes(trial_outcome_scores(study, window))`: the study's win-rate table (empty without
-    outcomes)."""
-    return summarize_outcomes(trial_outcome_scores(study, window), resamples, seed)
+    """`summarize_outcomes(trial_outcome_scores(study, window, target))`: the study's win-rate table (empty
+    without outcomes)."""
+    return summarize_outcomes(trial_outcome_scores(study, window, target), resamples, seed)

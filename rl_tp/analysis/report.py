@@ -4,7 +4,9 @@ The notebook calls the same functions one figure at a time; this module only
 strings them together and decides which figures a study calls for (the
 sensitivity figure needs a lambda_TP sweep, the aggregate one five or more
 environments, the calibration panel a TP checkpoint, the win-rate figure and
-table episodes that record who won).
+table episodes that record who won). The calibration panel pools the final
+checkpoints of every TP seed, per coefficient: one checkpoint (a single seed)
+can be a collapsed run and misdescribe the study.
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ import pandas as pd
 
 from rl_tp.analysis import figures, stats
 from rl_tp.analysis.aggregate import MIN_ENVIRONMENTS, aggregate_figure, normalised_scores
-from rl_tp.analysis.calibration import CALIBRATION_EPISODES, Calibration, calibrate
+from rl_tp.analysis.calibration import CALIBRATION_EPISODES, Calibration, pooled_calibration
 from rl_tp.analysis.curves import DEFAULT_WINDOW
 from rl_tp.analysis.errors import AnalysisError
 from rl_tp.analysis.outcomes import has_outcomes, study_win_rates
@@ -41,19 +43,25 @@ class Report:
     notes: list[str] = field(default_factory=list)
 
 
-def calibration_checkpoints(study: Study) -> dict[str, Path]:
-    """Per setting, the newest checkpoint of its TP trial with the largest coefficient (lowest seed on ties)."""
+def calibration_checkpoints(study: Study) -> dict[tuple[str, float], list[Path]]:
+    """Per (setting, TP coefficient), the newest checkpoint of each of its seeds that has one, by seed."""
     tp = study.trials[(study.trials["tp_coeff"] != 0) & study.trials["checkpoint"].notna()]
-    tp = tp.sort_values(["tp_coeff", "seed"], ascending=[False, True])
-    return {setting: group["checkpoint"].iloc[0] for setting, group in tp.groupby("setting")}
-
-
-def study_calibration(study: Study, episodes: int = CALIBRATION_EPISODES, seed: int = 0) -> dict[str, Calibration]:
-    """Roll out one TP checkpoint per setting for `episodes` greedy episodes and calibrate its TP head."""
+    tp = tp.sort_values(["setting", "tp_coeff", "seed"])
     return {
-        setting: calibrate(play(restore(path), episodes, explore=False, seed=seed))
-        for setting, path in calibration_checkpoints(study).items()
+        (setting, coeff): list(group["checkpoint"]) for (setting, coeff), group in tp.groupby(["setting", "tp_coeff"])
     }
+
+
+def study_calibration(
+    study: Study, episodes: int = CALIBRATION_EPISODES, seed: int = 0
+) -> dict[str, dict[float, Calibration]]:
+    """Per setting and TP coefficient: each seed's final checkpoint plays `episodes` greedy episodes, and the TP
+    head's calibration pools them all."""
+    calibrations: dict[str, dict[float, Calibration]] = {}
+    for (setting, coeff), paths in calibration_checkpoints(study).items():
+        per_seed = [play(restore(path), episodes, explore=False, seed=seed) for path in paths]
+        calibrations.setdefault(setting, {})[coeff] = pooled_calibration(per_seed)
+    return calibrations
 
 
 def write_report(
@@ -64,10 +72,13 @@ def write_report(
     calibration_episodes: int = CALIBRATION_EPISODES,
     resamples: int = stats.BOOTSTRAP_RESAMPLES,
     seed: int = 0,
+    win_rate_target: float | None = None,
 ) -> Report:
     """Write the figures the study calls for, `summary.md` and `summary.csv` into `out`.
 
-    The win rate uses the same `window`, in games (the paper: 5,000 for Pommerman).
+    The win rate uses the same `window`, in games (the paper: 5,000 for Pommerman). `threshold`
+    and `win_rate_target` None: the study file's (`report:`), else the defaults of `trial_scores`
+    and `outcomes.trial_outcome_scores`. `calibration_episodes` are played by each TP seed.
     """
     if study.episodes.empty:
         raise AnalysisError(study.path, "no trial has reported an episode yet (nothing to analyse)")
@@ -87,6 +98,6 @@ def write_report(
     win_rates = None
     if has_outcomes(study.episodes):
         files.append(figures.save(figures.win_rate_figure(study, window), out / WIN_RATE_PNG))
-        win_rates = study_win_rates(study, window, resamples, seed)
+        win_rates = study_win_rates(study, window, resamples, seed, win_rate_target)
     files += write_summary(table, out, window, resamples, study.problems, win_rates)
     return Report(out, files, table, notes)

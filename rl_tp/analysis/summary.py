@@ -3,13 +3,14 @@
 Scores per trial: final performance (mean return over the last 10% of its
 episodes), area under the learning curve (the moving average against env
 steps, divided by the step span: the mean height of the curve) and env steps
-until the moving average first reaches a threshold (by default, per setting,
-the baseline's mean final performance: "how soon does it get where the
-baseline ends up"). Each is reported as mean +- std over seeds with a 95%
-bootstrap interval; each TP coefficient is compared with the setting's
-baseline (coefficient 0) by the difference of means, its bootstrap interval
-and a Welch t-test p-value. The `verdict` column says in words what may be
-concluded, and says plainly when the seeds are too few for anything.
+until the moving average first reaches a threshold (the one asked for, else
+the study file's `report.threshold`, else per setting the baseline's mean
+final performance: "how soon does it get where the baseline ends up"). Each
+is reported as mean +- std over seeds with a 95% bootstrap interval; each TP
+coefficient is compared with the setting's baseline (coefficient 0) by the
+difference of means, its bootstrap interval and a Welch t-test p-value. The
+`verdict` column says in words what may be concluded, and says plainly when
+the seeds are too few for anything.
 A study whose episodes record who won (Mini Pommerman) also gets the win-rate
 table of `outcomes` (its columns in `summary.csv`, a section in `summary.md`).
 """
@@ -36,7 +37,13 @@ SUMMARY_MD = "summary.md"
 
 
 def trial_scores(study: Study, window: int, threshold: float | None = None) -> pd.DataFrame:
-    """One row per trial that has episodes: its final return, AUC and steps to the threshold."""
+    """One row per trial that has episodes: its final return, AUC and steps to the threshold.
+
+    `threshold` None: the study file's `report.threshold` (`Study.reporting`), else per setting the
+    baseline's mean final return; every tool scores through here, so all of them define it alike.
+    """
+    if threshold is None:
+        threshold = study.reporting.threshold
     rows = []
     for _, trial in study.trials.iterrows():
         episodes = study.episodes[study.episodes["trial"] == trial["trial"]]
@@ -156,15 +163,16 @@ def _improvement(row: pd.Series, metric: str) -> str:
 
 def win_rate_markdown(win_rates: pd.DataFrame, window: int) -> list[str]:
     """The `## Win rate` section of `summary.md` (`outcomes.summarize_outcomes`'s table), as lines."""
+    thresholds = outcomes.scored_thresholds(win_rates)
     header = ["setting", "λ_TP", "seeds", "games", "final win rate", "final win / loss / tie", "win-rate AUC"]
-    header += [f"steps to {round(t * 100)}% wins" for t in outcomes.WIN_RATE_THRESHOLDS]
+    header += [f"steps to {outcomes.percent(t)}% wins" for t in thresholds]
     header += ["Δ final win rate vs baseline", "P(TP > baseline): final win rate", "P(TP > baseline): AUC"]
     rows = []
     for _, row in win_rates.iterrows():
         split = " / ".join(_number(row[f"final_{outcome}_rate_mean"]) for outcome in outcomes.OUTCOMES)
         steps = [
             _estimate(row, outcomes.steps_column(t)) + f" (reached {row[outcomes.reached_column(t)]})"
-            for t in outcomes.WIN_RATE_THRESHOLDS
+            for t in thresholds
         ]
         rows.append(
             [
@@ -181,7 +189,7 @@ def win_rate_markdown(win_rates: pd.DataFrame, window: int) -> list[str]:
                 _improvement(row, "win_rate_auc"),
             ]
         )
-    thresholds = " and ".join(f"{round(t * 100)}%" for t in outcomes.WIN_RATE_THRESHOLDS)
+    targets = ", ".join(f"{outcomes.percent(t)}%" for t in thresholds)
     return [
         "## Win rate",
         "",
@@ -191,7 +199,7 @@ def win_rate_markdown(win_rates: pd.DataFrame, window: int) -> list[str]:
         f"Win rate: the share of wins over the last {window} games (of all games so far, until {window} are played). "
         "Final: the share of wins / losses / ties over each trial's last 10% of games. "
         "AUC: the win rate against env steps, divided by the step span. "
-        f"Steps to {thresholds}: env steps until the win rate over a full window of {window} games first reaches it "
+        f"Steps to {targets}: env steps until the win rate over a full window of {window} games first reaches it "
         "(mean over the seeds that reached it). "
         "P(TP > baseline): the probability that a TP seed scores higher than a baseline seed, ties counted half "
         "(0.5: no difference) [bootstrap interval, arms resampled independently].",

@@ -7,6 +7,12 @@ and `summary.csv` to `--out` (default `STUDY_DIR/analysis`). Works on a study
 that is still running. Everything is written into a temporary folder first and
 moved into `--out` only when all of it succeeded, so a failure leaves `--out`
 as it was. Bad input is one line, `error: PATH: problem`, and exit status 2.
+What could not be read (a running trial's missing files; a damaged file's
+rows, counted per trial) is one `note:` line each on stderr.
+
+`--window`, `--threshold` and `--win-rate-target` default to the study file's
+`report:` keys (recorded in every trial's `params.json`), which
+`benchmarks/learning.py` reads too, so both score a study alike.
 """
 
 from __future__ import annotations
@@ -30,6 +36,13 @@ def _positive(text: str) -> int:
     return value
 
 
+def _win_rate(text: str) -> float:
+    value = float(text)
+    if not 0 < value <= 1:
+        raise argparse.ArgumentTypeError(f"must be in (0, 1], got {value:g}")
+    return value
+
+
 def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
     from rl_tp.analysis.calibration import CALIBRATION_EPISODES
     from rl_tp.analysis.curves import DEFAULT_WINDOW
@@ -41,21 +54,29 @@ def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
     parser.add_argument(
         "--window",
         type=_positive,
-        default=DEFAULT_WINDOW,
         help=(
-            f"moving-average window in episodes (default {DEFAULT_WINDOW}; the paper: 100 lambda study, 5000 Pommerman)"
+            f"moving-average window in episodes (default: the study file's report.window, else {DEFAULT_WINDOW}; "
+            "the paper: 100 lambda study, 5000 Pommerman)"
         ),
     )
     parser.add_argument(
         "--threshold",
         type=float,
-        help="return threshold for 'steps to threshold' (default: per setting, the baseline's mean final return)",
+        help="return threshold for 'steps to threshold' (default: the study file's report.threshold, "
+        "else per setting the baseline's mean final return)",
+    )
+    parser.add_argument(
+        "--win-rate-target",
+        type=_win_rate,
+        help="a win rate in (0, 1] whose first crossing is scored besides 50%% and 80%% "
+        "(default: the study file's report.win_rate_target)",
     )
     parser.add_argument(
         "--calibration-episodes",
         type=int,
         default=CALIBRATION_EPISODES,
-        help=f"episodes rolled out per setting for the calibration plot (default {CALIBRATION_EPISODES}; 0 skips it)",
+        help=f"episodes each TP seed's final checkpoint plays for the calibration plot, pooled per coefficient "
+        f"(default {CALIBRATION_EPISODES}; 0 skips it)",
     )
     parser.add_argument(
         "--resamples",
@@ -92,18 +113,27 @@ def main(argv: list[str] | None = None, prog: str = PROG) -> int:
         from rl_tp._extras import require
 
         require("analysis")
+        from rl_tp.analysis.curves import DEFAULT_WINDOW
         from rl_tp.analysis.report import write_report
-        from rl_tp.analysis.study import load_study
+        from rl_tp.analysis.study import load_results
         from rl_tp.analysis.summary import SUMMARY_MD
 
         study_dir = absolute(args.study_dir)
         out = absolute(args.out) if args.out else study_dir / "analysis"
-        study = load_study(study_dir)
+        study = load_results(study_dir)
+        window = args.window or study.reporting.window or DEFAULT_WINDOW
         reports = []
 
         def write(staging: Path) -> list[Path]:
             report = write_report(
-                study, staging, args.window, args.threshold, args.calibration_episodes, args.resamples, args.seed
+                study,
+                staging,
+                window,
+                args.threshold,
+                args.calibration_episodes,
+                args.resamples,
+                args.seed,
+                args.win_rate_target,
             )
             reports.append(report)
             return report.files

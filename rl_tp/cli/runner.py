@@ -15,9 +15,11 @@ import shlex
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
+from rl_tp.recording.code_record import record_code
 from rl_tp.study.errors import StudyError
-from rl_tp.study.load import load_study
+from rl_tp.study.load import load_study_file
 from rl_tp.study.schema import Study, check_fits_cluster, swept_keys
 
 DEFAULT_STORAGE = "results"
@@ -52,15 +54,20 @@ def _quiet_rllib():
 
 
 def check_trials(study: Study) -> tuple[list[tuple[dict, dict]], float]:
-    """Expand the study and let RLlib validate every trial's config, as Tune will before placing it.
+    """Expand the study, make each trial's env once, and let RLlib validate every trial's config.
+
+    The env is made as an EnvRunner will make it (a refused `env.config` fails here, not when a
+    trial starts); RLlib validates the config as Tune will before placing the trial.
 
     Returns the trials and the most CPUs any one of them reserves.
     """
     from rl_tp.study.build import study_trainable
+    from rl_tp.study.env_config import check_env_configs
     from rl_tp.study.trials import expand_trials
 
     trainable = study_trainable(study.algorithm)
     variants = expand_trials(study)
+    check_env_configs(study, [settings for _, settings in variants])
     most_cpus = 0.0
     with _quiet_rllib():
         for index, (_, settings) in enumerate(variants, start=1):
@@ -129,19 +136,19 @@ def _print_summary(study_path: str) -> None:
     """The study's summary (the same definitions as `rl-tp analyze`), written to STUDY/analysis/ and printed."""
     from rl_tp.analysis.curves import DEFAULT_WINDOW
     from rl_tp.analysis.errors import AnalysisError
-    from rl_tp.analysis.study import load_study as load_study_folder
+    from rl_tp.analysis.study import load_results
     from rl_tp.analysis.summary import CONSOLE_HEADER, SUMMARY_CSV, console_table, write_study_summary
 
     if "://" in study_path:
         print(f"summary: not made for a study on {study_path.split('://')[0]}:// storage; `analyze` a local copy")
         return
     try:
-        study = load_study_folder(Path(study_path))
+        study = load_results(Path(study_path))
         if study.episodes.empty:
             print("summary: no trial has reported an episode yet")
             return
         out = Path(study_path) / "analysis"
-        table = write_study_summary(study, out, DEFAULT_WINDOW)
+        table = write_study_summary(study, out, study.reporting.window or DEFAULT_WINDOW)
     except AnalysisError as error:
         print(f"summary: not made ({error})")
         return
@@ -150,8 +157,58 @@ def _print_summary(study_path: str) -> None:
     print(f"summary: {out / SUMMARY_CSV}")
 
 
+MOVED_MODULES = {
+    "rl_tp.experiment": (
+        "rl_tp.experiment, which the layout split (commit 9615948) divided into rl_tp.study, rl_tp.recording "
+        "and rl_tp.cli",
+        "b3fcf2c",
+    ),
+}
+"""rl_tp packages that studies' saved Tune state may name but this rl_tp no longer has: what became of
+each, and the last commit that had it (the code that can resume such a study)."""
+
+
+def check_resumable(study: Study, study_path: str, resume_command: str) -> None:
+    """Refuse, before Ray starts, a study whose saved Tune state names rl_tp modules that no longer exist.
+
+    Tune pickled the study's callbacks, trainable and trial-name functions into `tuner.pkl` under
+    the module names of the rl_tp that started it, and `Tuner.restore` unpickles that first. A
+    study started before a module moved (the layout split) cannot be unpickled by this rl_tp,
+    and would end in a traceback from `pickle` once Ray is up; this reads the same file the same
+    way and says instead why and what to do. Its finished trials stay readable by `analyze`,
+    which reads only the files the trials wrote.
+    """
+    import pickle
+
+    import pyarrow.fs
+
+    from rl_tp.cli.common import command_prefix, shell_path
+
+    filesystem, path = pyarrow.fs.FileSystem.from_uri(study_path)
+    with filesystem.open_input_stream(f"{path}/tuner.pkl") as stream:
+        saved = stream.readall()
+    try:
+        pickle.loads(saved)
+    except ModuleNotFoundError as error:
+        missing = error.name or ""
+        if not missing.startswith("rl_tp."):
+            raise
+        package = next((name for name in MOVED_MODULES if missing == name or missing.startswith(f"{name}.")), None)
+        fate, last_commit = MOVED_MODULES.get(package, (missing, None))
+        checkout = f"git worktree add ../rl-tp-old {last_commit}" if last_commit else "a checkout of it in ../rl-tp-old"
+        raise StudyError(
+            study.file,
+            "--resume",
+            f"{study_path} cannot be resumed by this rl-tp: it was started by an older one, and Tune's saved "
+            f"state (tuner.pkl) names {fate}",
+            f"resume it with the rl-tp that started it ({checkout}, then PYTHONPATH=../rl-tp-old "
+            f"{resume_command}), or start it again here with --name NEW_NAME; its finished trials stay "
+            f"readable: {command_prefix()} analyze {shell_path(study_path)}",
+        ) from None
+
+
 def check_study_folder(study: Study, options: RunOptions) -> str:
-    """Return the study folder; refuse to overwrite one, or to resume a folder without a study."""
+    """Return the study folder; refuse to overwrite one, or to resume a folder without a study (or an older rl-tp's)."""
     from ray.tune import Tuner
 
     study_path = f"{_storage(options).rstrip('/')}/{study.name}"
@@ -163,6 +220,7 @@ def check_study_folder(study: Study, options: RunOptions) -> str:
                 f"{study_path} holds no study to resume",
                 "a folder an earlier run of this study wrote (check --storage-path and --name)",
             )
+        check_resumable(study, study_path, _resume_command(study, options))
     elif _study_exists(study_path):
         raise StudyError(
             study.file,
@@ -230,6 +288,16 @@ def _connect(study: Study, options: RunOptions, trial_cpus: float) -> str:
     return url
 
 
+def _loss_reduction(study: Study) -> Any:
+    """How the trials' loss is reduced: A3C's `loss_reduction` (the study's, else the code's default), else RLlib's."""
+    from rl_tp.study.components import algorithm_config_class
+
+    default = getattr(algorithm_config_class(study.algorithm)(), "loss_reduction", None)
+    if default is None:
+        return f"mean (RLlib's {study.algorithm} loss)"
+    return study.rllib.get("training", {}).get("loss_reduction", default)
+
+
 def run_study(study: Study, options: RunOptions) -> int:
     """Run (or resume) every trial of `study`; print the summary. Returns the exit status."""
     os.environ.setdefault("RAY_AIR_NEW_OUTPUT", "0")  # Tune's classic table shows our columns.
@@ -267,6 +335,8 @@ def run_study(study: Study, options: RunOptions) -> int:
                 ),
                 run_config=_run_config(study, _storage(options), swept),
             )
+        if "://" not in study_path:
+            record_code(Path(study_path), study.algorithm, _loss_reduction(study), resumed=options.resume)
         results = tuner.fit()
         _print_summary(study_path)
         print(f"results: {study_path}")
@@ -292,7 +362,7 @@ def run_study(study: Study, options: RunOptions) -> int:
 
 def main_with_options(config_file: str, options: RunOptions) -> int:
     """Validate, then dry-run or run. StudyError propagates to the CLI."""
-    study = load_study(config_file, options.overrides, options.name)
+    study = load_study_file(config_file, options.overrides, options.name)
     if options.dry_run:
         return dry_run(study)
     return run_study(study, options)

@@ -6,6 +6,13 @@ values, but some appear only once N is known or predictions vary, and Tune's
 every TP module all TP keys (NaN until known) and mirrors the latest values
 per trial and module into `ray.util.metrics.Gauge`s named `rl_tp_<metric>`,
 which the nodes' metrics endpoints serve to Prometheus and the dashboard.
+
+What Prometheus sees is `ray_rl_tp_<metric>_1{trial=..., module=...}`: Ray 2.61
+prefixes every metric with `ray_` and registers it with the unit "1", which its
+OpenTelemetry Prometheus exporter appends (Ray's own metrics alike, e.g.
+`ray_node_cpu_utilization_1`). The names here stay unit-free, as Ray's API takes
+them; docs/studies.md and `cluster/grafana/rl_tp_grafana_dashboard.json` use the
+served names (the dashboard matches them with or without the suffix).
 """
 
 from __future__ import annotations

@@ -5,9 +5,10 @@ YAML with the line of every key, `overrides` applies `--set KEY=VALUE`,
 `schema` validates it into a frozen `Study` (every bad input is one
 `StudyError`, `errors`), `load` does those three in order, `search` turns its
 sweeps into Tune's search space, `trials` names and lists the trials Tune will
-create, and `build` turns one trial's settings into an RLlib config and the
-trainable Tune runs; `components` looks up the algorithm, network preset and
-environments a study names.
+create, `env_config` makes each trial's environment once so that the
+environment itself checks its `env.config`, and `build` turns one trial's
+settings into an RLlib config and the trainable Tune runs; `components` looks
+up the algorithm, network preset and environments a study names.
 
 Nothing here starts Ray or writes a file: running a study is `rl_tp.cli.runner`,
 and what a run writes is `rl_tp.recording`.

@@ -1,8 +1,10 @@
-"""Lazy lookups of the project's pluggable parts: algorithms, envs, network presets.
+"""Where the study file's names lead: algorithm classes, environments, network presets.
 
-The A3C algorithm and the network presets live in packages that may be
-absent (or still being written); importing them only when a study names them
-keeps `network: default` and the RLlib algorithms usable without them.
+A study file names its algorithm (`A3C`, `IMPALA`, `APPO`, `PPO`), its environment id and its
+network preset as strings; this module turns them into the classes and functions that build
+them. The study package imports them by name, when a study asks, so that `rl_tp.study` does not
+depend at import time on the algorithm, model and environment packages (which import the TP
+code, RLlib and the simulators) and a study names only the RLlib algorithm it runs.
 """
 
 from __future__ import annotations
@@ -30,16 +32,13 @@ def algorithm_config_class(name: str) -> type:
 
 
 def network_presets() -> tuple[str, ...]:
-    """All valid `network` names: `default` plus `rl_tp.models.NETWORK_PRESETS` if present."""
-    try:
-        models = importlib.import_module("rl_tp.models")
-    except ImportError:
-        return (DEFAULT_NETWORK,)
+    """All valid `network` names: `default` plus `rl_tp.models.NETWORK_PRESETS`."""
+    models = importlib.import_module("rl_tp.models")
     return (DEFAULT_NETWORK,) + tuple(name for name in models.NETWORK_PRESETS if name != DEFAULT_NETWORK)
 
 
 def network_preset_function() -> Callable:
-    """`rl_tp.models.apply_network_preset` (only needed for non-default presets)."""
+    """`rl_tp.models.apply_network_preset`, which applies a non-default preset to an algorithm config."""
     return importlib.import_module("rl_tp.models").apply_network_preset
 
 

@@ -11,12 +11,12 @@ from pathlib import Path
 
 from rl_tp.study.overrides import apply_overrides
 from rl_tp.study.schema import Study, parse_study
-from rl_tp.study.source import load_study_file
+from rl_tp.study.source import read_study_yaml
 
 
-def load_study(path: str, overrides: list[str], name: str | None = None) -> Study:
+def load_study_file(path: str, overrides: list[str], name: str | None = None) -> Study:
     """Read, override and validate a study file (raises StudyError)."""
-    data, lines = load_study_file(Path(path))
+    data, lines = read_study_yaml(Path(path))
     data, overridden = apply_overrides(data, overrides, path)
     if name is not None:
         data["name"] = name

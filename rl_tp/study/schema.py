@@ -6,7 +6,7 @@ describe a trial (environment, network, TP options, RLlib pass-through) may
 be swept with Tune's own forms, `{grid_search: [a, b]}` or the sampled
 `{choice: [...]}`, `{uniform: [low, high]}`, `{loguniform: [low, high]}`;
 settings that describe the study as a whole (stop criteria, resources,
-checkpoints, logging, search) may not, because Tune applies them to every
+checkpoints, logging, search, report) may not, because Tune applies them to every
 trial alike.
 
 The sections are dataclasses whose fields carry their checks
@@ -22,7 +22,7 @@ import importlib.util
 import inspect
 import re
 from collections.abc import Iterable
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -141,6 +141,31 @@ class Scheduler:
     reduction_factor: float = option(4, Number(minimum=1, strict=True))
 
 
+def _win_rate(c: Checker, value: Any, key: str) -> float:
+    """A share of games won, in (0, 1]: a target of 0 is met before the first game, one above 1 never."""
+    rate = c.number(value, key)
+    if not 0 < rate <= 1:
+        raise c.fail(key, f"must be in (0, 1] (a share of games won), got {rate:g}", "a number in (0, 1]", value=rate)
+    return rate
+
+
+@dataclass(frozen=True)
+class ReportOptions:
+    """How the study is scored, so that `rl-tp analyze`, the runner's summary and `benchmarks/learning.py` agree.
+
+    Every trial's `params.json` records them (`Study.settings_space`), and the analysis reads
+    them from there (`rl_tp.analysis.study.Reporting`); each tool's own flag overrides them.
+    `threshold`: the return whose first crossing by the moving average is "steps to threshold"
+    (unset: per setting, the baseline's mean final return). `win_rate_target`: a win rate whose
+    first crossing is scored besides 50% and 80%, for games with a winner. `window`: episodes
+    (games) in the moving average that both are read from (unset: each tool's default).
+    """
+
+    threshold: float | None = option(None, Number(), nullable=True)
+    win_rate_target: float | None = option(None, _win_rate, nullable=True)
+    window: int | None = option(None, Number(minimum=1, integer=True), nullable=True)
+
+
 @dataclass(frozen=True)
 class Search:
     """Hyperparameter search: how often the sampled values are drawn, with which seed, and an optional scheduler."""
@@ -164,6 +189,7 @@ SECTIONS: dict[str, tuple[str, ...]] = {
     "logging": ("wandb", "mlflow"),
     "rllib": (),
     "search": option_names(Search),
+    "report": option_names(ReportOptions),
 }
 """Top-level keys and, for fixed sections, their sub-keys (others are free-form)."""
 
@@ -230,6 +256,7 @@ class Study:
     logging: dict[str, dict[str, Any]] = field(default_factory=dict)
     rllib: dict[str, dict[str, Any]] = field(default_factory=dict)
     search: Search = field(default_factory=Search)
+    report: ReportOptions = field(default_factory=ReportOptions)
     key_lines: KeyLines = field(default_factory=dict, repr=False)
     overridden: tuple[str, ...] = ()
     """Where keys came from, for errors found after parsing (cluster size)."""
@@ -250,6 +277,7 @@ class Study:
                 "gpus_per_learner": self.resources.gpus_per_learner,
             },
             "rllib": self.rllib,
+            "report": asdict(self.report),  # Not a setting: recorded for the analysis (params.json).
         }
 
     def param_space(self) -> dict[str, Any]:
@@ -332,6 +360,7 @@ def parse_study(data: dict[str, Any], lines: KeyLines, file: str, overridden: It
     logging = _logging(c, c.mapping(data.get("logging"), "logging"))
     rllib = _rllib(c, c.mapping(data.get("rllib"), "rllib"), config_class)
     search = Search(**c.section(Search, c.mapping(data.get("search"), "search"), "search"))
+    report = ReportOptions(**c.section(ReportOptions, c.mapping(data.get("report"), "report"), "report"))
 
     study = Study(
         file=file,
@@ -349,6 +378,7 @@ def parse_study(data: dict[str, Any], lines: KeyLines, file: str, overridden: It
         logging=logging,
         rllib=rllib,
         search=search,
+        report=report,
         key_lines=dict(lines),
         overridden=tuple(overridden),
     )

@@ -51,7 +51,7 @@ def _collect_lines(node: yaml.Node, prefix: str, lines: KeyLines) -> None:
             _collect_lines(item, key, lines)
 
 
-def load_study_file(path: Path) -> tuple[dict[str, Any], KeyLines]:
+def read_study_yaml(path: Path) -> tuple[dict[str, Any], KeyLines]:
     """Return the file's top-level mapping and `{dotted.key: line}`.
 
     Raises StudyError for a missing or unreadable file, text that is not

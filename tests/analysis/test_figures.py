@@ -5,9 +5,9 @@ import pytest
 from PIL import Image
 
 from rl_tp import analyze
-from rl_tp.analysis import figures, load_study
+from rl_tp.analysis import figures, load_results
 from rl_tp.analysis.aggregate import aggregate_figure, normalised_scores
-from rl_tp.analysis.calibration import calibrate
+from rl_tp.analysis.calibration import calibrate, pooled_calibration
 from rl_tp.analysis.rollout import EpisodeRollout
 from rl_tp.analysis.summary import trial_scores
 
@@ -35,29 +35,34 @@ def two_envs(make_study):
 
 
 def test_learning_curves_have_one_column_per_environment(two_envs, tmp_path):
-    study = load_study(two_envs)
+    study = load_results(two_envs)
     path = figures.save(figures.learning_curves_figure(study, window=5), tmp_path / "curves.png")
     assert png(path) == expected_size(2, 2)
 
 
 def test_sensitivity_figure_for_a_lambda_sweep(make_study, tmp_path):
-    study = load_study(make_study({(c, s): rising(10 * (1 + c)) for c in (0.0, 0.25, 0.5, 1.0) for s in range(2)}))
+    study = load_results(make_study({(c, s): rising(10 * (1 + c)) for c in (0.0, 0.25, 0.5, 1.0) for s in range(2)}))
     assert figures.swept_settings(study) == ["A3C CartPole-v1"]
     path = figures.save(figures.sensitivity_figure(study, 5, trial_scores(study, 5)), tmp_path / "sens.png")
     assert png(path) == expected_size(2, 1)
 
 
 def test_tp_diagnostics_with_a_calibration_panel(two_envs, tmp_path):
-    study = load_study(two_envs)
+    study = load_results(two_envs)
     rollout = EpisodeRollout(1.0, 50, np.linspace(0, 1, 50), {})
-    calibration = {study.settings[0]: calibrate([rollout])}
-    path = figures.save(figures.tp_diagnostics_figure(study, calibration), tmp_path / "diag.png")
+    calibration = {study.settings[0]: {0.5: pooled_calibration([[rollout], [rollout, rollout]])}}
+    figure = figures.tp_diagnostics_figure(study, calibration)
+    # The first setting's calibration panel says what it pools; the second setting has nothing rolled out.
+    legend = [text.get_text() for text in figure.axes[2].get_legend().get_texts()]
+    assert legend == ["perfect", "A3C-TP: 2 seeds, 3 episodes"]
+    assert [text.get_text() for text in figure.axes[5].texts] == ["no checkpoint rolled out"]
+    path = figures.save(figure, tmp_path / "diag.png")
     assert png(path) == expected_size(3, 2)
 
 
 def test_step_and_episode_axes_read_in_thousands(make_study):
     # 40 episodes per trial, 5 per iteration of 100,000 env steps: the steps axis runs to 800k.
-    study = load_study(
+    study = load_results(
         make_study({(c, s): rising(10) for c in (0.0, 0.5) for s in range(2)}, steps_per_iteration=100_000)
     )
     figure = figures.learning_curves_figure(study, window=5)
@@ -78,7 +83,7 @@ def test_calibration_of_a_perfect_head_lies_on_the_diagonal():
 def test_aggregate_figure_needs_five_environments(make_study, tmp_path):
     for env in ("CartPole-v1", "Acrobot-v1", "MountainCar-v0", "Pendulum-v1", "LunarLander-v3"):
         study_dir = make_study({(c, s): rising(10 + 5 * c + s) for c in (0.0, 0.5) for s in range(3)}, env_id=env)
-    scores = trial_scores(load_study(study_dir), 5)
+    scores = trial_scores(load_results(study_dir), 5)
     matrices, environments = normalised_scores(scores)
     assert len(environments) == 5 and {m.shape for m in matrices.values()} == {(3, 5)}
     assert all(0 <= m.min() and m.max() <= 1 for m in matrices.values())

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from rl_tp.analysis import figures, load_study, outcomes, stats
+from rl_tp.analysis import figures, load_results, outcomes, stats
 from rl_tp.analysis.report import WIN_RATE_PNG, write_report
 from rl_tp.recording.tables import EPISODE_COLUMNS
 
@@ -48,7 +48,7 @@ def outcome_study(make_study):
 
 
 def scores_of(study_dir, window):
-    return outcomes.trial_outcome_scores(load_study(study_dir), window).set_index(["tp_coeff", "seed"])
+    return outcomes.trial_outcome_scores(load_results(study_dir), window).set_index(["tp_coeff", "seed"])
 
 
 def test_win_rate_scores_are_exact(outcome_study):
@@ -63,7 +63,7 @@ def test_win_rate_scores_are_exact(outcome_study):
 
 
 def test_the_win_rate_curve_is_the_moving_share_of_wins(outcome_study):
-    study = load_study(outcome_study({(0.0, 0): "LWWTLLWW"}))
+    study = load_results(outcome_study({(0.0, 0): "LWWTLLWW"}))
     curve = outcomes.trial_rate_curve(study.episodes, window=4, axis="episode")
     np.testing.assert_allclose(curve.y, [0, 1 / 2, 2 / 3, 2 / 4, 2 / 4, 1 / 4, 1 / 4, 2 / 4])
     ties = outcomes.trial_rate_curve(study.episodes, window=4, axis="env_steps", outcome="tie")
@@ -80,7 +80,7 @@ def test_the_final_split_counts_ties_apart_from_losses(outcome_study):
 
 def test_a_lucky_first_game_is_not_a_win_rate(outcome_study):
     # The running share after one won game is 1.0, but no full window of 4 games ever reaches 50%.
-    study = load_study(outcome_study({(0.0, 0): "W" + "L" * 19}))
+    study = load_results(outcome_study({(0.0, 0): "W" + "L" * 19}))
     played = outcomes.games(study.episodes)
     assert outcomes.steps_to_win_rate(played, 4, 0.5) is None
     assert outcomes.steps_to_win_rate(played, 1, 0.5) == 100
@@ -128,7 +128,7 @@ def test_tp_against_the_baseline(outcome_study):
         (0.5, 1): head + "WL",
         (0.5, 2): head + "WW",
     }
-    table = outcomes.study_win_rates(load_study(outcome_study(trials)), window=4, resamples=2000)
+    table = outcomes.study_win_rates(load_results(outcome_study(trials)), window=4, resamples=2000)
     baseline, tp = table.iloc[0], table.iloc[1]
     assert (baseline["tp_coeff"], tp["tp_coeff"]) == (0.0, 0.5)
     assert (tp["win_rate_seeds"], tp["games"]) == (3, 60)
@@ -152,7 +152,7 @@ def test_tp_against_the_baseline(outcome_study):
 
 def test_a_study_with_outcomes_gets_the_figure_and_the_table(outcome_study, tmp_path):
     trials = {(c, s): ("LW" * 10 if c else "WWLL" * 5) for c in (0.0, 0.5) for s in range(3)}
-    study = load_study(outcome_study(trials))
+    study = load_results(outcome_study(trials))
     report = write_report(study, tmp_path / "analysis", window=4, calibration_episodes=0, resamples=500)
     image = Image.open(report.out / WIN_RATE_PNG)
     assert image.size == (round(figures.PANEL_SIZE[0] * figures.DPI), round(figures.PANEL_SIZE[1] * 2 * figures.DPI))
@@ -167,7 +167,7 @@ def test_a_study_with_outcomes_gets_the_figure_and_the_table(outcome_study, tmp_
 
 
 def test_old_episode_tables_without_outcomes_load_and_report_as_before(make_study, tmp_path):
-    study = load_study(make_study({(c, s): list(range(20)) for c in (0.0, 0.5) for s in range(2)}))
+    study = load_results(make_study({(c, s): list(range(20)) for c in (0.0, 0.5) for s in range(2)}))
     assert study.problems == [] and len(study.episodes) == 80
     assert study.episodes["outcome"].isna().all() and not outcomes.has_outcomes(study.episodes)
     assert outcomes.trial_outcome_scores(study, 5).empty and outcomes.study_win_rates(study, 5).empty

@@ -1,21 +1,26 @@
-"""On a study from a real tiny run of `python -m rl_tp.tune`: load_study, the notebook, a study checkpoint."""
+"""On a study from a real tiny run of `python -m rl_tp.tune`: load_results, the notebook, a study checkpoint, the
+calibration over its TP seeds and the `report:` keys its params.json records."""
 
 import base64
 import csv
+import json
 from pathlib import Path
 
 import nbformat
 from nbclient import NotebookClient
 
 from rl_tp import evaluate
-from rl_tp.analysis import load_study
+from rl_tp.analysis import load_results
+from rl_tp.analysis.calibration import calibrate
+from rl_tp.analysis.report import study_calibration
+from rl_tp.analysis.rollout import play, restore
 
 REPO = Path(__file__).resolve().parents[2]
 NOTEBOOK = REPO / "notebooks" / "analysis.ipynb"
 
 
-def test_load_study_reads_every_trial_of_the_real_run(tiny_study):
-    study = load_study(tiny_study)
+def test_load_results_reads_every_trial_of_the_real_run(tiny_study):
+    study = load_results(tiny_study)
     assert study.problems == []
     assert sorted(zip(study.trials["tp_coeff"], study.trials["seed"], strict=True)) == [
         (0.0, 0),
@@ -67,6 +72,24 @@ def test_the_notebook_executes_top_to_bottom(tiny_study, tmp_path, monkeypatch):
 
 
 def test_evaluate_restores_a_study_checkpoint(tiny_study, capsys):
-    checkpoint = load_study(tiny_study).trials.query("tp_coeff > 0")["checkpoint"].iloc[0]
+    checkpoint = load_results(tiny_study).trials.query("tp_coeff > 0")["checkpoint"].iloc[0]
     assert evaluate.main([str(checkpoint), "--episodes", "1"]) == 0
     assert "A3C on CartPole-v1 (greedy), TP head: yes" in capsys.readouterr().out
+
+
+def test_the_runner_records_the_study_files_report_section_in_every_params_json(tiny_study):
+    params = [json.loads(path.read_text()) for path in sorted(tiny_study.glob("*/params.json"))]
+    assert len(params) == 4  # The quickstart study sets no report key: every one is recorded unset.
+    assert [p["report"] for p in params] == [{"threshold": None, "win_rate_target": None, "window": None}] * 4
+
+
+def test_the_calibration_pools_the_final_checkpoints_of_both_tp_seeds(tiny_study):
+    study = load_results(tiny_study)
+    ((setting, by_coeff),) = study_calibration(study, episodes=2).items()
+    assert setting == "A3C CartPole-v1" and list(by_coeff) == [0.5]
+    pooled = by_coeff[0.5]
+    assert pooled.seeds == 2 and pooled.episodes == 4
+    # The pool is exactly the two seeds' own roll-outs (greedy, seeded alike), bin by bin.
+    checkpoints = study.trials.query("tp_coeff == 0.5").sort_values("seed")["checkpoint"]
+    alone = [calibrate(play(restore(path), 2, explore=False, seed=0)) for path in checkpoints]
+    assert pooled.counts.tolist() == (alone[0].counts + alone[1].counts).tolist()

@@ -1,16 +1,16 @@
-"""`load_study` on synthetic study folders: tidy columns, order, running studies, bad input."""
+"""`load_results` on synthetic study folders: tidy columns, order, running studies, bad input."""
 
 import json
 
 import pytest
 
-from rl_tp.analysis import AnalysisError, load_study
+from rl_tp.analysis import AnalysisError, load_results
 from rl_tp.analysis.study import EPISODE_COLUMNS, ITERATION_COLUMNS
 
 
 def test_episodes_and_iterations_are_tidy_and_in_order(make_study):
     study_dir = make_study({(0.0, 0): range(12), (0.5, 0): range(100, 110), (0.5, 1): range(200, 207)})
-    study = load_study(study_dir)
+    study = load_results(study_dir)
     assert len(study.trials) == 3 and study.problems == []
     assert list(study.episodes.columns[: len(EPISODE_COLUMNS)]) == EPISODE_COLUMNS
     assert list(study.iterations.columns[: len(ITERATION_COLUMNS)]) == ITERATION_COLUMNS
@@ -30,7 +30,7 @@ def test_settings_split_by_environment_config_but_not_by_coefficient_or_seed(mak
     study_dir = make_study(
         {(0.0, 0): [5, 6], (0.5, 0): [7, 8]}, env_id="rl_tp/PaperAtari-v0", env_config={"game": "Breakout"}
     )
-    study = load_study(study_dir)
+    study = load_results(study_dir)
     assert study.environments == ["rl_tp/PaperAtari-v0 config.game=Breakout", "rl_tp/PaperAtari-v0 config.game=Pong"]
     assert study.settings == [
         "A3C rl_tp/PaperAtari-v0 config.game=Breakout",
@@ -47,7 +47,7 @@ def test_a_running_study_with_partial_files_is_read_without_error(make_study):
     (trials[1] / "episodes.csv").write_text("")
     (trials[2] / "progress.csv").unlink()
     (trials[3] / "params.json").write_text('{"algorithm": "A3')  # cut off mid-write
-    study = load_study(study_dir)
+    study = load_results(study_dir)
     assert len(study.trials) == 3
     assert len(study.episodes) == 20  # the half row, the empty file and the broken trial add none
     assert len(study.iterations[study.iterations["trial"] == trials[2].name]) == 0
@@ -65,7 +65,7 @@ def test_plain_rllib_params_are_understood(make_study):
     (trial / "params.json").write_text(
         json.dumps({"env": "CartPole-v1", "seed": 7, "learner_config_dict": {"tp_coeff": 0.25}})
     )
-    study = load_study(study_dir)
+    study = load_results(study_dir)
     assert study.trials[["algorithm", "environment", "tp_coeff", "seed"]].iloc[0].tolist() == [
         "A3C",
         "CartPole-v1",
@@ -92,6 +92,6 @@ def test_a_path_that_is_not_a_study_is_refused_naming_it(tmp_path, make_study, l
     elif layout == "trial":
         path = next(make_study({(0.0, 0): [1.0]}).iterdir())
     with pytest.raises(AnalysisError) as error:
-        load_study(path)
+        load_results(path)
     assert error.value.one_line().startswith(f"error: {path}: ") and message in error.value.one_line()
     assert "\n" not in error.value.one_line()

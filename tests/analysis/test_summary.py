@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from rl_tp.analysis import load_study
+from rl_tp.analysis import load_results
 from rl_tp.analysis.summary import summarize, summary_markdown, trial_scores
 
 
@@ -13,7 +13,7 @@ def flat(value, episodes=20):
 
 def test_scores_per_trial_are_exact(make_study):
     # 20 episodes, 5 per iteration, 100 steps per iteration: episodes 1..20 with returns 0..19.
-    study = load_study(make_study({(0.0, 0): range(20)}))
+    study = load_results(make_study({(0.0, 0): range(20)}))
     score = trial_scores(study, window=1).iloc[0]
     assert score["final_return"] == pytest.approx(18.5)  # last 10% = episodes 19, 20 (returns 18, 19)
     assert score["threshold"] == pytest.approx(18.5)  # default: the baseline's mean final return
@@ -26,7 +26,7 @@ def test_tp_better_with_enough_seeds(make_study):
     rng = np.random.default_rng(0)
     trials = {(0.0, s): flat(10 + rng.normal()) for s in range(4)}
     trials |= {(0.5, s): flat(20 + rng.normal()) for s in range(4)}
-    table = summarize(trial_scores(load_study(make_study(trials)), window=5), resamples=2000)
+    table = summarize(trial_scores(load_results(make_study(trials)), window=5), resamples=2000)
     tp = table[table["tp_coeff"] == 0.5].iloc[0]
     assert tp["seeds"] == 4
     assert tp["final_return_diff"] == pytest.approx(10, abs=2)
@@ -38,14 +38,14 @@ def test_tp_better_with_enough_seeds(make_study):
 def test_no_difference_is_not_called_a_win(make_study):
     rng = np.random.default_rng(3)
     trials = {(c, s): flat(10 + rng.normal()) for c in (0.0, 0.5) for s in range(5)}
-    tp = summarize(trial_scores(load_study(make_study(trials)), window=5), resamples=2000).iloc[1]
+    tp = summarize(trial_scores(load_results(make_study(trials)), window=5), resamples=2000).iloc[1]
     assert tp["final_return_diff_ci_low"] < 0 < tp["final_return_diff_ci_high"]
     assert tp["verdict"].startswith("no detectable difference")
 
 
 def test_two_seeds_are_said_to_be_too_few_however_large_the_gap(make_study):
     trials = {(0.0, 0): flat(10), (0.0, 1): flat(11), (0.5, 0): flat(100), (0.5, 1): flat(101)}
-    study = load_study(make_study(trials))
+    study = load_results(make_study(trials))
     table = summarize(trial_scores(study, window=5), resamples=500)
     assert table.iloc[1]["verdict"].startswith("too few seeds to conclude anything")
     text = summary_markdown(table, 5, 500, study.problems)
@@ -55,6 +55,6 @@ def test_two_seeds_are_said_to_be_too_few_however_large_the_gap(make_study):
 
 def test_a_trial_that_never_reaches_the_threshold_is_counted_not_averaged(make_study):
     trials = {(0.0, 0): flat(10), (0.5, 0): flat(5), (0.5, 1): flat(20)}
-    table = summarize(trial_scores(load_study(make_study(trials)), window=1), resamples=500)
+    table = summarize(trial_scores(load_results(make_study(trials)), window=1), resamples=500)
     tp = table[table["tp_coeff"] == 0.5].iloc[0]
     assert tp["reached_threshold"] == "1/2" and tp["steps_to_threshold_mean"] == 100

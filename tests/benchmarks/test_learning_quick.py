@@ -1,6 +1,7 @@
 """`benchmarks/learning.py --quick` runs a real 2-seed A3C vs A3C-TP study and prints complete JSON."""
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -23,7 +24,8 @@ def test_quick_learning_benchmark_prints_one_record_per_tp_coefficient(tmp_path)
     records = [json.loads(line) for line in out.splitlines() if line.startswith("{")]
     assert [(r["config"]["task"], r["config"]["tp_coeff"]) for r in records] == [("cartpole", 0.0), ("cartpole", 0.5)]
     for record in records:
-        assert set(record) == {"benchmark", "config", "figures", "machine", "versions"}
+        assert set(record) == {"benchmark", "config", "figures", "machine", "versions", "commit"}
+        assert re.match(r"^[0-9a-f]{40}(\+dirty)?$", record["commit"]), record["commit"]
         assert record["benchmark"] == "learning_efficiency"
         assert record["config"]["seeds"] == 2 and record["config"]["env_steps_per_trial"] == 4_000
         assert set(record["figures"]) == FIGURES

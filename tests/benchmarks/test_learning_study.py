@@ -8,6 +8,8 @@ from pathlib import Path
 
 import pytest
 
+from rl_tp.cli import analyze
+from rl_tp.recording.code_record import TP_COEFF_UNITS, rl_tp_commit
 from rl_tp.recording.tables import EPISODE_COLUMNS
 
 SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "learning.py"
@@ -22,10 +24,11 @@ NAMES = {"W": "win", "L": "loss", "T": "tie"}
 STEPS_PER_GAME = 100
 
 
-def write_trials(storage: Path, name: str, trials: dict, env: dict, network: str) -> Path:
+def write_trials(storage: Path, name: str, trials: dict, env: dict, network: str, report: dict | None = None) -> Path:
     """A finished study in the runner's layout: per trial params.json and episodes.csv, one episode per 100 steps.
 
-    `trials` maps (tp_coeff, seed) to the trial's episodes in order, each (return, outcome).
+    `trials` maps (tp_coeff, seed) to the trial's episodes in order, each (return, outcome); `report` is the
+    study file's `report:` section, which the runner records in every params.json.
     """
     env_name = env["id"].replace("/", "-")
     for index, ((coeff, seed), episodes) in enumerate(trials.items()):
@@ -33,6 +36,8 @@ def write_trials(storage: Path, name: str, trials: dict, env: dict, network: str
         trial_dir = storage / name / trial
         trial_dir.mkdir(parents=True)
         params = {"algorithm": "A3C", "env": env, "network": network, "seed": seed, "tp": {"coeff": coeff}}
+        if report is not None:
+            params["report"] = report
         (trial_dir / "params.json").write_text(json.dumps(params))
         with (trial_dir / "episodes.csv").open("w", newline="") as handle:
             writer = csv.writer(handle)
@@ -44,11 +49,11 @@ def write_trials(storage: Path, name: str, trials: dict, env: dict, network: str
     return study_file
 
 
-def write_study(storage: Path, name: str) -> Path:
+def write_study(storage: Path, name: str, report: dict | None = None) -> Path:
     """A finished Mini Pommerman study: the games of `GAMES`, each with its outcome."""
     trials = {key: [(RETURNS[game], NAMES[game]) for game in games] for key, games in GAMES.items()}
     env = {"id": "rl_tp/MiniPommerman-v0", "config": {"opponent": "static"}}
-    return write_trials(storage, name, trials, env, "paper_pommerman")
+    return write_trials(storage, name, trials, env, "paper_pommerman", report)
 
 
 def analyse_only(study_file: Path, storage: Path, results_dir: Path, *options: str) -> tuple[str, list[dict]]:
@@ -78,6 +83,7 @@ def test_a_finished_study_is_reported_by_win_rate_per_arm_and_per_seed(tmp_path)
 
     record = json.loads((tmp_path / "json" / "learning_tiny_pommerman.json").read_text())
     assert record["window_games"] == 4 and record["target_win_rate"] == 0.5
+    assert "has no code.json" in record["code"]["note"]  # Written by hand, not by the runner: unknown code.
     seeds = {(s["tp_coeff"], s["seed"]): s for s in record["seeds"]}
     assert set(seeds) == set(GAMES)
     assert seeds[(0.0, 0)]["steps_to_win_rate_50"] == 6 * STEPS_PER_GAME
@@ -118,7 +124,12 @@ def test_each_tp_seed_reports_its_tp_heads_calibration_on_its_final_checkpoint(p
          "--results-dir", str(tmp_path)],
         capture_output=True, text=True, timeout=300, check=True,
     ).stdout  # fmt: skip
-    (seed,) = json.loads((tmp_path / "learning_pommerman.json").read_text())["seeds"]
+    record = json.loads((tmp_path / "learning_pommerman.json").read_text())
+    # The runner's code.json travels into the report: this checkout's commit ran it, A3C's default loss.
+    assert record["code"]["algorithm"] == "A3C" and record["code"]["loss_reduction"] == "sum"
+    assert [run["commit"] for run in record["code"]["runs"]] == [rl_tp_commit()]
+    assert record["code"]["tp_coeff_units"] == TP_COEFF_UNITS
+    (seed,) = record["seeds"]
     head = seed["tp_calibration"]
     assert head["episodes"] == 3 and head["checkpoint"].startswith("checkpoint_")
     # Every step of the three games falls in one bin of the fraction elapsed; predictions are sigmoids.
@@ -138,10 +149,10 @@ RETURN_CURVES = {  # (tp_coeff, seed) -> the trial's episode returns in order (a
 }
 
 
-def write_return_study(storage: Path, name: str) -> Path:
+def write_return_study(storage: Path, name: str, report: dict | None = None) -> Path:
     """A finished study of an env without winners: the returns of `RETURN_CURVES`, the outcome column empty."""
     trials = {key: [(value, "") for value in returns] for key, returns in RETURN_CURVES.items()}
-    return write_trials(storage, name, trials, {"id": "CartPole-v1"}, "default")
+    return write_trials(storage, name, trials, {"id": "CartPole-v1"}, "default", report)
 
 
 def test_a_study_without_winners_is_reported_by_return_per_arm_and_per_seed(tmp_path):
@@ -173,3 +184,54 @@ def test_a_study_without_winners_is_reported_by_return_per_arm_and_per_seed(tmp_
         assert curve["episode"][0] == 4 and curve["episode"][-1] == len(returns)
         assert curve["return"][-1] == pytest.approx(sum(returns[-4:]) / 4)
         assert s["max_return"] == pytest.approx(max(curve["return"]))
+
+
+def analyze_summary(study_dir: Path) -> dict[float, dict]:
+    """`rl-tp analyze STUDY` with no scoring flag: its summary.csv rows, by TP coefficient."""
+    assert analyze.main([str(study_dir), "--resamples", "50", "--calibration-episodes", "0"]) == 0
+    with (study_dir / "analysis" / "summary.csv").open(newline="") as handle:
+        return {float(row["tp_coeff"]): row for row in csv.DictReader(handle)}
+
+
+def test_a_studys_report_keys_make_learning_py_and_analyze_agree_on_steps_to_threshold(tmp_path):
+    report = {"threshold": 2.0, "win_rate_target": None, "window": 4}
+    study_file = write_return_study(tmp_path / "results", "reported_returns", report)
+    _, arms = analyse_only(study_file, tmp_path / "results", tmp_path / "json")  # No --threshold, no --window.
+    record = json.loads((tmp_path / "json" / "learning_reported_returns.json").read_text())
+    assert record["window_episodes"] == 4
+    seeds = {(s["tp_coeff"], s["seed"]): s["steps_to_threshold"] for s in record["seeds"]}
+    # The same figures as with `--window 4 --threshold 2` (the test above).
+    assert seeds == {(0.0, 0): 700, (0.0, 1): None, (0.5, 0): 500, (0.5, 1): 600}
+    summary = analyze_summary(tmp_path / "results" / "reported_returns")
+    for arm in arms:
+        row = summary[arm["config"]["tp_coeff"]]
+        assert float(row["threshold"]) == arm["config"]["threshold"] == 2.0
+        assert row["reached_threshold"] == arm["config"]["reached_threshold"]
+        assert float(row["steps_to_threshold_mean"]) == arm["figures"]["steps_to_threshold_mean"]
+    assert [arm["figures"]["steps_to_threshold_mean"] for arm in arms] == [700, 550]
+
+    # A flag still wins over the study file: a 2-episode window first reaches 3 at episode 8 (baseline seed 0).
+    analyse_only(study_file, tmp_path / "results", tmp_path / "json", "--window", "2", "--threshold", "3")
+    record = json.loads((tmp_path / "json" / "learning_reported_returns.json").read_text())
+    assert record["window_episodes"] == 2
+    assert {(s["tp_coeff"], s["seed"]): s["steps_to_threshold"] for s in record["seeds"]}[(0.0, 0)] == 800
+
+
+def test_a_studys_win_rate_target_makes_learning_py_and_analyze_agree(tmp_path):
+    study_file = write_study(tmp_path / "results", "reported_games", {"win_rate_target": 0.75, "window": 4})
+    _, arms = analyse_only(study_file, tmp_path / "results", tmp_path / "json")  # No --target, no --window.
+    record = json.loads((tmp_path / "json" / "learning_reported_games.json").read_text())
+    assert record["window_games"] == 4 and record["target_win_rate"] == 0.75
+    # A full 4-game window first holds 3 wins at game 7 (LWWW) in baseline seed 0 and TP seed 1, at game 5 in
+    # TP seed 0; never in baseline seed 1 (its last window is LLWW).
+    seeds = {(s["tp_coeff"], s["seed"]): s["steps_to_win_rate_75"] for s in record["seeds"]}
+    assert seeds == {(0.0, 0): 700, (0.0, 1): None, (0.5, 0): 500, (0.5, 1): 700}
+    assert [arm["config"]["reached_win_rate_75"] for arm in arms] == ["1/2", "2/2"]
+    summary = analyze_summary(tmp_path / "results" / "reported_games")
+    for arm in arms:
+        row = summary[arm["config"]["tp_coeff"]]
+        assert row["reached_win_rate_75"] == arm["config"]["reached_win_rate_75"]
+        for target in ("50", "75", "80"):
+            assert float(row[f"steps_to_win_rate_{target}_mean"]) == arm["figures"][f"steps_to_win_rate_{target}_mean"]
+    assert [arm["figures"]["steps_to_win_rate_75_mean"] for arm in arms] == [700, 600]
+    assert "steps to 75% wins" in (tmp_path / "results" / "reported_games" / "analysis" / "summary.md").read_text()

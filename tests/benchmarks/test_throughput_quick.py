@@ -1,11 +1,17 @@
 """`benchmarks/throughput.py --quick` prints well-formed JSON with positive figures (no timing thresholds)."""
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
 
 SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "throughput.py"
+HEAD = subprocess.run(
+    ["git", "-C", str(SCRIPT.parent), "rev-parse", "HEAD"], capture_output=True, text=True
+).stdout.strip()
+COMMIT = re.compile(rf"^{HEAD}(\+dirty)?$")
+"""The measured code: this checkout's commit, `+dirty` while its files differ from it."""
 TRAINING_FIGURES = {
     "env_steps_per_s_tp_off",
     "env_steps_per_s_tp_on",
@@ -30,7 +36,8 @@ def test_quick_throughput_benchmark_prints_complete_json():
     records = [json.loads(line) for line in out.splitlines() if line.startswith("{")]
     by_name = {}
     for record in records:
-        assert set(record) == {"benchmark", "config", "figures", "machine", "versions"}
+        assert set(record) == {"benchmark", "config", "figures", "machine", "versions", "commit"}
+        assert COMMIT.match(record["commit"]), record["commit"]
         assert record["machine"]["cores"] > 0 and record["machine"]["cpu"]
         assert {"python", "ray", "torch"} <= set(record["versions"])
         # Every figure is positive, except the cores left idle, which can be none.
@@ -73,6 +80,8 @@ def test_quick_comparison_with_a_baseline_checkout_runs_both_sides(tmp_path):
     (record,) = [json.loads(line) for line in run.stdout.splitlines() if line.startswith("{")]
     assert record["benchmark"] == "throughput_vs_baseline"
     assert record["config"]["baseline"] == str(root) and record["config"]["algorithm"] == "A3C"
+    # Both sides' code is named: here the baseline is this very checkout.
+    assert COMMIT.match(record["commit"]) and COMMIT.match(record["config"]["baseline_commit"]), record
     figures = record["figures"]
     assert figures["env_steps_per_s_here"] > 0 and figures["env_steps_per_s_baseline"] > 0
     assert figures["ratio_to_baseline"] == figures["env_steps_per_s_here"] / figures["env_steps_per_s_baseline"]

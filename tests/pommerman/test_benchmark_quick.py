@@ -12,7 +12,7 @@ def test_quick_benchmark_prints_complete_json_lines():
         ("env_reset", None),
     }
     for r in records:
-        assert set(r) == {"benchmark", "config", "figures", "machine", "versions"}
+        assert set(r) == {"benchmark", "commit", "config", "figures", "machine", "versions"}
         assert r["figures"] and all(v > 0 for v in r["figures"].values())
         assert r["machine"]["cpu"] and r["machine"]["cores"] > 0
         assert set(r["versions"]) == {"python", "numpy", "numba"}

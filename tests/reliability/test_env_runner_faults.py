@@ -17,7 +17,7 @@ import rl_tp
 from rl_tp.algorithms import A3CConfig
 from rl_tp.recording.episodes import EPISODES_KEY, EpisodeRecorder
 from rl_tp.study.build import build_algorithm_config
-from rl_tp.study.load import load_study
+from rl_tp.study.load import load_study_file
 from rl_tp.study.trials import expand_trials
 from tests.waiting import train_until
 
@@ -155,7 +155,7 @@ def test_impala_worker_process_dies_and_rejoins_with_current_weights(ray_session
 
 @pytest.mark.parametrize("config_file", sorted(p.name for p in (REPO / "tune_configs").glob("*.yaml")))
 def test_every_shipped_config_restarts_failed_env_runners(config_file):
-    study = load_study(str(REPO / "tune_configs" / config_file), [])
+    study = load_study_file(str(REPO / "tune_configs" / config_file), [])
     assert study.max_failures != 0, "a shipped study must retry failed trials"
     for _, settings in expand_trials(study)[:4]:
         config = build_algorithm_config(settings)

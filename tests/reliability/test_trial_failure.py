@@ -53,10 +53,10 @@ def test_failing_trial_is_retried_from_its_checkpoint(tmp_path):
 def test_the_retry_budget_comes_from_the_study_file(tmp_path):
     # The YAML's failures.max_failures is what Tune gets (the test above ran with 1, not the default 3).
     from rl_tp.cli.runner import _run_config
-    from rl_tp.study.load import load_study
+    from rl_tp.study.load import load_study_file
 
     config = tmp_path / "failing.yaml"
     for max_failures in (0, 1, -1):
         config.write_text(study(tmp_path / "marker", max_failures=max_failures))
-        run_config = _run_config(load_study(str(config), []), str(tmp_path / "results"), [])
+        run_config = _run_config(load_study_file(str(config), []), str(tmp_path / "results"), [])
         assert run_config.failure_config.max_failures == max_failures

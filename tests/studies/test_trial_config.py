@@ -6,7 +6,7 @@ import pytest
 
 from rl_tp.recording.episodes import EpisodeRecorder
 from rl_tp.study.build import build_algorithm_config, study_trainable
-from rl_tp.study.load import load_study
+from rl_tp.study.load import load_study_file
 from rl_tp.study.trials import expand_trials
 from rl_tp.tp.callbacks import TerminalPredictionCallback
 
@@ -14,7 +14,7 @@ CONFIGS = Path(__file__).resolve().parents[2] / "tune_configs"
 
 
 def trial_settings(name, *overrides):
-    study = load_study(str(CONFIGS / name), list(overrides))
+    study = load_study_file(str(CONFIGS / name), list(overrides))
     return study, [settings for _, settings in expand_trials(study)]
 
 
@@ -91,5 +91,5 @@ def test_trainable_is_named_after_the_algorithm():
 def test_cpus_a_trial_reserves_match_the_config_comments(name, overrides, cpus):
     from rl_tp.cli.runner import check_trials
 
-    study = load_study(str(CONFIGS / name), overrides)
+    study = load_study_file(str(CONFIGS / name), overrides)
     assert check_trials(study)[1] == cpus

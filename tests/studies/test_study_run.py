@@ -23,6 +23,7 @@ from pathlib import Path
 
 import pytest
 
+from rl_tp.recording.code_record import TP_COEFF_UNITS, read_code_record, rl_tp_commit
 from tests.study_files import (
     CliProcess,
     check_no_gaps_no_duplicates,
@@ -51,8 +52,11 @@ STUDY = tiny_study(
     checkpoint={"frequency": 1, "keep": 2},
     rllib={**small_batches(BATCH, 128), "reporting": {"min_time_s_per_iteration": 0}},
 )
+STUDY_ALGORITHM = "PPO"  # tiny_study's
 SECONDS_TO_FIRST_FINISHED_TRIAL = 420
 SECONDS_FOR_GAUGES = 90
+SERVED_TP_LOSS = "ray_rl_tp_tp_loss_1"
+"""The gauge `rl_tp_tp_loss` as the node serves it: Ray's prefix, and the unit suffix its exporter appends."""
 SECONDS_TO_PART_WAY = 240
 
 
@@ -159,12 +163,12 @@ def study(tmp_path_factory):
             if finished_trials(study_dir):
                 return True
             seen_gauges[:] = tp_gauge_lines(facts["url"])
-            return any("ray_rl_tp_tp_loss{" in line for line in seen_gauges)
+            return any(line.startswith(f"{SERVED_TP_LOSS}{{") for line in seen_gauges)
 
         wait_until(
             gauges_or_a_finished_trial,
             min(deadline.remaining(), SECONDS_FOR_GAUGES),
-            "a ray_rl_tp_tp_loss gauge on the node's metrics endpoint",
+            f"a {SERVED_TP_LOSS} gauge on the node's metrics endpoint",
             interval_s=0.5,
             process=cli.process,
             required=False,
@@ -191,18 +195,13 @@ def test_dashboard_is_on_loopback_and_lists_the_tp_tracker(study):
     assert all(n.startswith("tp_tracker_PPO_CartPole-v1_") for n in trackers), trackers
 
 
-@pytest.mark.xfail(
-    strict=False,
-    reason="2026-12-16: on this machine the node's metrics endpoint refused connections or served no "
-    "ray_rl_tp_tp_loss sample while the study ran, also with session 2's code; open, see the session-3 note",
-)
 def test_tp_metrics_are_ray_gauges_on_the_metrics_endpoint(study):
-    losses = [line for line in study["gauges"] if line.startswith("ray_rl_tp_tp_loss{")]
+    losses = [line for line in study["gauges"] if line.startswith(f"{SERVED_TP_LOSS}{{")]
     assert losses, study["gauges"]
     assert all('module="default_policy"' in line and 'trial="PPO_CartPole-v1_' in line for line in losses)
     assert all(float(line.rsplit(" ", 1)[1]) >= 0.0 for line in losses)
     exported = {line.split("{", 1)[0] for line in study["gauges"] if not line.startswith("#")}
-    assert {"ray_rl_tp_tp_loss", "ray_rl_tp_tp_prediction_mean", "ray_rl_tp_tp_target_mean"} <= exported
+    assert {"ray_rl_tp_tp_loss_1", "ray_rl_tp_tp_prediction_mean_1", "ray_rl_tp_tp_target_mean_1"} <= exported
 
 
 def test_interrupt_stops_with_a_resume_hint(study):
@@ -297,6 +296,16 @@ def test_summary_compares_tp_with_the_baseline(study):
     assert summary[0]["verdict"] == "baseline" and summary[1]["final_return_diff"] != ""
     assert "Summary (final return: mean return of each trial's last 10% of episodes;" in study["resumed"].stdout
     assert "too few seeds to conclude anything" in study["resumed"].stdout
+
+
+def test_code_json_records_the_commit_of_every_run_and_the_loss(study):
+    """The first run and both resumes each add their commit; the record says the trials' loss and units."""
+    record = read_code_record(study["study_dir"])
+    assert [run["resumed"] for run in record["runs"]] == [False, True, True]
+    assert {run["commit"] for run in record["runs"]} == {rl_tp_commit()}
+    assert record["algorithm"] == STUDY_ALGORITHM
+    assert record["loss_reduction"] == f"mean (RLlib's {STUDY_ALGORITHM} loss)"
+    assert record["tp_coeff_units"] == TP_COEFF_UNITS
 
 
 def test_a_new_run_refuses_the_existing_study_folder(study):

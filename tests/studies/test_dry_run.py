@@ -81,9 +81,9 @@ def test_set_can_sweep_an_rllib_setting(capsys):
 
 
 def test_set_reads_exponent_notation_as_a_number(capsys):
-    from rl_tp.study.load import load_study
+    from rl_tp.study.load import load_study_file
 
-    study = load_study(str(CONFIGS / "quickstart.yaml"), ["stop.env_steps=1e6", "tp.coeff=0.75"])
+    study = load_study_file(str(CONFIGS / "quickstart.yaml"), ["stop.env_steps=1e6", "tp.coeff=0.75"])
     assert study.stop.env_steps == 1_000_000.0
     assert study.tp["coeff"] == 0.75
     assert study.stop.as_tune_stop() == {"env_runners/num_env_steps_sampled_lifetime": 1e6, "time_total_s": 150.0}

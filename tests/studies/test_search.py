@@ -6,7 +6,7 @@ import math
 import pytest
 import ray
 
-from rl_tp.study.load import load_study
+from rl_tp.study.load import load_study_file
 from rl_tp.tune import main
 from tests.study_files import read_csv, run_cli, small_batches, tiny_study, trial_dirs, write_study
 
@@ -80,7 +80,7 @@ def test_the_dry_run_list_is_what_tune_generates(tmp_path):
 
     from rl_tp.study.trials import expand_trials
 
-    study = load_study(str(write_study(tmp_path, search_study())), [])
+    study = load_study_file(str(write_study(tmp_path, search_study())), [])
     kwargs = study.tune_config_kwargs()
     generator = kwargs["search_alg"]
     generator.add_configurations(
@@ -95,7 +95,7 @@ def test_the_dry_run_list_is_what_tune_generates(tmp_path):
 def test_asha_scheduler_is_built_from_the_study_file(tmp_path):
     from ray.tune.schedulers import ASHAScheduler
 
-    study = load_study(
+    study = load_study_file(
         str(write_study(tmp_path, search_study())),
         ["search.scheduler.time_attr=env_steps", "search.scheduler.mode=min"],
     )
@@ -107,7 +107,7 @@ def test_asha_scheduler_is_built_from_the_study_file(tmp_path):
 
 
 def test_without_search_section_the_grid_is_the_default(tmp_path):
-    study = load_study(str(write_study(tmp_path, tiny_study())), [])
+    study = load_study_file(str(write_study(tmp_path, tiny_study())), [])
     kwargs = study.tune_config_kwargs()
     assert kwargs["num_samples"] == 1 and "scheduler" not in kwargs
     assert kwargs["search_alg"].max_concurrent == 0 and not study.samples

@@ -15,7 +15,7 @@ import pytest
 
 from rl_tp.algorithms import A3CConfig
 from rl_tp.algorithms.a3c.env_runner import A3CEnvRunner
-from rl_tp.analysis import load_study
+from rl_tp.analysis import load_results
 from rl_tp.analysis.report import WIN_RATE_PNG, write_report
 from rl_tp.envs import POMMERMAN_ENV_ID
 from rl_tp.models import apply_network_preset
@@ -134,6 +134,6 @@ def test_a_real_a3c_run_is_reported_by_win_rate(pommerman_study, tmp_path):
     summary = read_csv(study_dir / "analysis" / "summary.csv")  # written by the runner when the study ended
     assert 0.0 <= float(summary[0]["final_win_rate_mean"]) <= 1.0 and int(summary[0]["games"]) >= 20
     report = write_report(
-        load_study(study_dir), tmp_path / "analysis", window=10, calibration_episodes=0, resamples=200
+        load_results(study_dir), tmp_path / "analysis", window=10, calibration_episodes=0, resamples=200
     )
     assert (report.out / WIN_RATE_PNG).exists() and "## Win rate" in (report.out / "summary.md").read_text()
