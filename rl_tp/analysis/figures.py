@@ -122,10 +122,11 @@ def _coefficient_groups(
         )
 
 
-def _setting_panel(ax: Axes, study: Study, setting: str, window: int, axis: Axis) -> None:
+def _setting_panel(ax: Axes, study: Study, setting: str, window: int, axis: Axis, dots: bool = True) -> None:
     episodes = study.episodes[study.episodes["setting"] == setting]
     for group, color, label, width in _coefficient_groups(study, setting, episodes):
-        _faint_episodes(ax, group, axis, color)
+        if dots:
+            _faint_episodes(ax, group, axis, color)
         _band(ax, group_curve(group, window, axis), color, label, width)
     ax.set_title(setting, fontsize=9)
     ax.set_xlabel(AXIS_LABELS[axis])
@@ -162,6 +163,22 @@ def learning_curves_figure(study: Study, window: int) -> Figure:
         _setting_panel,
         "Learning curves\nband: mean ± std over seeds; dots: single episodes",
     )
+
+
+def settings_side_by_side_figure(study: Study, window: int, titles: dict[str, str] | None = None) -> Figure:
+    """One panel per setting in a row (the paper's per-game figure): the learning curves against env steps.
+
+    Each TP coefficient's line and band are the mean +- std over seeds of the seeds' moving averages, as
+    in `learning_curves_figure` (without the single episodes); `titles` names the panels (default: the setting).
+    """
+    settings = _settings_with_episodes(study)
+    figure = _new_figure(1, max(1, len(settings)))
+    for ax, setting in zip(_axes(figure)[0], settings, strict=False):
+        _setting_panel(ax, study, setting, window, "env_steps", dots=False)
+        ax.set_title((titles or {}).get(setting, setting), fontsize=9)
+    figure.suptitle(f"Learning curves per setting\nline and band: mean ± std over seeds of the {window}-episode "
+                    "moving average of return", fontsize=9)  # fmt: skip
+    return _compact_counts(figure)
 
 
 def swept_settings(study: Study) -> list[str]:

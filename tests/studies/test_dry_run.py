@@ -18,6 +18,10 @@ EXPECTED_TRIALS = {
     "pommerman_static_6x6.yaml": 2 * 5,  # the workstation study: 2 coefficients x 5 evaluation seeds
     "minatar_breakout.yaml": 2 * 5,  # the second domain: 2 coefficients x 5 evaluation seeds
     "minatar_breakout_lambda.yaml": 5 * 3,  # the lambda_TP sweep: the baseline and 4 coefficients x 3 seeds
+    "minatar_games_check.yaml": 5 * 2,  # issue 24: the A3C baseline on the five games x 2 tuning seeds
+    "minatar_games.yaml": 5 * 2 * 5,  # issue 24: 5 games x 2 coefficients x 5 evaluation seeds
+    "minatar_games_ppo_check.yaml": 5 * 2,  # issue 24: the PPO baseline on the five games x 2 tuning seeds
+    "minatar_games_ppo.yaml": 5 * 2 * 5,  # issue 24: PPO vs PPO-TP, 5 games x 2 coefficients x 5 seeds
     "pommerman_rule_based.yaml": 2 * 3,
     "impala_atari.yaml": 6 * 2 * 3,
 }
