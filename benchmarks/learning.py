@@ -12,7 +12,8 @@ a few thousand steps) is, to check the output.
 
 `--study FILE` instead runs one frozen study file as it is (the Mini Pommerman
 evidence: `--study tune_configs/pommerman_static_6x6.yaml`; `--resume`
-continues an interrupted run, `--analyse-only` re-reads a finished one) and
+continues an interrupted run, `--analyse-only` re-reads a finished one, `--name`
+names a study folder run under another name, as `rl-tp tune --name`) and
 reports it: a game with a winner (Mini Pommerman) by win rate
 (`rl_tp.analysis.outcomes`), any other env by episode return
 (`rl_tp.analysis.summary`; `--threshold` is the return whose first crossing is
@@ -178,10 +179,11 @@ def tp_head_calibration(checkpoint: Path, episodes: int, seed: int = 0) -> dict:
 def frozen_study(args: argparse.Namespace) -> None:
     """Run (or resume, or only re-read) a frozen study file and report it by win rate or by return."""
     study_file = args.study.resolve()
-    name = yaml.safe_load(study_file.read_text()).get("name") or study_file.stem
+    name = args.name or yaml.safe_load(study_file.read_text()).get("name") or study_file.stem
     storage = (args.storage_path or REPO / "results").resolve()
     if not args.analyse_only:
         command = [sys.executable, "-m", "rl_tp.tune", str(study_file), "--storage-path", str(storage)]
+        command += ["--name", args.name] if args.name else []
         if subprocess.run(command + (["--resume"] if args.resume else [])).returncode != 0:
             sys.exit(f"learning.py: the study {study_file} did not finish; continue it with --resume")
     study = load_results(storage / name)
@@ -654,6 +656,9 @@ def main() -> None:
     )
     parser.add_argument(
         "--study", type=Path, default=None, help="run this frozen study file and report it (win rate or return)"
+    )
+    parser.add_argument(
+        "--name", default=None, help="with --study: the study folder's name, when not the file's (rl-tp tune --name)"
     )
     parser.add_argument("--resume", action="store_true", help="with --study: continue its interrupted run")
     parser.add_argument("--analyse-only", action="store_true", help="with --study: only re-read its finished folder")

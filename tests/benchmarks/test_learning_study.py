@@ -99,6 +99,17 @@ def test_a_finished_study_is_reported_by_win_rate_per_arm_and_per_seed(tmp_path)
     assert "per-seed curves" in out
 
 
+def test_name_reads_a_study_folder_the_file_does_not_name(tmp_path):
+    """A study run with `rl-tp tune FILE --name OTHER` is reported with `--study FILE --name OTHER`."""
+    write_study(tmp_path / "results", "renamed_run")
+    study_file = tmp_path / "frozen.yaml"
+    study_file.write_text("name: frozen\n")  # The folder results/frozen does not exist.
+    options = ("--name", "renamed_run", "--window", "4")
+    _, arms = analyse_only(study_file, tmp_path / "results", tmp_path / "json", *options)
+    assert [a["config"]["study"] for a in arms] == ["renamed_run", "renamed_run"]
+    assert (tmp_path / "json" / "learning_renamed_run.json").exists()
+
+
 def test_a_study_without_episodes_is_refused_in_one_line(tmp_path):
     study_file = write_study(tmp_path / "results", "no_episodes")
     for episodes in (tmp_path / "results" / "no_episodes").glob("*/episodes.csv"):
