@@ -46,7 +46,8 @@ lint: $(VENV)/.extra-test
 
 # Two pytest-xdist workers; tests that share a fixture stay on one worker (tests/conftest.py).
 # PYTEST_ARGS= (empty) runs the suite serially, PYTEST_ARGS='-n 2 --dist loadgroup -x' stops at the first failure.
-PYTEST_ARGS ?= -n 2 --dist loadgroup --no-loadscope-reorder
+# --durations=25 ends the log with the 25 slowest tests: where the suite's time budget goes (docs/testing.md).
+PYTEST_ARGS ?= -n 2 --dist loadgroup --no-loadscope-reorder --durations=25
 test: $(VENV)/.extra-all
 	$(VENV)/bin/ruff check $(LINT_PATHS)
 	$(VENV)/bin/ruff format --check $(LINT_PATHS)

@@ -1,10 +1,11 @@
 # MinAtar, all five games: the paper's Atari table at workstation scale (issue 24, item 2),
 # A3C vs A3C-TP at lambda_TP 0.5, 5 games x 2 arms x 5 evaluation seeds = 50 trials.
-# Frozen only after tune_configs/minatar_games_check.yaml has passed (the baseline learns every
-# game well above random play on the tuning seeds 100-101); until then this file is the plan,
-# not evidence. The setting is that check's (minatar_breakout_lambda.yaml's, unchanged: lr 2e-3,
-# K = 8, t_max 20, gamma 0.99, entropy 0.01, 1M env steps per trial); if the check changed it,
-# change it here identically before the first run, and never after.
+# FROZEN on 2026-12-17, before its first trial ran: tune_configs/minatar_games_check.yaml passed
+# unchanged (the A3C baseline on the tuning seeds 100-101, code 419ef97). Every seed's final
+# return was 11x (Space Invaders) to 153x (Freeway) random play's, at least 2x in every game as
+# the check asks (benchmarks/results/learning_minatar_games_check.json, benchmarks/RESULTS.md
+# session 11). The setting is that check's (minatar_breakout_lambda.yaml's, unchanged: lr 2e-3,
+# K = 8, t_max 20, gamma 0.99, entropy 0.01, 1M env steps per trial); never change it here.
 # Seeds 40-44 are fresh evaluation seeds: no setting was chosen on them, and the earlier
 # Breakout studies' seeds (20-24, 30-32) are not reused.
 # How to read it: per game, TP - baseline final return and AUC with 95% bootstrap intervals
@@ -14,9 +15,8 @@
 # and the probability of improvement averaged over games. TP "helped" a game only where the
 # interval of the difference excludes 0; Freeway's episodes have a fixed length (its TP target
 # is a pure clock), a control case.
-# Compute: 1 CPU per trial, 2 trials at a time on a 2-core machine. A Breakout trial of 1M env
-# steps took about 8 minutes on idle cores (session 9); other games' step costs differ. About
-# 3.5 hours in all at that rate; resumable with --resume.
+# Compute: 1 CPU per trial, 2 trials at a time on a 2-core machine. In the check a trial of 1M env
+# steps took 6.5-7 minutes on every game (two at a time): about 3 hours in all; resumable with --resume.
 # Run and report (the TP head's calibration on each TP seed's final checkpoint included):
 #   python benchmarks/learning.py --study tune_configs/minatar_games.yaml \
 #       --random-scores benchmarks/results/minatar_random_2026-12-17.jsonl
