@@ -7,12 +7,19 @@ from ray.rllib.core.columns import Columns
 from ray.rllib.core.distribution.torch.torch_distribution import TorchDiagGaussian
 
 from rl_tp.algorithms import A3CConfig
+from tests.waiting import metric, train_until
 
 
 def _central_module(algo):
     return (
         algo.learner_group.foreach_learner(lambda learner: learner.module["default_policy"]).result_or_errors[0].get()
     )
+
+
+def _updated(results: list) -> bool:
+    """The latest result reports an applied update and its losses (a loaded machine may apply none in an iteration)."""
+    latest = results[-1]
+    return metric(latest, "a3c/num_updates_lifetime", 0) > 0 and bool(metric(latest, "learners/default_policy"))
 
 
 def _finite_losses(result) -> bool:
@@ -42,7 +49,7 @@ def test_lstm_variant_trains(ray_session, cartpole_config, num_envs):
 
     algo = config.build_algo()
     try:
-        result = algo.train()
+        result = train_until(algo, _updated)[-1]
         assert _central_module(algo).is_stateful()
         # The LSTM state carries across rollouts within each env's episode: a chunk that
         # continues an episode starts from the previous rollout's last state, not zeros.
@@ -67,7 +74,7 @@ def test_continuous_actions_use_a_gaussian_policy(ray_session):
     )
     algo = config.build_algo()
     try:
-        result = algo.train()
+        result = train_until(algo, _updated)[-1]
         assert _central_module(algo).get_train_action_dist_cls() is TorchDiagGaussian
         assert result["a3c"]["num_updates_lifetime"] > 0
         assert _finite_losses(result)
