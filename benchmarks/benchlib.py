@@ -22,6 +22,8 @@ import json
 import os
 import platform
 import statistics
+import subprocess
+import sys
 from collections.abc import Callable, Iterable, Sequence
 from importlib import metadata
 from pathlib import Path
@@ -115,3 +117,25 @@ def interleaved_medians(
         }
         for variant, runs in samples.items()
     }
+
+
+def figures_in_fresh_process(
+    script: str, task: dict, cwd: str | None = None, env: dict[str, str] | None = None, timeout_s: float = 3600
+) -> dict[str, float]:
+    """Run `script --measurement TASK` in a new Python process; its figures are its last stdout line (JSON).
+
+    A fresh process per measurement gives each run its own Ray and its own peak memory, and no run
+    inherits another's warm caches. A failure or a run past `timeout_s` ends the benchmark with one line.
+    """
+    name = Path(script).name
+    command = [sys.executable, script, "--measurement", json.dumps(task)]
+    try:
+        child = subprocess.run(command, capture_output=True, text=True, timeout=timeout_s, cwd=cwd, env=env)
+    except subprocess.TimeoutExpired:
+        sys.exit(f"{name}: measurement {json.dumps(task)} ran past {timeout_s:g} s")
+    if child.returncode != 0:
+        sys.exit(
+            f"{name}: measurement {json.dumps(task)} failed (exit {child.returncode}): "
+            f"{child.stderr.strip().splitlines()[-1:]}"
+        )
+    return json.loads(child.stdout.strip().splitlines()[-1])

@@ -31,7 +31,6 @@ import argparse
 import json
 import os
 import resource
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -39,7 +38,15 @@ from pathlib import Path
 import gymnasium as gym
 import ray
 import references
-from benchlib import add_label_argument, begin_run, checkout_commit, emit, interleaved_medians, versions
+from benchlib import (
+    add_label_argument,
+    begin_run,
+    checkout_commit,
+    emit,
+    figures_in_fresh_process,
+    interleaved_medians,
+    versions,
+)
 from ray.rllib.algorithms.appo import APPOConfig
 from ray.rllib.algorithms.impala import IMPALAConfig
 from ray.rllib.algorithms.ppo import PPOConfig
@@ -197,17 +204,7 @@ def in_fresh_process(task: dict, checkout: Path | None = None) -> dict[str, floa
     if checkout is not None:
         script, cwd = str(checkout / "benchmarks" / "throughput.py"), str(checkout)
         env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(checkout), os.environ.get("PYTHONPATH")]))}
-    command = [sys.executable, script, "--measurement", json.dumps(task)]
-    try:
-        child = subprocess.run(command, capture_output=True, text=True, timeout=3600, cwd=cwd, env=env)
-    except subprocess.TimeoutExpired:
-        sys.exit(f"throughput.py: measurement {json.dumps(task)} ran past 3600 s")
-    if child.returncode != 0:
-        sys.exit(
-            f"throughput.py: measurement {json.dumps(task)} failed (exit {child.returncode}): "
-            f"{child.stderr.strip().splitlines()[-1:]}"
-        )
-    return json.loads(child.stdout.strip().splitlines()[-1])
+    return figures_in_fresh_process(script, task, cwd=cwd, env=env)
 
 
 def reference_rates(environment: str, num_envs: int, quick: bool, package_versions: dict[str, str]) -> dict[str, float]:
