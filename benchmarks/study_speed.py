@@ -23,9 +23,9 @@ averages (coefficient 0.01) that hold on to the first training steps' values
 for about a hundred steps, longer than a measurement (PPO's weight-sync timer
 read 4.5 s in iterations of 5.5 s).
 
-    python benchmarks/study_speed.py --study tune_configs/minatar_games_ppo_check.yaml --trial 0 \\
+    python benchmarks/study_speed.py --study tune_configs/minatar_games_ppo_check.yaml --trial 1 \\
         --compare resources.env_runners=0        # PPO's sampling in the trial's own process, or not
-    python benchmarks/study_speed.py --study tune_configs/minatar_games_ppo_check.yaml --trial 0 \\
+    python benchmarks/study_speed.py --study tune_configs/minatar_games_ppo_check.yaml --trial 1 \\
         --set resources.env_runners=0 --repeats 1 --profile /tmp/ppo_profile   # where a PPO iteration goes
     python benchmarks/study_speed.py --quick     # quickstart.yaml's first trial vs 2 envs, one short repeat
 """
@@ -61,7 +61,7 @@ QUICK = {
 
 
 def trial_settings(study_file: str, overrides: list[str], trial: int) -> tuple[dict, float | None]:
-    """Trial `trial` of the study (numbered as `rl_tp.tune --dry-run` lists them), and its env-step stop.
+    """Trial `trial` of the study (numbered from 1 as `rl_tp.tune --dry-run` lists them), and its env-step stop.
 
     A bad file, key or value ends the run with the study's own one-line error.
     """
@@ -70,9 +70,9 @@ def trial_settings(study_file: str, overrides: list[str], trial: int) -> tuple[d
         trials = expand_trials(study)
     except StudyError as error:
         sys.exit(f"study_speed.py: {error}")
-    if not 0 <= trial < len(trials):
-        sys.exit(f"study_speed.py: --trial {trial}: {study_file} has trials 0 to {len(trials) - 1} (see --dry-run)")
-    return trials[trial][1], study.stop.env_steps
+    if not 1 <= trial <= len(trials):
+        sys.exit(f"study_speed.py: --trial {trial}: {study_file} has trials 1 to {len(trials)} (see --dry-run)")
+    return trials[trial - 1][1], study.stop.env_steps
 
 
 def env_steps(result: dict) -> float:
@@ -113,7 +113,7 @@ def measure(settings: dict, iterations: int, profile_path: str | None = None) ->
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--study", default="tune_configs/quickstart.yaml", help="the study file (a tune_configs/ YAML)")
-    parser.add_argument("--trial", type=int, default=0, help="which trial, numbered as `rl_tp.tune --dry-run` lists")
+    parser.add_argument("--trial", type=int, default=1, help="which trial, numbered as `rl_tp.tune --dry-run` lists")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="applied to every variant")
     parser.add_argument(
         "--compare",
@@ -138,7 +138,7 @@ def main() -> None:
         os._exit(0)  # The figures are out; skip the interpreter's teardown, as throughput.py does.
     if args.quick:
         args.study, args.compare, args.set = QUICK["study"], QUICK["compare"], args.set + QUICK["set"]
-        args.trial, args.repeats, args.iterations = 0, 1, 1
+        args.trial, args.repeats, args.iterations = 1, 1, 1
     begin_run(args.label)
     variants = {AS_WRITTEN: args.set, **{" ".join(assignments): args.set + assignments for assignments in args.compare}}
     resolved = {name: trial_settings(args.study, overrides, args.trial) for name, overrides in variants.items()}

@@ -31,7 +31,8 @@ def test_quick_measures_the_study_as_written_and_the_variant_with_ratios_to_the_
 @pytest.mark.parametrize(
     "args, message",
     [
-        (["--trial", "4"], "quickstart.yaml has trials 0 to 3 (see --dry-run)"),
+        (["--trial", "5"], "quickstart.yaml has trials 1 to 4 (see --dry-run)"),
+        (["--trial", "0"], "quickstart.yaml has trials 1 to 4 (see --dry-run)"),
         (["--compare", "tp.cof=1"], "--set tp.cof: unknown key (did you mean 'tp.coeff'?)"),
     ],
 )
