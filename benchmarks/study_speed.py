@@ -14,9 +14,10 @@ reported as a ratio to the study as written. One trial is measured alone, so
 the minutes per trial it projects are for a trial with the machine to itself;
 trials that run side by side share the cores.
 
-Where the time goes: `--profile DIR` runs Python's cProfile over the timed
-iterations of each variant's first run and writes its statistics to
-`DIR/<variant>.prof` (the trial's driver process: with `resources.env_runners=0`
+Where the time goes: `--profile DIR` runs each variant once more, after the
+measured runs (the profiler slows what it watches, so these runs are not in the
+figures), with Python's cProfile over the timed iterations, writes its
+statistics to `DIR/<variant>.prof` (the trial's driver process: with `resources.env_runners=0`
 that is the sampling and the learner both), and prints the functions with the
 most cumulative time. RLlib's own timers are not reported: they are moving
 averages (coefficient 0.01) that hold on to the first training steps' values
@@ -126,7 +127,7 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3, help="runs per variant, alternating (median)")
     parser.add_argument("--iterations", type=int, default=3, help="timed iterations per run, after one warm-up")
     parser.add_argument(
-        "--profile", type=Path, metavar="DIR", help="cProfile each variant's first run into DIR/<variant>.prof"
+        "--profile", type=Path, metavar="DIR", help="then one cProfiled run per variant, into DIR/<variant>.prof"
     )
     parser.add_argument("--quick", action="store_true", help="quickstart.yaml's first trial vs 2 envs, one repeat")
     add_label_argument(parser)
@@ -143,17 +144,13 @@ def main() -> None:
     variants = {AS_WRITTEN: args.set, **{" ".join(assignments): args.set + assignments for assignments in args.compare}}
     resolved = {name: trial_settings(args.study, overrides, args.trial) for name, overrides in variants.items()}
     settings = {name: trial for name, (trial, _) in resolved.items()}
-    profiles: dict[str, Path] = {}
 
-    def run(name: str) -> dict[str, float]:
+    def run(name: str, profile_path: Path | None = None) -> dict[str, float]:
         task = {"settings": settings[name], "iterations": args.iterations}
-        if args.profile and name not in profiles:  # Each variant's first run only.
-            profiles[name] = args.profile / (re.sub(r"[^\w.=-]+", "_", name) + ".prof")
-            task["profile_path"] = str(profiles[name])
+        if profile_path is not None:
+            task["profile_path"] = str(profile_path)
         return figures_in_fresh_process(__file__, task, timeout_s=1800)
 
-    if args.profile:
-        args.profile.mkdir(parents=True, exist_ok=True)
     medians = interleaved_medians(list(variants), run, args.repeats)
     package_versions = versions(["ray", "torch", "gymnasium"])
     reference = medians[AS_WRITTEN]["env_steps_per_s"]
@@ -161,7 +158,7 @@ def main() -> None:
     for name, figures in medians.items():
         figures = {**figures, "ratio_to_as_written": figures["env_steps_per_s"] / reference}
         stop_steps = resolved[name][1]
-        if stop_steps is not None:  # What one trial of this variant would take alone, at this rate.
+        if stop_steps is not None:  # One trial of this variant at this rate, as the only trial running.
             figures["minutes_per_trial_alone"] = stop_steps / figures["env_steps_per_s"] / 60.0
         config = {
             "study": args.study,
@@ -180,9 +177,13 @@ def main() -> None:
     for name, f in print_rows:
         rate, iteration, ratio = f["env_steps_per_s"], f["seconds_per_iteration"], f["ratio_to_as_written"]
         print(f"{name:<40} {rate:>11,.0f} {iteration:>7.2f} {ratio:>6.2f}")
-    for name, path in profiles.items():
-        print(f"\nprofile of {name} ({path}), the driver process over the timed iterations:")
-        pstats.Stats(str(path), stream=sys.stdout).sort_stats("cumulative").print_stats(PROFILE_LINES)
+    if args.profile:  # Extra runs, after the timed ones: the profiler slows what it watches.
+        args.profile.mkdir(parents=True, exist_ok=True)
+        for name in variants:
+            path = args.profile / (re.sub(r"[^\w.=-]+", "_", name) + ".prof")
+            run(name, path)
+            print(f"\nprofile of {name} ({path}), the driver process over the timed iterations:")
+            pstats.Stats(str(path), stream=sys.stdout).sort_stats("cumulative").print_stats(PROFILE_LINES)
 
 
 if __name__ == "__main__":

@@ -8,8 +8,8 @@ import pytest
 from tests.benchmark_runs import BENCHMARKS, run_quick
 
 
-def test_quick_measures_the_study_as_written_and_the_variant_with_ratios_to_the_first():
-    out, records = run_quick("study_speed.py", timeout=600)
+def test_quick_measures_the_study_as_written_and_the_variant_with_ratios_to_the_first(tmp_path):
+    out, records = run_quick("study_speed.py", "--profile", str(tmp_path), timeout=900)
     written, variant = records
     assert [r["config"]["variant"] for r in records] == ["as written", "resources.envs_per_env_runner=2"]
     assert written["config"]["algorithm"] == "A3C" and written["config"]["env"]["id"] == "CartPole-v1"
@@ -26,6 +26,9 @@ def test_quick_measures_the_study_as_written_and_the_variant_with_ratios_to_the_
     ratio = variant["figures"]["env_steps_per_s"] / written["figures"]["env_steps_per_s"]
     assert variant["figures"]["ratio_to_as_written"] == pytest.approx(ratio)
     assert "resources.envs_per_env_runner=2" in out
+    # --profile: one more run per variant under cProfile, its statistics saved and the top printed.
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["as_written.prof", "resources.envs_per_env_runner=2.prof"]
+    assert out.count("profile of ") == 2 and "cumulative" in out and "algorithm.py" in out
 
 
 @pytest.mark.parametrize(
