@@ -14,15 +14,17 @@ reported as a ratio to the study as written. One trial is measured alone, so
 the minutes per trial it projects are for a trial with the machine to itself;
 trials that run side by side share the cores.
 
-Where the time goes: `--profile DIR` runs each variant once more, after the
-measured runs (the profiler slows what it watches, so these runs are not in the
-figures), with Python's cProfile over the timed iterations, writes its
-statistics to `DIR/<variant>.prof` (the trial's driver process: with `resources.env_runners=0`
-that is the sampling and the learner both), and prints the functions with the
-most cumulative time. RLlib's own timers are not reported: they are moving
-averages (coefficient 0.01) that hold on to the first training steps' values
-for about a hundred steps, longer than a measurement (PPO's weight-sync timer
-read 4.5 s in iterations of 5.5 s).
+Where the time goes: with `--profile DIR`, each variant's first run goes on
+after its timed iterations for as many again under Python's cProfile (the
+profiler slows what it watches, so these iterations are not in the figures),
+writes the statistics to `DIR/<variant>.prof` and prints the functions with
+the most cumulative time. It profiles the trial's driver process: with
+`resources.env_runners=0` that is the sampling and the learner both.
+
+RLlib's own timers are not reported: they are moving averages (coefficient
+0.01) that hold on to the first training steps' values for about a hundred
+steps, longer than a measurement (PPO's weight-sync timer read 4.5 s in
+iterations of 5.5 s).
 
     python benchmarks/study_speed.py --study tune_configs/minatar_games_ppo_check.yaml --trial 1 \\
         --compare resources.env_runners=0        # PPO's sampling in the trial's own process, or not
@@ -83,28 +85,26 @@ def env_steps(result: dict) -> float:
 def measure(settings: dict, iterations: int, profile_path: str | None = None) -> dict[str, float]:
     """Body of a child process: build the trial, one warm-up iteration, then env steps/s over `iterations`.
 
-    With `profile_path`, the timed iterations run under cProfile and its statistics are saved there.
+    With `profile_path`, as many iterations more run under cProfile, and its statistics are saved there.
     """
     ray.init(address="local", include_dashboard=False, log_to_driver=False)
     algo = build_algorithm_config(settings).build_algo()
     try:
         result = algo.train()  # Warm-up: actors started, first weights synced, first episodes begun.
-        profiler = cProfile.Profile() if profile_path else None
         start_steps, start = env_steps(result), time.perf_counter()
-        if profiler:
-            profiler.enable()
         for _ in range(iterations):
             result = algo.train()
         wall = time.perf_counter() - start
-        if profiler:
-            profiler.disable()
-            profiler.dump_stats(profile_path)
         steps = env_steps(result) - start_steps
         figures = {
             "env_steps_per_s": steps / wall,
             "seconds_per_iteration": wall / iterations,
             "driver_peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
         }
+        if profile_path:  # As many iterations again, under the profiler and outside the figures.
+            profiler = cProfile.Profile()
+            profiler.runcall(lambda: [algo.train() for _ in range(iterations)])
+            profiler.dump_stats(profile_path)
         return figures
     finally:
         algo.stop()
@@ -127,7 +127,7 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3, help="runs per variant, alternating (median)")
     parser.add_argument("--iterations", type=int, default=3, help="timed iterations per run, after one warm-up")
     parser.add_argument(
-        "--profile", type=Path, metavar="DIR", help="then one cProfiled run per variant, into DIR/<variant>.prof"
+        "--profile", type=Path, metavar="DIR", help="cProfile more iterations of each variant, into DIR/<variant>.prof"
     )
     parser.add_argument("--quick", action="store_true", help="quickstart.yaml's first trial vs 2 envs, one repeat")
     add_label_argument(parser)
@@ -145,12 +145,17 @@ def main() -> None:
     resolved = {name: trial_settings(args.study, overrides, args.trial) for name, overrides in variants.items()}
     settings = {name: trial for name, (trial, _) in resolved.items()}
 
-    def run(name: str, profile_path: Path | None = None) -> dict[str, float]:
+    profiles: dict[str, Path] = {}
+
+    def run(name: str) -> dict[str, float]:
         task = {"settings": settings[name], "iterations": args.iterations}
-        if profile_path is not None:
-            task["profile_path"] = str(profile_path)
+        if args.profile and name not in profiles:  # Each variant's first run.
+            profiles[name] = args.profile / (re.sub(r"[^\w.=-]+", "_", name) + ".prof")
+            task["profile_path"] = str(profiles[name])
         return figures_in_fresh_process(__file__, task, timeout_s=1800)
 
+    if args.profile:
+        args.profile.mkdir(parents=True, exist_ok=True)
     medians = interleaved_medians(list(variants), run, args.repeats)
     package_versions = versions(["ray", "torch", "gymnasium"])
     reference = medians[AS_WRITTEN]["env_steps_per_s"]
@@ -177,13 +182,9 @@ def main() -> None:
     for name, f in print_rows:
         rate, iteration, ratio = f["env_steps_per_s"], f["seconds_per_iteration"], f["ratio_to_as_written"]
         print(f"{name:<40} {rate:>11,.0f} {iteration:>7.2f} {ratio:>6.2f}")
-    if args.profile:  # Extra runs, after the timed ones: the profiler slows what it watches.
-        args.profile.mkdir(parents=True, exist_ok=True)
-        for name in variants:
-            path = args.profile / (re.sub(r"[^\w.=-]+", "_", name) + ".prof")
-            run(name, path)
-            print(f"\nprofile of {name} ({path}), the driver process over the timed iterations:")
-            pstats.Stats(str(path), stream=sys.stdout).sort_stats("cumulative").print_stats(PROFILE_LINES)
+    for name, path in profiles.items():
+        print(f"\nprofile of {name} ({path}), the driver process over as many iterations again:")
+        pstats.Stats(str(path), stream=sys.stdout).sort_stats("cumulative").print_stats(PROFILE_LINES)
 
 
 if __name__ == "__main__":

@@ -26,7 +26,7 @@ def test_quick_measures_the_study_as_written_and_the_variant_with_ratios_to_the_
     ratio = variant["figures"]["env_steps_per_s"] / written["figures"]["env_steps_per_s"]
     assert variant["figures"]["ratio_to_as_written"] == pytest.approx(ratio)
     assert "resources.envs_per_env_runner=2" in out
-    # --profile: one more run per variant under cProfile, its statistics saved and the top printed.
+    # --profile: more iterations of each variant under cProfile, its statistics saved and the top printed.
     assert sorted(p.name for p in tmp_path.iterdir()) == ["as_written.prof", "resources.envs_per_env_runner=2.prof"]
     assert out.count("profile of ") == 2 and "cumulative" in out and "algorithm.py" in out
 
