@@ -142,13 +142,11 @@ def main() -> None:
         args.trial, args.repeats, args.iterations = 1, 1, 1
     begin_run(args.label)
     variants = {AS_WRITTEN: args.set, **{" ".join(assignments): args.set + assignments for assignments in args.compare}}
-    resolved = {name: trial_settings(args.study, overrides, args.trial) for name, overrides in variants.items()}
-    settings = {name: trial for name, (trial, _) in resolved.items()}
-
+    trials = {name: trial_settings(args.study, overrides, args.trial) for name, overrides in variants.items()}
     profiles: dict[str, Path] = {}
 
     def run(name: str) -> dict[str, float]:
-        task = {"settings": settings[name], "iterations": args.iterations}
+        task = {"settings": trials[name][0], "iterations": args.iterations}
         if args.profile and name not in profiles:  # Each variant's first run.
             profiles[name] = args.profile / (re.sub(r"[^\w.=-]+", "_", name) + ".prof")
             task["profile_path"] = str(profiles[name])
@@ -162,7 +160,7 @@ def main() -> None:
     print_rows = []
     for name, figures in medians.items():
         figures = {**figures, "ratio_to_as_written": figures["env_steps_per_s"] / reference}
-        stop_steps = resolved[name][1]
+        trial, stop_steps = trials[name]
         if stop_steps is not None:  # One trial of this variant at this rate, as the only trial running.
             figures["minutes_per_trial_alone"] = stop_steps / figures["env_steps_per_s"] / 60.0
         config = {
@@ -170,8 +168,8 @@ def main() -> None:
             "trial": args.trial,
             "variant": name,
             "set": variants[name],
-            "algorithm": settings[name]["algorithm"],
-            "env": settings[name]["env"],
+            "algorithm": trial["algorithm"],
+            "env": trial["env"],
             "repeats": args.repeats,
             "iterations": args.iterations,
         }
