@@ -12,7 +12,7 @@ a few thousand steps) is, to check the output.
 
 `--study FILE` instead runs one frozen study file as it is (the Mini Pommerman
 evidence: `--study tune_configs/pommerman_static_6x6.yaml`; `--resume`
-continues an interrupted run, `--analyse-only` re-reads a finished one, `--name`
+continues an interrupted run, `--analyse-only` re-reads its folder, `--name`
 names a study folder run under another name, as `rl-tp tune --name`) and
 reports it: a game with a winner (Mini Pommerman) by win rate
 (`rl_tp.analysis.outcomes`), any other env by episode return
@@ -38,6 +38,11 @@ final return. The JSON adds `setting` and `label` to every arm and seed, a
 `settings` table and an `aggregate` section; `--figure PATH` (default
 `learning_<study>.png` beside the JSON) gets one panel of learning curves per
 setting, side by side.
+
+Only finished trials are scored (Tune's `done` on a trial's last result): a
+study read while it runs, or after an interruption, leaves out each unfinished
+trial with a note on stderr and in the JSON's `notes` (with whatever else could
+not be read), so a table read mid-study compares final results only.
 """
 
 from __future__ import annotations
@@ -60,7 +65,7 @@ from rl_tp.analysis import outcomes, stats
 from rl_tp.analysis.calibration import calibrate, fraction_and_prediction
 from rl_tp.analysis.curves import smoothed
 from rl_tp.analysis.rollout import play, restore
-from rl_tp.analysis.study import load_results
+from rl_tp.analysis.study import finished_only, load_results
 from rl_tp.analysis.summary import summarize, trial_scores
 
 
@@ -186,11 +191,15 @@ def frozen_study(args: argparse.Namespace) -> None:
         command += ["--name", args.name] if args.name else []
         if subprocess.run(command + (["--resume"] if args.resume else [])).returncode != 0:
             sys.exit(f"learning.py: the study {study_file} did not finish; continue it with --resume")
-    study = load_results(storage / name)
-    if not outcomes.games(study.episodes).empty:
-        return win_rate_report(study, name, study_file, args)
+    study = finished_only(load_results(storage / name))
+    if study.trials.empty:
+        sys.exit(f"learning.py: {storage / name} has no finished trial to report yet; continue it with --resume")
     if study.episodes.empty:
         sys.exit(f"learning.py: {storage / name} has no episodes to report")
+    for problem in study.problems:
+        print(f"learning.py: note: {problem}", file=sys.stderr)
+    if not outcomes.games(study.episodes).empty:
+        return win_rate_report(study, name, study_file, args)
     return return_report(study, name, study_file, args)
 
 
@@ -261,7 +270,14 @@ def return_report(study, name: str, study_file: Path, args: argparse.Namespace) 
     out = _write_results(
         args,
         name,
-        {"study": name, "code": _trials_code(study), "window_episodes": window, "arms": arms, "seeds": seeds},
+        {
+            "study": name,
+            "code": _trials_code(study),
+            "notes": study.problems,
+            "window_episodes": window,
+            "arms": arms,
+            "seeds": seeds,
+        },
     )
     print(f"\n{'tp':>4} {'seed':>4} {'episodes':>8} {'final return':>12} {'max return':>10} {'steps to thr.':>13} "
           f"{'AUC':>8} {'TP head: mean, std, corr(fraction elapsed)':>44}")  # fmt: skip
@@ -488,6 +504,7 @@ def settings_report(study, scores, name: str, study_file: Path, window: int, arg
         {
             "study": name,
             "code": _trials_code(study),
+            "notes": study.problems,
             "window_episodes": window,
             "figure": str(figure),
             "settings": list(tables.values()),
@@ -623,6 +640,7 @@ def win_rate_report(study, name: str, study_file: Path, args: argparse.Namespace
         {
             "study": name,
             "code": _trials_code(study),
+            "notes": study.problems,
             "window_games": window,
             "target_win_rate": target,
             "arms": arms,
@@ -661,7 +679,11 @@ def main() -> None:
         "--name", default=None, help="with --study: the study folder's name, when not the file's (rl-tp tune --name)"
     )
     parser.add_argument("--resume", action="store_true", help="with --study: continue its interrupted run")
-    parser.add_argument("--analyse-only", action="store_true", help="with --study: only re-read its finished folder")
+    parser.add_argument(
+        "--analyse-only",
+        action="store_true",
+        help="with --study: only re-read its folder (unfinished trials are left out, with a note)",
+    )
     parser.add_argument(
         "--window",
         type=int,

@@ -81,7 +81,7 @@ def write_report(
     and `outcomes.trial_outcome_scores`. `calibration_episodes` are played by each TP seed.
     """
     if study.episodes.empty:
-        raise AnalysisError(study.path, "no trial has reported an episode yet (nothing to analyse)")
+        raise AnalysisError(study.path, "no finished trial has reported an episode yet (nothing to analyse)")
     out.mkdir(parents=True, exist_ok=True)
     scores = trial_scores(study, window, threshold)
     table = summarize(scores, resamples, seed)

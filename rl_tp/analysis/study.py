@@ -30,7 +30,7 @@ import csv
 import io
 import json
 import re
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -86,7 +86,12 @@ class Reporting:
 
 @dataclass
 class Study:
-    """A study as tables. `problems` lists what could not be read (a running study has some)."""
+    """A study as tables. `problems` lists what could not be read (a running study has some).
+
+    `trials` has one row per trial: its identity (`IDENTITY_COLUMNS`), its newest `checkpoint` and
+    whether Tune `finished` it (True, False while running, interrupted or failed, None where the
+    folder has no Tune results to say).
+    """
 
     path: Path
     trials: pd.DataFrame
@@ -298,20 +303,32 @@ def _tp_columns(frame: pd.DataFrame) -> dict[str, str]:
     return found.get(DEFAULT_MODULE) or found[sorted(found)[0]]
 
 
-def _trial_iterations(trial_dir: Path, problems: list[str]) -> tuple[pd.DataFrame, _Skipped]:
-    """The trial's iterations from `progress.csv` (else `result.json`), and the rows skipped in the file read."""
+def _finished(raw: pd.DataFrame) -> bool | None:
+    """Whether Tune ended the trial: its last result says `done` (a stop criterion reached). None: no `done` column.
+
+    A trial still running, interrupted or failed has `done` false on its last row, so its last
+    figures are not a final result.
+    """
+    if "done" not in raw or raw.empty:
+        return None
+    return str(raw["done"].iloc[-1]).strip().lower() in ("true", "1", "1.0")
+
+
+def _trial_iterations(trial_dir: Path, problems: list[str]) -> tuple[pd.DataFrame, _Skipped, bool | None]:
+    """The trial's iterations from `progress.csv` (else `result.json`), the rows skipped in the file read, and
+    whether the trial finished (`_finished`; None without results)."""
     raw, skipped = _read_csv(trial_dir / PROGRESS_FILE, [])
     if raw.empty and (trial_dir / RESULT_FILE).exists():
         raw, skipped = _read_result_json(trial_dir / RESULT_FILE)
     if raw.empty:
         problems.append(f"{trial_dir.name}: no iteration results yet")
-        return pd.DataFrame(columns=list(RESULT_KEYS)), skipped
+        return pd.DataFrame(columns=list(RESULT_KEYS)), skipped, None
     tp = _tp_columns(raw)
     frame = pd.DataFrame({short: raw[key] if key in raw else float("nan") for short, key in RESULT_KEYS.items()})
     for short, key in sorted(tp.items()):
         frame[short] = raw[key]
     frame = _drop_unreadable(_numeric(frame, list(frame.columns)), ["training_iteration"], skipped)
-    return frame.sort_values("training_iteration", kind="stable").reset_index(drop=True), skipped
+    return frame.sort_values("training_iteration", kind="stable").reset_index(drop=True), skipped, _finished(raw)
 
 
 def _skipped_note(trial: str, skipped: list[_Skipped]) -> str | None:
@@ -394,16 +411,18 @@ def load_results(path: str | Path) -> Study:
         raise AnalysisError(root, f"no trial's {PARAMS_FILE} could be read")
     trials = _identities(params)
     trials["checkpoint"] = [latest_checkpoint(root / t) for t in trials["trial"]]
-    episodes, iterations = [], []
+    episodes, iterations, finished = [], [], []
     for _, identity in trials.iterrows():
         trial_dir = root / identity["trial"]
         trial_episodes, skipped_episodes = _trial_episodes(trial_dir, problems)
-        trial_iterations, skipped_iterations = _trial_iterations(trial_dir, problems)
+        trial_iterations, skipped_iterations, trial_finished = _trial_iterations(trial_dir, problems)
+        finished.append(trial_finished)
         episodes.append(_with_identity(trial_episodes, identity, EPISODE_COLUMNS))
         iterations.append(_with_identity(trial_iterations, identity, ITERATION_COLUMNS))
         note = _skipped_note(identity["trial"], [skipped_iterations, skipped_episodes])
         if note:
             problems.append(note)
+    trials["finished"] = pd.Series(finished, index=trials.index, dtype=object)
     order = ["setting", "tp_coeff", "seed", "trial"]
     trials = trials.sort_values(order).reset_index(drop=True)
     episode_frame = _concat(episodes, EPISODE_COLUMNS).sort_values(order + ["episode"], kind="stable")
@@ -416,4 +435,28 @@ def load_results(path: str | Path) -> Study:
         problems,
         _reporting(params, problems),
         read_code_record(root),
+    )
+
+
+def finished_only(study: Study) -> Study:
+    """The study without the trials Tune has not finished, each left out with a note in `problems`.
+
+    An unfinished trial's last figures are not its final result (a trial at 300k of 1M steps
+    would be scored as if it had ended there), so a report of final results leaves it out and
+    says so. Trials whose folder cannot say (`finished` None) are kept.
+    """
+    unfinished = study.trials.loc[study.trials["finished"].map(lambda value: value is False), "trial"].tolist()
+    if not unfinished:
+        return study
+    reached = study.iterations.groupby("trial")["env_steps"].max()
+    notes = [
+        f"{trial}: not finished (at {reached.get(trial, 0):,.0f} env steps); left out until the study is resumed"
+        for trial in unfinished
+    ]
+    return replace(
+        study,
+        trials=study.trials[~study.trials["trial"].isin(unfinished)].reset_index(drop=True),
+        episodes=study.episodes[~study.episodes["trial"].isin(unfinished)].reset_index(drop=True),
+        iterations=study.iterations[~study.iterations["trial"].isin(unfinished)].reset_index(drop=True),
+        problems=[*study.problems, *notes],
     )

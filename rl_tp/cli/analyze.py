@@ -115,12 +115,12 @@ def main(argv: list[str] | None = None, prog: str = PROG) -> int:
         require("analysis")
         from rl_tp.analysis.curves import DEFAULT_WINDOW
         from rl_tp.analysis.report import write_report
-        from rl_tp.analysis.study import load_results
+        from rl_tp.analysis.study import finished_only, load_results
         from rl_tp.analysis.summary import SUMMARY_MD
 
         study_dir = absolute(args.study_dir)
         out = absolute(args.out) if args.out else study_dir / "analysis"
-        study = load_results(study_dir)
+        study = finished_only(load_results(study_dir))  # a trial still running has no final result yet
         window = args.window or study.reporting.window or DEFAULT_WINDOW
         reports = []
 

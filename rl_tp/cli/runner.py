@@ -136,16 +136,20 @@ def _print_summary(study_path: str) -> None:
     """The study's summary (the same definitions as `rl-tp analyze`), written to STUDY/analysis/ and printed."""
     from rl_tp.analysis.curves import DEFAULT_WINDOW
     from rl_tp.analysis.errors import AnalysisError
-    from rl_tp.analysis.study import load_results
+    from rl_tp.analysis.study import finished_only, load_results
     from rl_tp.analysis.summary import CONSOLE_HEADER, SUMMARY_CSV, console_table, write_study_summary
 
     if "://" in study_path:
         print(f"summary: not made for a study on {study_path.split('://')[0]}:// storage; `analyze` a local copy")
         return
     try:
-        study = load_results(Path(study_path))
+        read = load_results(Path(study_path))
+        study = finished_only(read)  # an interrupted run's unfinished trials have no final result yet
+        left_out = len(read.trials) - len(study.trials)
+        if left_out:
+            print(f"summary: {left_out} unfinished trial(s) left out until the study is resumed")
         if study.episodes.empty:
-            print("summary: no trial has reported an episode yet")
+            print("summary: no finished trial has reported an episode yet")
             return
         out = Path(study_path) / "analysis"
         table = write_study_summary(study, out, study.reporting.window or DEFAULT_WINDOW)

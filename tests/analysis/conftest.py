@@ -24,8 +24,12 @@ def write_trial(
     algorithm: str = "A3C",
     episodes_per_iteration: int = 5,
     steps_per_iteration: int = 100,
+    done: bool | None = None,
 ) -> Path:
-    """One trial folder: params.json as the runner writes it, episodes.csv, progress.csv with TP metrics."""
+    """One trial folder: params.json as the runner writes it, episodes.csv, progress.csv with TP metrics.
+
+    `done` adds Tune's `done` column, false on every row but the last, which gets `done`.
+    """
     name = f"{algorithm}_{env_id.replace('/', '-')}_abcde_{index:05d}_{index}_seed={seed},coeff={coeff:.4f}"
     trial_dir = study_dir / name
     trial_dir.mkdir(parents=True)
@@ -56,11 +60,12 @@ def write_trial(
         ]
         columns += [f"learners/default_policy/{m}" for m in TP_METRICS]
         writer = csv.writer(handle)
-        writer.writerow(columns)
+        writer.writerow(columns + (["done"] if done is not None else []))
         for iteration in range(1, iterations + 1):
             chunk = returns[(iteration - 1) * episodes_per_iteration : iteration * episodes_per_iteration]
             tp = [1.0 / iteration, 0.5, 0.5, 20.0, 1 - 1.0 / iteration] if coeff else [float("nan")] * 5
-            writer.writerow([iteration, iteration * steps_per_iteration, iteration * 1.5, float(np.mean(chunk)), *tp])
+            row = [iteration, iteration * steps_per_iteration, iteration * 1.5, float(np.mean(chunk)), *tp]
+            writer.writerow(row + ([done and iteration == iterations] if done is not None else []))
     return trial_dir
 
 

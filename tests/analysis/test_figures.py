@@ -1,5 +1,7 @@
 """Figures are written as non-empty PNGs of the expected size; the CLI writes them all, or refuses in one line."""
 
+import csv
+
 import numpy as np
 import pytest
 from PIL import Image
@@ -124,4 +126,20 @@ def test_analyze_refuses_a_study_without_episodes(make_study, capsys):
         "trial,training_iteration,env_steps,wall_time_s,episode_return,episode_length\n"
     )
     assert analyze.main([str(study_dir)]) == 2
-    assert capsys.readouterr().err == f"error: {study_dir}: no trial has reported an episode yet (nothing to analyse)\n"
+    assert (
+        capsys.readouterr().err
+        == f"error: {study_dir}: no finished trial has reported an episode yet (nothing to analyse)\n"
+    )
+
+
+def test_analyze_scores_only_finished_trials_and_says_which_it_left_out(make_study, tmp_path, capsys):
+    make_study({(0.0, 0): [1.0] * 10, (0.0, 1): [3.0] * 10}, done=True)
+    study_dir = make_study({(0.0, 2): [50.0] * 10}, done=False)  # still running: its 50 is not a final return
+    out = tmp_path / "out"
+    assert analyze.main([str(study_dir), "--out", str(out), "--window", "5", "--resamples", "200"]) == 0
+    with (out / "summary.csv").open(newline="") as handle:
+        (row,) = list(csv.DictReader(handle))
+    assert int(row["seeds"]) == 2 and float(row["final_return_mean"]) == pytest.approx(2.0)
+    running = next(p.name for p in study_dir.iterdir() if "seed=2," in p.name)
+    note = f"note: {running}: not finished (at 200 env steps); left out until the study is resumed"
+    assert note in capsys.readouterr().err.splitlines()

@@ -14,6 +14,7 @@ from rl_tp.analysis import load_results
 from rl_tp.analysis.calibration import calibrate
 from rl_tp.analysis.report import study_calibration
 from rl_tp.analysis.rollout import play, restore
+from tests.analysis.conftest import write_trial
 
 REPO = Path(__file__).resolve().parents[2]
 NOTEBOOK = REPO / "notebooks" / "analysis.ipynb"
@@ -29,6 +30,7 @@ def test_load_results_reads_every_trial_of_the_real_run(tiny_study):
         (0.5, 1),
     ]
     assert set(study.trials["setting"]) == {"A3C CartPole-v1"} and study.trials["checkpoint"].notna().all()
+    assert study.trials["finished"].tolist() == [True] * 4  # Tune's `done` on each last result
     iterations = set(study.iterations["training_iteration"])
     assert iterations == set(range(1, max(iterations) + 1)) and max(iterations) >= 2
     assert {"tp_loss", "tp_prediction_target_corr", "tp_prediction_mean"} <= set(study.iterations.columns)
@@ -69,6 +71,24 @@ def test_the_notebook_executes_top_to_bottom(tiny_study, tmp_path, monkeypatch):
         if "text/markdown" in o.get("data", {})
     ]
     assert "too few seeds to conclude anything" in markdown[0].lower()
+
+
+def test_the_notebook_shows_a_running_study_and_scores_only_its_finished_trials(tmp_path, monkeypatch):
+    study_dir = tmp_path / "running"
+    write_trial(study_dir, 0, [1.0] * 20, coeff=0.0, seed=0, done=False)
+    write_trial(study_dir, 1, [2.0] * 20, coeff=0.5, seed=0, done=False)
+    monkeypatch.setenv("RL_TP_STUDY", str(study_dir))
+    monkeypatch.setenv("RL_TP_ANALYSIS_OUT", str(tmp_path / "analysis"))
+    monkeypatch.setenv("RL_TP_WINDOW", "5")
+    monkeypatch.setenv("RL_TP_CALIBRATION_EPISODES", "0")
+    notebook = nbformat.read(NOTEBOOK, as_version=4)
+    NotebookClient(
+        notebook, timeout=240, kernel_name="python3", resources={"metadata": {"path": str(NOTEBOOK.parent)}}
+    ).execute()
+    printed = "".join(o.get("text", "") for cell in notebook.cells if cell.cell_type == "code" for o in cell.outputs)
+    assert printed.count("not scored yet:") == 2 and "not finished (at 400 env steps)" in printed
+    assert "no finished trial yet: no summary" in printed
+    assert (tmp_path / "analysis" / "learning_curves.png").exists()  # the curves show both trials so far
 
 
 def test_evaluate_restores_a_study_checkpoint(tiny_study, capsys):

@@ -5,7 +5,7 @@ import json
 import pytest
 
 from rl_tp.analysis import AnalysisError, load_results
-from rl_tp.analysis.study import EPISODE_COLUMNS, ITERATION_COLUMNS
+from rl_tp.analysis.study import EPISODE_COLUMNS, ITERATION_COLUMNS, finished_only
 
 
 def test_episodes_and_iterations_are_tidy_and_in_order(make_study):
@@ -57,6 +57,24 @@ def test_a_running_study_with_partial_files_is_read_without_error(make_study):
         and "params.json unreadable" in joined
         and "no iteration results yet" in joined
     )
+
+
+def test_a_trial_is_finished_only_when_its_last_result_says_done_and_finished_only_leaves_out_the_rest(make_study):
+    make_study({(0.0, 0): range(10)}, done=True)
+    make_study({(0.0, 1): range(10)}, done=False)  # running or interrupted at 200 env steps
+    study_dir = make_study({(0.5, 0): range(10)})  # no `done` column: cannot say
+    study = load_results(study_dir)
+    finished = dict(zip(study.trials["seed"].astype(str) + "/" + study.trials["tp_coeff"].astype(str),
+                        study.trials["finished"], strict=True))  # fmt: skip
+    assert finished == {"0/0.0": True, "1/0.0": False, "0/0.5": None}
+
+    kept = finished_only(study)
+    unfinished = study.trials.loc[study.trials["seed"] == 1, "trial"].iloc[0]
+    assert unfinished not in set(kept.trials["trial"]) | set(kept.episodes["trial"]) | set(kept.iterations["trial"])
+    assert len(kept.trials) == 2 and len(kept.episodes) == 20 and len(kept.iterations) == 4
+    assert kept.problems[-1] == f"{unfinished}: not finished (at 200 env steps); left out until the study is resumed"
+    assert finished_only(kept) is kept  # nothing more to leave out: the same study back
+    assert len(study.trials) == 3  # the study read is not changed
 
 
 def test_plain_rllib_params_are_understood(make_study):

@@ -6,7 +6,9 @@ final return and its AUC are that return, and every figure below is known exactl
 
 import argparse
 import importlib.util
+import io
 import json
+import subprocess
 import sys
 from pathlib import Path
 
@@ -172,6 +174,47 @@ def test_without_random_scores_the_baseline_mean_is_the_scale(monkeypatch, capsy
     assert record["figure"] == str(tmp_path / "curves.png") and (tmp_path / "curves.png").exists()
 
 
+def mark_done(trial_dir: Path, done: bool, env_steps: int) -> None:
+    """Tune's one-line progress.csv for the trial: its last result, `done` or not, at `env_steps`."""
+    columns = "training_iteration,env_runners/num_env_steps_sampled_lifetime,done"
+    (trial_dir / "progress.csv").write_text(f"{columns}\n1,{env_steps},{done}\n")
+
+
+def test_an_unfinished_trial_is_left_out_of_the_table_with_a_note(monkeypatch, capsys, tmp_path):
+    study_file = write_games(tmp_path / "results", "games_running")
+    trials = sorted((tmp_path / "results" / "games_running").iterdir())
+    for trial in trials:
+        mark_done(trial, True, 1_000)
+    running = next(t for t in trials if "game=breakout,seed=1,coeff=0.5" in t.name)
+    mark_done(running, False, 300)
+    monkeypatch.setattr(sys, "stderr", stderr := io.StringIO())
+    _, rows, record = report(monkeypatch, capsys, study_file, tmp_path)
+    note = f"{running.name}: not finished (at 300 env steps); left out until the study is resumed"
+    assert stderr.getvalue().splitlines() == [f"learning.py: note: {note}"]
+    assert record["notes"] == [note]
+    breakout_tp = next(r for r in rows if r.get("config", {}).get("label") == "breakout" and r["config"]["tp_coeff"])
+    # Only seed 0 (a constant 6) is scored: the running seed 1 (8) would have made the mean 7.
+    assert breakout_tp["config"]["seeds"] == 1 and breakout_tp["figures"]["final_return_mean"] == pytest.approx(6.0)
+    assert all(seed["seed"] != 1 or seed["label"] != "breakout" or seed["tp_coeff"] == 0 for seed in record["seeds"])
+
+
+def test_a_study_with_no_finished_trial_is_refused_in_one_line(tmp_path):
+    study_file = write_games(tmp_path / "results", "games_started")
+    for trial in (tmp_path / "results" / "games_started").iterdir():
+        mark_done(trial, False, 300)
+    run = subprocess.run(
+        [sys.executable, str(BENCHMARKS / "learning.py"), "--study", str(study_file), "--analyse-only",
+         "--storage-path", str(tmp_path / "results"), "--results-dir", str(tmp_path / "json")],
+        capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert run.returncode != 0
+    assert run.stderr.strip().splitlines() == [
+        f"learning.py: {tmp_path / 'results' / 'games_started'} has no finished trial to report yet; "
+        "continue it with --resume"
+    ]
+    assert not (tmp_path / "json").exists()
+
+
 def study_scores(tmp_path: Path, name: str, returns: dict = RETURNS):
     write_games(tmp_path / "results", name, returns)
     return trial_scores(load_results(tmp_path / "results" / name), window=4)
@@ -234,7 +277,10 @@ def test_random_scores_must_name_every_game_once(tmp_path):
 def test_a_single_setting_study_keeps_todays_json(monkeypatch, capsys, tmp_path):
     study_file = write_return_study(tmp_path / "results", "one_setting")
     _, rows, record = report(monkeypatch, capsys, study_file, tmp_path, "--window", "4", "--threshold", "2")
-    assert set(record) == {"study", "code", "window_episodes", "arms", "seeds"}
+    assert set(record) == {"study", "code", "notes", "window_episodes", "arms", "seeds"}
+    # What could not be read (this hand-made study has no progress.csv); no trial is left out.
+    assert record["notes"] == load_results(tmp_path / "results" / "one_setting").problems
+    assert record["notes"] and not any("not finished" in note for note in record["notes"])
     assert [r["benchmark"] for r in rows] == ["learning_return", "learning_return"]
     for arm in record["arms"]:
         assert set(arm["config"]) == {

@@ -23,6 +23,7 @@ from pathlib import Path
 
 import pytest
 
+from rl_tp.analysis.study import load_results
 from rl_tp.recording.code_record import TP_COEFF_UNITS, read_code_record, rl_tp_commit
 from tests.study_files import (
     CliProcess,
@@ -181,6 +182,9 @@ def study(tmp_path_factory):
         cli.process.send_signal(signal.SIGINT)
         facts["interrupted_status"] = cli.wait(timeout=180)
     facts["interrupted_output"] = cli.output()
+    trials = load_results(study_dir).trials
+    facts["read_as_finished_at_interrupt"] = sorted(trials.loc[trials["finished"].map(bool), "trial"])
+    facts["read_as_unfinished_at_interrupt"] = int(trials["finished"].map(lambda value: value is False).sum())
     facts.update(interrupt_a_resume_hard(argv, study_dir))
     facts["resumed"] = run_cli(*argv, "--resume", timeout=400)
     facts["trial_dirs"] = sorted(p.parent for p in study_dir.glob("*/params.json"))
@@ -211,6 +215,11 @@ def test_interrupt_stops_with_a_resume_hint(study):
     )  # The exact command, for a fresh shell in REPO.
     assert f"{rl_tp} tune {study['config']} --resume --storage-path {study['storage']}" in study["interrupted_output"]
     assert 1 <= len(study["finished_before_interrupt"]) < TRIALS, "the interrupt must leave unfinished trials"
+    # The analysis reads the same trials as finished (so benchmarks/learning.py scores only those).
+    assert study["read_as_finished_at_interrupt"] == sorted(study["finished_before_interrupt"])
+    # ... and the runner's summary scores only those, saying how many it left out.
+    left_out = study["read_as_unfinished_at_interrupt"]
+    assert (f"summary: {left_out} unfinished trial(s) left out" in study["interrupted_output"]) == (left_out > 0)
 
 
 def test_sigterm_during_the_shutdown_of_an_interrupted_resume_stops_it(study):
