@@ -14,6 +14,6 @@ on), `rl_tp` (whose import registers them) and the foundation modules.
 """
 
 from rl_tp.analysis.errors import AnalysisError
-from rl_tp.analysis.study import Study, load_results
+from rl_tp.analysis.study import Study, finished_only, load_results
 
-__all__ = ["AnalysisError", "Study", "load_results"]
+__all__ = ["AnalysisError", "Study", "finished_only", "load_results"]
