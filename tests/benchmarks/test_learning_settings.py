@@ -8,7 +8,6 @@ import argparse
 import importlib.util
 import io
 import json
-import subprocess
 import sys
 from pathlib import Path
 
@@ -17,7 +16,7 @@ import pytest
 from rl_tp.analysis.study import load_results
 from rl_tp.analysis.summary import trial_scores
 from rl_tp.recording.tables import EPISODE_COLUMNS
-from tests.benchmarks.test_learning_study import RETURN_CURVES, write_return_study
+from tests.benchmarks.test_learning_study import RETURN_CURVES, refusal, write_return_study
 
 BENCHMARKS = Path(__file__).resolve().parents[2] / "benchmarks"
 sys.path.insert(0, str(BENCHMARKS))  # learning.py imports benchlib as its neighbour, as a script does.
@@ -202,17 +201,10 @@ def test_a_study_with_no_finished_trial_is_refused_in_one_line(tmp_path):
     study_file = write_games(tmp_path / "results", "games_started")
     for trial in (tmp_path / "results" / "games_started").iterdir():
         mark_done(trial, False, 300)
-    run = subprocess.run(
-        [sys.executable, str(BENCHMARKS / "learning.py"), "--study", str(study_file), "--analyse-only",
-         "--storage-path", str(tmp_path / "results"), "--results-dir", str(tmp_path / "json")],
-        capture_output=True, text=True, timeout=300,
-    )  # fmt: skip
-    assert run.returncode != 0
-    assert run.stderr.strip().splitlines() == [
+    assert refusal(study_file, tmp_path / "results", tmp_path / "json") == [
         f"learning.py: {tmp_path / 'results' / 'games_started'} has no finished trial to report yet; "
         "continue it with --resume"
     ]
-    assert not (tmp_path / "json").exists()
 
 
 def study_scores(tmp_path: Path, name: str, returns: dict = RETURNS):

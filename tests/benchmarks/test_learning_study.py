@@ -110,20 +110,25 @@ def test_name_reads_a_study_folder_the_file_does_not_name(tmp_path):
     assert (tmp_path / "json" / "learning_renamed_run.json").exists()
 
 
+def refusal(study_file: Path, storage: Path, results_dir: Path) -> list[str]:
+    """`learning.py --study FILE --analyse-only` that must fail writing nothing: its stderr lines."""
+    run = subprocess.run(
+        [sys.executable, str(SCRIPT), "--study", str(study_file), "--analyse-only",
+         "--storage-path", str(storage), "--results-dir", str(results_dir)],
+        capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert run.returncode != 0
+    assert not results_dir.exists()
+    return run.stderr.strip().splitlines()
+
+
 def test_a_study_without_episodes_is_refused_in_one_line(tmp_path):
     study_file = write_study(tmp_path / "results", "no_episodes")
     for episodes in (tmp_path / "results" / "no_episodes").glob("*/episodes.csv"):
         episodes.write_text(",".join(EPISODE_COLUMNS) + "\n")  # Trials that ended before their first episode.
-    run = subprocess.run(
-        [sys.executable, str(SCRIPT), "--study", str(study_file), "--analyse-only",
-         "--storage-path", str(tmp_path / "results"), "--results-dir", str(tmp_path / "json")],
-        capture_output=True, text=True, timeout=300,
-    )  # fmt: skip
-    assert run.returncode != 0
-    assert run.stderr.strip().splitlines() == [
+    assert refusal(study_file, tmp_path / "results", tmp_path / "json") == [
         f"learning.py: {tmp_path / 'results' / 'no_episodes'} has no episodes to report"
     ]
-    assert not (tmp_path / "json").exists()
 
 
 def test_each_tp_seed_reports_its_tp_heads_calibration_on_its_final_checkpoint(pommerman_study, tmp_path):
