@@ -309,7 +309,7 @@ def _finished(raw: pd.DataFrame) -> bool | None:
     A trial still running, interrupted or failed has `done` false on its last row, so its last
     figures are not a final result.
     """
-    if "done" not in raw or raw.empty:
+    if "done" not in raw:
         return None
     return str(raw["done"].iloc[-1]).strip().lower() in ("true", "1", "1.0")
 
@@ -453,10 +453,14 @@ def finished_only(study: Study) -> Study:
         f"{trial}: not finished (at {reached.get(trial, 0):,.0f} env steps); left out until the study is resumed"
         for trial in unfinished
     ]
+
+    def kept(frame: pd.DataFrame) -> pd.DataFrame:
+        return frame[~frame["trial"].isin(unfinished)].reset_index(drop=True)
+
     return replace(
         study,
-        trials=study.trials[~study.trials["trial"].isin(unfinished)].reset_index(drop=True),
-        episodes=study.episodes[~study.episodes["trial"].isin(unfinished)].reset_index(drop=True),
-        iterations=study.iterations[~study.iterations["trial"].isin(unfinished)].reset_index(drop=True),
+        trials=kept(study.trials),
+        episodes=kept(study.episodes),
+        iterations=kept(study.iterations),
         problems=[*study.problems, *notes],
     )
