@@ -104,6 +104,8 @@ AGGREGATE_RESAMPLES = 2000
 """rliable's bootstrap resamples for the aggregate over settings (rl_tp.analysis.aggregate's default)."""
 CALIBRATION_EPISODES = 50
 """Games each TP seed's final checkpoint plays (sampled actions, as in training) to calibrate its TP head."""
+CALIBRATION_FILE = "tp_calibration.json"
+"""A trial folder's stored calibration (`benchmarks/study_archive.py` writes it), read in place of a checkpoint."""
 
 
 def study_file(name: str, task: Task, seeds: int, env_steps: int, directory: Path) -> Path:
@@ -208,11 +210,18 @@ def _study_path(study_file: Path) -> str:
 
 
 def _calibration(study, trial: str, tp_coeff: float, episodes: int) -> dict | None:
-    """The TP head's calibration on the trial's final checkpoint (None for a baseline, or none asked)."""
-    checkpoint = study.trials.loc[study.trials["trial"] == trial, "checkpoint"].iloc[0]
-    if tp_coeff == 0 or episodes <= 0 or checkpoint is None:
+    """The TP head's calibration on the trial's final checkpoint (None for a baseline, or none asked).
+
+    A trial carried by `benchmarks/study_archive.py` has no checkpoint but the calibration computed on it
+    before it was archived (`CALIBRATION_FILE`, with its own number of games), which is read instead.
+    """
+    if tp_coeff == 0 or episodes <= 0:
         return None
-    return tp_head_calibration(Path(checkpoint), episodes)
+    stored = Path(study.path) / trial / CALIBRATION_FILE
+    if stored.exists():
+        return json.loads(stored.read_text())
+    checkpoint = study.trials.loc[study.trials["trial"] == trial, "checkpoint"].iloc[0]
+    return None if checkpoint is None else tp_head_calibration(Path(checkpoint), episodes)
 
 
 def _return_seed(study, score, window: int, args: argparse.Namespace) -> dict:

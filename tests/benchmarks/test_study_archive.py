@@ -1,0 +1,157 @@
+"""`benchmarks/study_archive.py`: a study's finished trials carried in git, and the study completed from them.
+
+On the suite's real tiny quickstart study (tests/conftest.py: A3C vs A3C-TP on CartPole, 2 seeds,
+checkpoints every iteration), read through a study file that holds the fixture's settings.
+"""
+
+import importlib
+import json
+import shlex
+import shutil
+import subprocess
+import sys
+import tarfile
+from pathlib import Path
+
+import pandas as pd
+import pytest
+import yaml
+
+from rl_tp.analysis.study import finished_only, load_results
+from rl_tp.analysis.summary import trial_scores
+from rl_tp.cli import tune
+from tests.conftest import QUICKSTART_ENV_STEPS
+
+REPO = Path(__file__).resolve().parents[2]
+BENCHMARKS = REPO / "benchmarks"
+sys.path.insert(0, str(BENCHMARKS))  # study_archive.py imports learning.py as its neighbour, as a script does.
+study_archive = importlib.import_module("study_archive")
+
+CALIBRATION_EPISODES = 3
+
+
+def study_file_of_the_fixture(folder: Path) -> Path:
+    """tune_configs/quickstart.yaml with the fixture's `--set`s written in: the file whose trials it ran."""
+    settings = yaml.safe_load((REPO / "tune_configs" / "quickstart.yaml").read_text())
+    settings["name"] = "tiny"
+    settings["stop"]["env_steps"] = QUICKSTART_ENV_STEPS
+    settings["rllib"]["reporting"]["min_time_s_per_iteration"] = 1
+    settings["checkpoint"]["frequency"] = 1
+    path = folder / "tiny.yaml"
+    path.write_text(yaml.safe_dump(settings, sort_keys=False))
+    return path
+
+
+def archive(capsys, *argv) -> tuple[int, str, str]:
+    """`study_archive.py ARGV` in this process: its exit status, stdout and stderr."""
+    status = study_archive.main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return status, out, err
+
+
+@pytest.fixture
+def finished(quickstart_study, tmp_path):
+    run, study_dir = quickstart_study
+    assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
+    assert len(finished_only(load_results(study_dir)).trials) == 4
+    return study_dir, study_file_of_the_fixture(tmp_path)
+
+
+def test_pack_keeps_what_the_analysis_reads_and_each_tp_heads_calibration(finished, tmp_path, capsys):
+    study_dir, study_file = finished
+    status, out, _ = archive(
+        capsys, "pack", study_file, study_dir, "--archive-dir", tmp_path / "archive",
+        "--calibration-episodes", CALIBRATION_EPISODES,
+    )  # fmt: skip
+    assert status == 0 and out.strip() == f"{tmp_path / 'archive'}: 4 of 4 cells archived"
+    with tarfile.open(tmp_path / "archive" / "tiny.tar.gz") as tar:
+        names = sorted(tar.getnames())
+        files = {name: tar.extractfile(name).read() for name in names}
+    trials = sorted(p.name for p in study_dir.iterdir() if (p / "params.json").exists())
+    tp_trials = [t for t in trials if json.loads((study_dir / t / "params.json").read_text())["tp"]["coeff"] > 0]
+    expected = ["code.json"] + [f"{t}/{f}" for t in trials for f in ("episodes.csv", "params.json", "progress.csv")]
+    assert names == sorted(expected + [f"{t}/tp_calibration.json" for t in tp_trials])  # No checkpoint travels.
+    assert len(tp_trials) == 2
+    for trial in trials:  # The runner's files as written; progress.csv cut to its read columns, every row kept.
+        assert files[f"{trial}/episodes.csv"] == (study_dir / trial / "episodes.csv").read_bytes()
+        original = pd.read_csv(study_dir / trial / "progress.csv")
+        kept = pd.read_csv(pd.io.common.BytesIO(files[f"{trial}/progress.csv"]))
+        assert {"done", "training_iteration", "env_runners/num_env_steps_sampled_lifetime"} <= set(kept.columns)
+        assert set(kept.columns) < set(original.columns) and len(kept) == len(original)
+        pd.testing.assert_frame_equal(kept, original[list(kept.columns)])
+    for trial in tp_trials:
+        head = json.loads(files[f"{trial}/tp_calibration.json"])
+        newest = load_results(study_dir).trials.set_index("trial").loc[trial, "checkpoint"]
+        assert head["episodes"] == CALIBRATION_EPISODES and head["checkpoint"] == Path(newest).name
+        assert sum(head["bins"]["steps"]) == head["steps"] > 0 and -1.0 <= head["corr_with_fraction_elapsed"] <= 1.0
+
+
+def test_an_unpacked_study_is_reported_as_the_study_tune_wrote(finished, tmp_path, capsys):
+    study_dir, study_file = finished
+    archive(capsys, "pack", study_file, study_dir, "--archive-dir", tmp_path / "archive", "--calibration-episodes", 2)
+    status, out, _ = archive(capsys, "unpack", study_file, "--archive-dir", tmp_path / "archive", "--into", tmp_path)
+    assert status == 0 and out.strip() == f"{tmp_path / 'tiny'}: 4 trials from {tmp_path / 'archive'}"
+    original, unpacked = load_results(study_dir), load_results(tmp_path / "tiny")
+    assert unpacked.trials["finished"].tolist() == [True] * 4 and unpacked.trials["checkpoint"].isna().all()
+    pd.testing.assert_frame_equal(unpacked.episodes, original.episodes)
+    pd.testing.assert_frame_equal(unpacked.iterations, original.iterations)
+    assert [r["run"] for r in unpacked.code["runs"]] == ["tiny"] * len(original.code["runs"])
+    assert unpacked.code["algorithm"] == original.code["algorithm"] == "A3C"
+
+    subprocess.run(
+        [sys.executable, str(BENCHMARKS / "learning.py"), "--study", str(study_file), "--analyse-only",
+         "--storage-path", str(tmp_path), "--results-dir", str(tmp_path / "json"), "--window", "5"],
+        capture_output=True, text=True, timeout=300, check=True,
+    )  # fmt: skip
+    report = json.loads((tmp_path / "json" / "learning_tiny.json").read_text())
+    scores = trial_scores(original, 5).set_index(["tp_coeff", "seed"])["final_return"]
+    assert {(s["tp_coeff"], s["seed"]): s["final_return"] for s in report["seeds"]} == pytest.approx(scores.to_dict())
+    for seed in report["seeds"]:  # The stored calibration (2 games), not a roll-out of the default 50.
+        assert (seed["tp_coeff"] == 0) == ("tp_calibration" not in seed)
+        if seed["tp_coeff"] > 0:
+            trial = next(
+                p for p in (tmp_path / "tiny").iterdir() if p.name.endswith(f"seed={seed['seed']},coeff=0.5000")
+            )
+            assert seed["tp_calibration"] == json.loads((trial / "tp_calibration.json").read_text())
+            assert seed["tp_calibration"]["episodes"] == 2
+
+
+def test_missing_prints_the_runs_that_complete_the_study_and_pack_refuses_a_cell_held_twice(finished, tmp_path, capsys):
+    study_dir, study_file = finished
+    part = tmp_path / "results" / "tiny_part"
+    shutil.copytree(study_dir, part)
+    (tp_seed_1,) = [p for p in part.iterdir() if p.name.endswith("seed=1,coeff=0.5000")]
+    shutil.rmtree(tp_seed_1)
+    archive(capsys, "pack", study_file, part, "--archive-dir", tmp_path / "archive", "--calibration-episodes", 0)
+
+    status, out, err = archive(capsys, "missing", study_file, "--archive-dir", tmp_path / "archive")
+    assert status == 0 and err.strip() == f"study_archive.py: {tmp_path / 'archive'}: 3 of 4 cells archived"
+    (command,) = out.strip().splitlines()
+    argv = shlex.split(command)
+    assert argv[:3] == ["python", "-m", "rl_tp.tune"] and "--set" in argv and argv[-2:] == ["--storage-path", "results"]
+    assert argv[argv.index("--name") + 1] == "tiny_tp0.5"
+    assert tune.main(argv[3:] + ["--dry-run"]) == 0  # The printed run is exactly the cell the archive lacks.
+    listed = capsys.readouterr().out.strip().splitlines()
+    assert listed == ["trial 1: algorithm=A3C env=CartPole-v1 tp.coeff=0.5 seed=1", "1 trials"]
+
+    status, _, err = archive(capsys, "pack", study_file, study_dir, "--archive-dir", tmp_path / "archive")
+    assert status == 2 and len(err.strip().splitlines()) == 1
+    assert "tp.coeff=0.0 is already archived by run tiny_part" in err and "study_archive.py missing" in err
+    assert sorted(p.name for p in (tmp_path / "archive").iterdir()) == ["tiny_part.tar.gz"]  # Nothing half-written.
+
+
+def test_a_run_of_another_setting_and_a_used_folder_are_refused_in_one_line(finished, tmp_path, capsys):
+    study_dir, study_file = finished
+    quickstart = REPO / "tune_configs" / "quickstart.yaml"  # Its reporting interval is 2 s, the fixture's 1 s.
+    status, _, err = archive(capsys, "pack", quickstart, study_dir, "--archive-dir", tmp_path / "archive")
+    assert status == 2 and len(err.strip().splitlines()) == 1
+    assert f"its settings are none of {quickstart}'s trials" in err and not (tmp_path / "archive").exists()
+
+    archive(capsys, "pack", study_file, study_dir, "--archive-dir", tmp_path / "archive", "--calibration-episodes", 0)
+    (tmp_path / "tiny").mkdir()
+    (tmp_path / "tiny" / "notes.txt").write_text("mine")
+    status, _, err = archive(capsys, "unpack", study_file, "--archive-dir", tmp_path / "archive", "--into", tmp_path)
+    assert status == 2 and err.strip().endswith("already exists and is not empty; allowed: a new folder "
+                                                "(remove it, or pass --into another folder)")  # fmt: skip
+    status, _, err = archive(capsys, "pack", study_file, tmp_path / "nowhere", "--archive-dir", tmp_path / "archive")
+    assert status == 2 and "nowhere: no such run folder" in err
