@@ -122,9 +122,13 @@ def _read_archive(archive: Path) -> dict[str, dict[str, bytes]]:
     members: dict[str, dict[str, bytes]] = defaultdict(dict)
     with tarfile.open(archive, "r:gz") as tar:
         for info in tar.getmembers():
-            if info.isfile():
-                folder, _, name = info.name.rpartition("/")
-                members[folder][name] = tar.extractfile(info).read()
+            folder, _, name = info.name.rpartition("/")
+            if not info.isfile() or "/" in folder or folder.startswith(".") or name.startswith("."):
+                raise ArchiveError(
+                    f"study_archive.py: {archive}: holds {info.name!r}, not written by `pack`; "
+                    "allowed: plain files at TRIAL/FILE or the top (code.json)"
+                )
+            members[folder][name] = tar.extractfile(info).read()
     return members
 
 

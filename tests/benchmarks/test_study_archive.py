@@ -155,3 +155,8 @@ def test_a_run_of_another_setting_and_a_used_folder_are_refused_in_one_line(fini
                                                 "(remove it, or pass --into another folder)")  # fmt: skip
     status, _, err = archive(capsys, "pack", study_file, tmp_path / "nowhere", "--archive-dir", tmp_path / "archive")
     assert status == 2 and "nowhere: no such run folder" in err
+
+    with tarfile.open(tmp_path / "archive" / "stray.tar.gz", "w:gz") as tar:  # A member that would leave the folder.
+        tar.add(study_dir / "code.json", arcname="../code.json")
+    status, _, err = archive(capsys, "missing", study_file, "--archive-dir", tmp_path / "archive")
+    assert status == 2 and "stray.tar.gz: holds '../code.json', not written by `pack`" in err
