@@ -56,8 +56,9 @@ STUDY = tiny_study(
 STUDY_ALGORITHM = "PPO"  # tiny_study's
 SECONDS_TO_FIRST_FINISHED_TRIAL = 420
 SECONDS_FOR_GAUGES = 90
-SERVED_TP_LOSS = "ray_rl_tp_tp_loss_1"
-"""The gauge `rl_tp_tp_loss` as the node serves it: Ray's prefix, and the unit suffix its exporter appends."""
+SERVED_TP_LOSS = re.compile(r"ray_rl_tp_tp_loss(_1)?\{")
+"""The gauge `rl_tp_tp_loss` as the node serves it: Ray's prefix, and the unit suffix `_1` that the
+OpenTelemetry Prometheus exporter appends in some versions (0.42b0 did, 0.67b1 does not; docs/studies.md)."""
 SECONDS_TO_PART_WAY = 240
 
 
@@ -164,12 +165,12 @@ def study(tmp_path_factory):
             if finished_trials(study_dir):
                 return True
             seen_gauges[:] = tp_gauge_lines(facts["url"])
-            return any(line.startswith(f"{SERVED_TP_LOSS}{{") for line in seen_gauges)
+            return any(SERVED_TP_LOSS.match(line) for line in seen_gauges)
 
         wait_until(
             gauges_or_a_finished_trial,
             min(deadline.remaining(), SECONDS_FOR_GAUGES),
-            f"a {SERVED_TP_LOSS} gauge on the node's metrics endpoint",
+            f"a {SERVED_TP_LOSS.pattern} gauge on the node's metrics endpoint",
             interval_s=0.5,
             process=cli.process,
             required=False,
@@ -200,12 +201,12 @@ def test_dashboard_is_on_loopback_and_lists_the_tp_tracker(study):
 
 
 def test_tp_metrics_are_ray_gauges_on_the_metrics_endpoint(study):
-    losses = [line for line in study["gauges"] if line.startswith(f"{SERVED_TP_LOSS}{{")]
+    losses = [line for line in study["gauges"] if SERVED_TP_LOSS.match(line)]
     assert losses, study["gauges"]
     assert all('module="default_policy"' in line and 'trial="PPO_CartPole-v1_' in line for line in losses)
     assert all(float(line.rsplit(" ", 1)[1]) >= 0.0 for line in losses)
-    exported = {line.split("{", 1)[0] for line in study["gauges"] if not line.startswith("#")}
-    assert {"ray_rl_tp_tp_loss_1", "ray_rl_tp_tp_prediction_mean_1", "ray_rl_tp_tp_target_mean_1"} <= exported
+    exported = {line.split("{", 1)[0].removesuffix("_1") for line in study["gauges"] if not line.startswith("#")}
+    assert {"ray_rl_tp_tp_loss", "ray_rl_tp_tp_prediction_mean", "ray_rl_tp_tp_target_mean"} <= exported
 
 
 def test_interrupt_stops_with_a_resume_hint(study):
