@@ -167,6 +167,9 @@ def pack(study_file: Path, run_dir: Path, archive_dir: Path, calibration_episode
         if (run_dir / CODE_FILE).exists():
             _tar_add(tar, CODE_FILE, (run_dir / CODE_FILE).read_bytes())
         for _, trial in finished.trials.iterrows():
+            if trial["finished"] is not True:  # No Tune results yet (a trial just started): nothing final to keep.
+                notes.append(f"{run}/{trial['trial']}: no results yet, left out")
+                continue
             folder = run_dir / trial["trial"]
             cell = _cell_of(json.loads((folder / PARAMS_FILE).read_text()), cells, str(folder), study_file)
             if cell.label in others:

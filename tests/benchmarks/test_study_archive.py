@@ -121,7 +121,9 @@ def test_missing_prints_the_runs_that_complete_the_study_and_pack_refuses_a_cell
     part = tmp_path / "results" / "tiny_part"
     shutil.copytree(study_dir, part)
     (tp_seed_1,) = [p for p in part.iterdir() if p.name.endswith("seed=1,coeff=0.5000")]
-    shutil.rmtree(tp_seed_1)
+    for path in tp_seed_1.iterdir():  # As a trial that has just started: its params.json, no results yet.
+        if path.name != "params.json":
+            shutil.rmtree(path) if path.is_dir() else path.unlink()
     archive(capsys, "pack", study_file, part, "--archive-dir", tmp_path / "archive", "--calibration-episodes", 0)
 
     status, out, err = archive(capsys, "missing", study_file, "--archive-dir", tmp_path / "archive")
