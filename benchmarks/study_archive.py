@@ -41,7 +41,7 @@ from typing import Any
 from learning import CALIBRATION_EPISODES, CALIBRATION_FILE, tp_head_calibration  # The report's own.
 
 from rl_tp.analysis.errors import AnalysisError
-from rl_tp.analysis.study import RESULT_KEYS, TP_METRIC_PATTERN, finished_only, load_results
+from rl_tp.analysis.study import PARAMS_FILE, RESULT_KEYS, TP_METRIC_PATTERN, finished_only, load_results
 from rl_tp.recording.code_record import CODE_FILE
 from rl_tp.recording.tables import EPISODES_FILE, PROGRESS_FILE
 from rl_tp.study.errors import StudyError
@@ -50,7 +50,6 @@ from rl_tp.study.trials import expand_trials
 
 REPO = Path(__file__).resolve().parents[1]
 ARCHIVE_ROOT = REPO / "benchmarks" / "results" / "studies"
-PARAMS_FILE = "params.json"
 KEPT_PROGRESS = [*RESULT_KEYS.values(), "done"]
 """The `progress.csv` columns the analysis reads (besides the TP metrics): iterations, steps, `done`."""
 
