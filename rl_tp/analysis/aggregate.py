@@ -70,10 +70,21 @@ def _iqm(scores: np.ndarray) -> np.ndarray:
 
 
 def _interval_estimates(score_dict: dict, func, resamples: int, seed: int) -> tuple[dict, dict]:
-    """rliable's stratified-bootstrap point estimates and 95% intervals, seeded (a pair of matrices: independent)."""
-    with warnings.catch_warnings():  # rliable 1.2 still passes arch the deprecated `random_state`.
-        warnings.filterwarnings("ignore", category=FutureWarning, module="arch")
-        return rly.get_interval_estimates(score_dict, func, reps=resamples, random_state=np.random.RandomState(seed))
+    """rliable's stratified-bootstrap point estimates and 95% intervals, seeded (a pair of matrices: independent).
+
+    rliable 1.2's bootstraps draw their resamples from NumPy's global generator, not from the
+    `random_state` they hand to arch, so the global generator is seeded here (and restored after):
+    without it the same study gave intervals that differed in their second decimal from run to run.
+    """
+    global_state = np.random.get_state()
+    np.random.seed(seed)
+    try:
+        with warnings.catch_warnings():  # rliable 1.2 still passes arch the deprecated `random_state`.
+            warnings.filterwarnings("ignore", category=FutureWarning, module="arch")
+            generator = np.random.RandomState(seed)
+            return rly.get_interval_estimates(score_dict, func, reps=resamples, random_state=generator)
+    finally:
+        np.random.set_state(global_state)
 
 
 def reference_normalised_scores(
