@@ -5,7 +5,7 @@ final return and its AUC are that return, and every figure below is known exactl
 """
 
 import argparse
-import importlib.util
+import importlib
 import io
 import json
 import sys
@@ -19,10 +19,9 @@ from rl_tp.recording.tables import EPISODE_COLUMNS
 from tests.benchmarks.test_learning_study import RETURN_CURVES, refusal, write_return_study
 
 BENCHMARKS = Path(__file__).resolve().parents[2] / "benchmarks"
-sys.path.insert(0, str(BENCHMARKS))  # learning.py imports benchlib as its neighbour, as a script does.
-_spec = importlib.util.spec_from_file_location("learning", BENCHMARKS / "learning.py")
-learning = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(learning)
+sys.path.insert(0, str(BENCHMARKS))  # learning.py imports its neighbours, as a script does.
+learning = importlib.import_module("learning")
+learning_games = importlib.import_module("learning_games")
 
 ENV_ID = "rl_tp/MinAtar-v0"
 RETURNS = {  # game -> (baseline seeds' returns, TP seeds' returns); each trial's return is constant.
@@ -214,10 +213,10 @@ def study_scores(tmp_path: Path, name: str, returns: dict = RETURNS):
 
 def test_a_game_whose_baseline_is_not_above_random_play_is_left_out_of_the_iqm_only(tmp_path):
     scores = study_scores(tmp_path, "excluded")
-    labels = learning.setting_labels(sorted(scores["setting"].unique()))
+    labels = learning_games.setting_labels(sorted(scores["setting"].unique()))
     random = {setting: {**RANDOM, "freeway": 5.0}[label] for setting, label in labels.items()}
     args = argparse.Namespace(aggregate_resamples=200, random_scores=Path("random.jsonl"))
-    aggregate = learning.aggregate_report(scores, labels, random, args)
+    aggregate = learning_games.aggregate_report(scores, labels, random, args)
     (excluded,) = aggregate["excluded"]
     assert excluded["label"] == "freeway" and "not above the zero of the scale 5" in excluded["reason"]
     baseline_arm, tp_arm = aggregate["arms"]
@@ -233,37 +232,39 @@ def test_a_game_whose_baseline_is_not_above_random_play_is_left_out_of_the_iqm_o
 def test_each_arm_is_cut_to_its_smallest_seed_count_over_the_games(tmp_path):
     uneven = {**RETURNS, "breakout": ([2.0, 4.0, 9.0], [6.0, 8.0])}  # A third baseline seed on one game only.
     scores = study_scores(tmp_path, "uneven", uneven)
-    labels = learning.setting_labels(sorted(scores["setting"].unique()))
+    labels = learning_games.setting_labels(sorted(scores["setting"].unique()))
     args = argparse.Namespace(aggregate_resamples=200, random_scores=None)
-    baseline_arm, tp_arm = learning.aggregate_report(scores, labels, None, args)["arms"]
+    baseline_arm, tp_arm = learning_games.aggregate_report(scores, labels, None, args)["arms"]
     assert baseline_arm["runs_per_setting"] == 2 and tp_arm["runs_per_setting"] == 2
     # The lowest two seeds are kept (seed 2's 9 is left out), so the aggregate is the even study's.
     assert tp_arm["figures"]["final_return_p_improvement"] == pytest.approx(sum(P_IMPROVEMENT.values()) / 3)
 
 
 def test_setting_labels_name_what_differs():
-    assert learning.setting_labels([f"A3C {ENV_ID} config.game=breakout", f"A3C {ENV_ID} config.game=freeway"]) == {
+    assert learning_games.setting_labels(
+        [f"A3C {ENV_ID} config.game=breakout", f"A3C {ENV_ID} config.game=freeway"]
+    ) == {
         f"A3C {ENV_ID} config.game=breakout": "breakout",
         f"A3C {ENV_ID} config.game=freeway": "freeway",
     }
     two_keys = ["A3C x game=a lr=1", "A3C x game=b lr=2"]
-    assert learning.setting_labels(two_keys) == {two_keys[0]: "game=a lr=1", two_keys[1]: "game=b lr=2"}
+    assert learning_games.setting_labels(two_keys) == {two_keys[0]: "game=a lr=1", two_keys[1]: "game=b lr=2"}
 
 
 def test_random_scores_must_name_every_game_once(tmp_path):
-    rows = learning.read_random_scores(write_random(tmp_path / "random.jsonl", {"breakout": 1.0}))
+    rows = learning_games.read_random_scores(write_random(tmp_path / "random.jsonl", {"breakout": 1.0}))
     environments = {"s1": f"{ENV_ID} config.game=breakout", "s2": f"{ENV_ID} config.game=seaquest"}
     with pytest.raises(SystemExit) as refused:
-        learning.random_returns(environments, rows, tmp_path / "random.jsonl")
+        learning_games.random_returns(environments, rows, tmp_path / "random.jsonl")
     assert str(refused.value) == (
         f"learning.py: --random-scores {tmp_path / 'random.jsonl'}: no row for {ENV_ID} config.game=seaquest; "
         "one row per setting is needed"
     )
     breakout = {"s1": f"{ENV_ID} config.game=breakout"}
-    assert learning.random_returns(breakout, rows, tmp_path / "random.jsonl") == {"s1": 1.0}
+    assert learning_games.random_returns(breakout, rows, tmp_path / "random.jsonl") == {"s1": 1.0}
     (tmp_path / "empty.jsonl").write_text("not json\n")
     with pytest.raises(SystemExit, match="no random-play row"):
-        learning.read_random_scores(tmp_path / "empty.jsonl")
+        learning_games.read_random_scores(tmp_path / "empty.jsonl")
 
 
 def test_a_single_setting_study_keeps_todays_json(monkeypatch, capsys, tmp_path):
@@ -294,7 +295,7 @@ def test_the_figure_has_one_panel_per_game_side_by_side(tmp_path):
 
     write_games(tmp_path / "results", "panels")
     study = load_results(tmp_path / "results" / "panels")
-    figure = settings_side_by_side_figure(study, 4, learning.setting_labels(study.settings))
+    figure = settings_side_by_side_figure(study, 4, learning_games.setting_labels(study.settings))
     assert [ax.get_title() for ax in figure.axes] == ["asterix", "breakout", "freeway"]
     for ax in figure.axes:
         assert ax.get_xlabel() == "env steps"
@@ -306,11 +307,11 @@ def test_an_arms_tp_head_calibration_is_the_mean_over_its_rolled_out_seeds():
     def seed(corr, mean, std):
         return {"tp_calibration": {"corr_with_fraction_elapsed": corr, "prediction_mean": mean, "prediction_std": std}}
 
-    figures = learning._head_figures([seed(0.9, 0.4, 0.2), seed(0.5, 0.6, 0.1), {"tp_calibration": None}])
+    figures = learning_games.head_figures([seed(0.9, 0.4, 0.2), seed(0.5, 0.6, 0.1), {"tp_calibration": None}])
     assert figures == pytest.approx({
         "tp_head_seeds": 2,
         "tp_head_corr_with_fraction_elapsed_mean": 0.7,
         "tp_head_prediction_mean": 0.5,
         "tp_head_prediction_std_mean": 0.15,
     })  # fmt: skip
-    assert learning._head_figures([{}, {}]) == {}  # No seed rolled out (a baseline, or --calibration-episodes 0).
+    assert learning_games.head_figures([{}, {}]) == {}  # No seed rolled out (a baseline, or --calibration-episodes 0).
