@@ -22,6 +22,8 @@ import json
 import logging
 import os
 import pickle
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -50,6 +52,8 @@ class Agent:
     env_config: dict[str, Any]
     algorithm: str
     has_tp_head: bool
+    tp_clip: bool = True
+    """Whether the run clipped its TP targets at 1 (`with_terminal_prediction`'s `clip`; True unless it says not)."""
 
 
 @dataclass
@@ -97,7 +101,11 @@ def _trial_settings(checkpoint: Path) -> dict[str, Any] | None:
     env = params.get("env") if isinstance(params, dict) else None
     if not (isinstance(env, dict) and isinstance(env.get("id"), str) and isinstance(params.get("algorithm"), str)):
         return None  # Not the runner's layout (e.g. a plain `tune.Tuner` run's params.json).
-    return {"algorithm_name": params["algorithm"], "env": env["id"], "env_config": env.get("config") or {}}
+    settings = {"algorithm_name": params["algorithm"], "env": env["id"], "env_config": env.get("config") or {}}
+    tp = params.get("tp")
+    if isinstance(tp, dict) and isinstance(tp.get("clip"), bool):
+        settings["learner_config_dict"] = {"tp_clip": tp["clip"]}
+    return settings
 
 
 def restore(checkpoint: str | Path, module_id: str = DEFAULT_MODULE) -> Agent:
@@ -133,6 +141,7 @@ def restore(checkpoint: str | Path, module_id: str = DEFAULT_MODULE) -> Agent:
         dict(config.get("env_config") or {}),
         config["algorithm_name"],
         hasattr(module, "tp_head"),
+        bool((config.get("learner_config_dict") or {}).get("tp_clip", True)),
     )
 
 
@@ -188,8 +197,19 @@ def _action(agent: Agent, output: dict[str, Any], explore: bool, space: gym.Spac
     return action.item() if action.ndim == 0 else action
 
 
-def play_episode(agent: Agent, env: gym.Env, explore: bool, seed: int | None, record: bool) -> EpisodeRollout:
-    """Play one episode to its end (termination or truncation)."""
+StepHook = Callable[[dict[str, Any], dict[str, Any]], None]
+"""Called at every step of an episode with a TP head: the module's input batch and its `forward_train` output."""
+
+
+def play_episode(
+    agent: Agent, env: gym.Env, explore: bool, seed: int | None, record: bool, on_step: StepHook | None = None
+) -> EpisodeRollout:
+    """Play one episode to its end (termination or truncation).
+
+    `on_step` sees what the TP head saw at each step (the observation, the
+    recurrent state, the trunk's features), for the probe (`probe_record`)
+    that records more of a step than the prediction.
+    """
     observation, info = env.reset(seed=seed)
     state = _initial_state(agent.module)
     predictions, frames, total, steps, done = [], [], 0.0, 0, False
@@ -200,7 +220,10 @@ def play_episode(agent: Agent, env: gym.Env, explore: bool, seed: int | None, re
         with torch.no_grad():
             output = agent.module.forward_exploration(batch) if explore else agent.module.forward_inference(batch)
             if agent.has_tp_head:
-                predictions.append(float(agent.module.forward_train(batch)[TP_PREDICTIONS].reshape(-1)[0]))
+                trained = agent.module.forward_train(batch)
+                predictions.append(float(trained[TP_PREDICTIONS].reshape(-1)[0]))
+                if on_step is not None:
+                    on_step(batch, trained)
         state = output.get(Columns.STATE_OUT) if state is not None else None
         observation, reward, terminated, truncated, info = env.step(_action(agent, output, explore, env.action_space))
         total += float(reward)
@@ -211,21 +234,31 @@ def play_episode(agent: Agent, env: gym.Env, explore: bool, seed: int | None, re
     return EpisodeRollout(total, steps, np.asarray(predictions), dict(info), frames)
 
 
-def play(
-    agent: Agent, episodes: int, explore: bool = False, seed: int = 0, record_first: bool = False
-) -> list[EpisodeRollout]:
-    """Play `episodes` episodes (seeded `seed`, `seed+1`, ...); record frames of the first if asked.
+@contextmanager
+def one_torch_thread() -> Iterator[None]:
+    """Torch on one thread while episodes are played, then as before.
 
-    Torch runs on one thread meanwhile: a batch of one observation gains
-    nothing from more, and on a busy machine its thread pool's spinning made
-    a step 20 to 300 times slower (1.3 ms vs 350 ms on two shared cores).
+    A batch of one observation gains nothing from more threads, and on a busy
+    machine torch's thread pool's spinning made a step 20 to 300 times slower
+    (1.3 ms vs 350 ms on two shared cores).
     """
-    env = make_env(agent, render=record_first)
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
     try:
-        torch.manual_seed(seed)
-        return [play_episode(agent, env, explore, seed + i, record_first and i == 0) for i in range(episodes)]
+        yield
     finally:
         torch.set_num_threads(threads)
+
+
+def play(
+    agent: Agent, episodes: int, explore: bool = False, seed: int = 0, record_first: bool = False
+) -> list[EpisodeRollout]:
+    """Play `episodes` episodes (seeded `seed`, `seed+1`, ...) on one torch thread; record frames of the first
+    if asked."""
+    env = make_env(agent, render=record_first)
+    try:
+        with one_torch_thread():
+            torch.manual_seed(seed)
+            return [play_episode(agent, env, explore, seed + i, record_first and i == 0) for i in range(episodes)]
+    finally:
         env.close()
