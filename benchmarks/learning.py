@@ -42,7 +42,11 @@ setting, side by side.
 Only finished trials are scored (Tune's `done` on a trial's last result): a
 study read while it runs, or after an interruption, leaves out each unfinished
 trial with a note on stderr and in the JSON's `notes` (with whatever else could
-not be read), so a table read mid-study compares final results only.
+not be read), so a table read mid-study compares final results only. Each
+setting's intervals draw from a generator of its own (seeded by the study's
+seed and the setting's name), so adding a game moves no other game's numbers.
+`--rescore JSON` recomputes such a report's figures from the per-seed scores
+its JSON holds, for a study whose trials are gone.
 
 This file is the command line; the work is in its neighbours, one role each:
 `learning_run.py` runs the studies, `learning_score.py` scores one setting and
@@ -54,7 +58,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from learning_games import AGGREGATE_RESAMPLES
+from learning_games import AGGREGATE_RESAMPLES, rescore
 from learning_run import RETURN_WINDOW, TASKS, frozen_study, small_tasks
 from learning_score import (  # noqa: F401 - CALIBRATION_FILE and tp_head_calibration: study_archive.py's imports
     CALIBRATION_EPISODES,
@@ -141,7 +145,16 @@ def main() -> None:
         default=CALIBRATION_EPISODES,
         help=f"with --study: games per TP seed for its TP head's calibration (default {CALIBRATION_EPISODES}; 0 skips)",
     )
+    parser.add_argument(
+        "--rescore",
+        type=Path,
+        default=None,
+        help="recompute a study-over-settings JSON's per-setting figures and aggregate from the per-seed scores it "
+        "holds, in place (for a study whose trials are gone)",
+    )
     args = parser.parse_args()
+    if args.rescore is not None:
+        return rescore(args.rescore)
     if args.study is not None:
         return frozen_study(args)
     return small_tasks(args)

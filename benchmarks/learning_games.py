@@ -11,6 +11,7 @@ JSONL), else a return of 0; 1 = the baseline's mean final return.
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import math
 import sys
@@ -19,12 +20,14 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 from benchlib import emit, versions
-from learning_score import arm_config, fmt, number, return_figures, return_seed, study_path, write_results
+from learning_score import REPO, arm_config, fmt, number, return_figures, return_seed, study_path, write_results
 
 from rl_tp.analysis import stats
 from rl_tp.analysis.study import Study
 from rl_tp.analysis.summary import summarize
 
+BOOTSTRAP_SEED = 0
+"""The study's bootstrap seed: each setting's intervals draw from it and the setting's name, the aggregate from it."""
 AGGREGATE_RESAMPLES = 2000
 """rliable's bootstrap resamples for the aggregate over settings (rl_tp.analysis.aggregate's default)."""
 NORMALISATIONS = {
@@ -110,7 +113,7 @@ def aggregate_report(
                                        f"zero of the scale {zero[setting]:.4g}: no scale to normalise by"})  # fmt: skip
     frame = aggregate.reference_normalised_scores(scores, zero, baseline)
     matrices, normalised_settings = aggregate.task_matrices(frame, "normalised")
-    iqm = aggregate.iqm_estimates(matrices, args.aggregate_resamples, seed=0)
+    iqm = aggregate.iqm_estimates(matrices, args.aggregate_resamples, seed=BOOTSTRAP_SEED)
     algorithms = sorted(scores["algorithm"].unique())
     tp_coeffs = sorted(c for c in scores["tp_coeff"].unique() if c != 0)
     arms = []
@@ -126,7 +129,9 @@ def aggregate_report(
             for metric in ("final_return", "auc"):
                 pair, compared = aggregate.task_matrices(scores[scores["tp_coeff"].isin([0.0, coeff])], metric)
                 estimate = (
-                    aggregate.probability_of_improvement_estimate(pair[coeff], pair[0.0], args.aggregate_resamples)
+                    aggregate.probability_of_improvement_estimate(
+                        pair[coeff], pair[0.0], args.aggregate_resamples, seed=BOOTSTRAP_SEED
+                    )
                     if compared and len(pair) == 2
                     else (None, None, None)
                 )
@@ -172,20 +177,101 @@ def head_figures(mine: list[dict]) -> dict:
     }
 
 
+def setting_seeds(setting: str, seed: int = BOOTSTRAP_SEED) -> tuple[int, int]:
+    """One setting's bootstrap seeds (its summary's intervals, its P(improvement)'s), from `seed` and its name.
+
+    Each setting draws from a generator of its own, so adding a setting (a game) to a study leaves
+    every other setting's intervals as they were: one generator drawn over the settings in turn
+    moved them all. The name enters through SHA-256, not `hash()`, which differs from process to process.
+    """
+    name = int.from_bytes(hashlib.sha256(setting.encode()).digest()[:8], "little")
+    summary_seed, improvement_seed = np.random.SeedSequence([seed, name]).generate_state(2)
+    return int(summary_seed), int(improvement_seed)
+
+
+def setting_arms(
+    scores: pd.DataFrame, seeds: list[dict], labels: dict[str, str], name: str, study_file: Path, window: int
+) -> list[tuple[dict, dict]]:
+    """Per setting and arm, (config, figures): the return report's, with the interval of TP's P(improvement)
+    and the TP head's calibration over the arm's seeds; each setting bootstrapped by `setting_seeds`."""
+    arms = []
+    for setting in sorted(scores["setting"].unique()):
+        summary_seed, improvement_seed = setting_seeds(setting)
+        rng = np.random.default_rng(improvement_seed)
+        for _, row in summarize(scores[scores["setting"] == setting], seed=summary_seed).iterrows():
+            coeff = float(row["tp_coeff"])
+            baseline = [s for s in seeds if s["setting"] == setting and s["tp_coeff"] == 0]
+            mine = [s for s in seeds if s["setting"] == setting and s["tp_coeff"] == coeff]
+            figures = return_figures(row, mine, baseline)
+            if coeff != 0:
+                for metric in ("final_return", "auc"):
+                    low, high = stats.two_sample_interval(
+                        stats.pairwise_improvement, [s[metric] for s in mine], [s[metric] for s in baseline], rng=rng
+                    )
+                    figures[f"{metric}_p_improvement_ci_low"], figures[f"{metric}_p_improvement_ci_high"] = (
+                        number(low), number(high),
+                    )  # fmt: skip
+            figures.update(head_figures(mine))
+            where = {"setting": setting, "label": labels[setting]}
+            arms.append((arm_config(row, name, study_file, len(mine), window, where), figures))
+    return arms
+
+
+def settings_sections(
+    scores: pd.DataFrame,
+    seeds: list[dict],
+    environments: dict[str, str],
+    random: dict[str, float] | None,
+    name: str,
+    study_file: Path,
+    window: int,
+    args: argparse.Namespace,
+) -> dict:
+    """The JSON's `settings`, `aggregate` and `arms` of a study over several settings; each row also printed."""
+    package_versions = versions(["ray", "torch"])
+    labels = setting_labels(sorted(scores["setting"].unique()))
+    tables = {
+        setting: {
+            "setting": setting,
+            "label": labels[setting],
+            "environment": environments[setting],
+            "random_return": None if random is None else random[setting],
+            "arms": [],
+        }
+        for setting in sorted(scores["setting"].unique())
+    }
+    arms = []
+    for config, figures in setting_arms(scores, seeds, labels, name, study_file, window):
+        arms.append(emit("learning_return", config, figures, package_versions))
+        tables[config["setting"]]["arms"].append(
+            {key: config[key] for key in ("tp_coeff", "seeds", "threshold", "reached_threshold", "verdict")}
+            | {"figures": figures}
+        )
+    overall = aggregate_report(scores, labels, random, args)
+    for arm in overall["arms"]:
+        config = {
+            "study": name, "study_file": study_path(study_file), "tp_coeff": arm["tp_coeff"], "arm": arm["arm"],
+            "runs_per_setting": arm["runs_per_setting"], "normalisation": overall["normalisation"]["method"],
+            "settings": arm["iqm_settings"],
+        }  # fmt: skip
+        emit("learning_return_aggregate", config, arm["figures"], package_versions)
+    algorithms = {setting: setting.split(" ", 1)[0] for setting in tables}  # A setting starts with its algorithm.
+    print(settings_table(tables, overall, algorithms))
+    return {"settings": list(tables.values()), "aggregate": overall, "arms": arms}
+
+
 def settings_report(
     study: Study, scores: pd.DataFrame, name: str, study_file: Path, window: int, args: argparse.Namespace
 ) -> None:
     """Report a study whose trials differ by a setting (the game): per setting and arm, and over the settings.
 
-    Per setting (game) and arm the return report's figures, with the interval of TP's P(improvement)
-    and the TP head's calibration; over the settings `aggregate_report`; one figure with a panel per
-    setting; the JSON adds `setting` and `label` to every arm and seed, `settings` and `aggregate`.
+    `settings_sections` makes the figures; here the per-seed records (curves, TP head calibrations)
+    and one figure with a panel per setting. The JSON adds `setting` and `label` to every arm and
+    seed, `settings` and `aggregate`.
     """
     from rl_tp.analysis.figures import save, settings_side_by_side_figure
 
-    package_versions = versions(["ray", "torch"])
-    settings = sorted(scores["setting"].unique())
-    labels = setting_labels(settings)
+    labels = setting_labels(sorted(scores["setting"].unique()))
     environments = scores.groupby("setting")["environment"].first().to_dict()
     random = None
     if args.random_scores is not None:
@@ -198,55 +284,47 @@ def settings_report(
         }
         for _, score in scores.iterrows()
     ]
-    rng = np.random.default_rng(0)
-    tables = {
-        setting: {
-            "setting": setting,
-            "label": labels[setting],
-            "environment": environments[setting],
-            "random_return": None if random is None else random[setting],
-            "arms": [],
-        }
-        for setting in settings
-    }
-    arms = []
-    for _, row in summarize(scores).iterrows():
-        setting, coeff = row["setting"], float(row["tp_coeff"])
-        baseline = [s for s in seeds if s["setting"] == setting and s["tp_coeff"] == 0]
-        mine = [s for s in seeds if s["setting"] == setting and s["tp_coeff"] == coeff]
-        figures = return_figures(row, mine, baseline)
-        if coeff != 0:
-            for metric in ("final_return", "auc"):
-                low, high = stats.two_sample_interval(
-                    stats.pairwise_improvement, [s[metric] for s in mine], [s[metric] for s in baseline], rng=rng
-                )
-                figures[f"{metric}_p_improvement_ci_low"], figures[f"{metric}_p_improvement_ci_high"] = (
-                    number(low), number(high),
-                )  # fmt: skip
-        figures.update(head_figures(mine))
-        config = arm_config(row, name, study_file, len(mine), window, {"setting": setting, "label": labels[setting]})
-        arms.append(emit("learning_return", config, figures, package_versions))
-        tables[setting]["arms"].append(
-            {key: config[key] for key in ("tp_coeff", "seeds", "threshold", "reached_threshold", "verdict")}
-            | {"figures": figures}
-        )
-    overall = aggregate_report(scores, labels, random, args)
-    for arm in overall["arms"]:
-        config = {
-            "study": name, "study_file": study_path(study_file), "tp_coeff": arm["tp_coeff"], "arm": arm["arm"],
-            "runs_per_setting": arm["runs_per_setting"], "normalisation": overall["normalisation"]["method"],
-            "settings": arm["iqm_settings"],
-        }  # fmt: skip
-        emit("learning_return_aggregate", config, arm["figures"], package_versions)
+    sections = settings_sections(scores, seeds, environments, random, name, study_file, window, args)
     figure = args.figure or args.results_dir / f"learning_{name}.png"
     figure = save(settings_side_by_side_figure(study, window, labels), figure)
-    out = write_results(
-        args, name, study, window_episodes=window, figure=str(figure), settings=list(tables.values()),
-        aggregate=overall, arms=arms, seeds=seeds,
-    )  # fmt: skip
-    algorithms = study.trials.groupby("setting")["algorithm"].first().to_dict()
-    print(settings_table(tables, overall, algorithms))
+    out = write_results(args, name, study, window_episodes=window, figure=str(figure), **sections, seeds=seeds)
     print(f"per-seed curves and figures: {out}\nper-setting curves: {figure}")
+
+
+def rescore(path: Path) -> None:
+    """Recompute a study-over-settings JSON's per-setting figures and aggregate from the per-seed scores it holds.
+
+    For a study whose trials are gone (only the JSON was kept): its seeds' final return, AUC, threshold
+    and steps to it are all that the figures read, so they are recomputed as `settings_report` makes
+    them now, and rewritten in place; the seeds (curves, TP head calibrations), code, notes and figure stay.
+    """
+    record = json.loads(path.read_text())
+    if "settings" not in record:
+        sys.exit(f"learning.py: --rescore {path}: not the JSON of a study over several settings (no `settings`)")
+    environments = {table["setting"]: table["environment"] for table in record["settings"]}
+    random = {table["setting"]: table["random_return"] for table in record["settings"]}
+    columns = ["setting", "tp_coeff", "seed", "final_return", "auc", "threshold", "steps_to_threshold"]
+    scores = pd.DataFrame([{key: seed[key] for key in columns} for seed in record["seeds"]], columns=columns)
+    scores = scores.astype({key: float for key in columns[3:]})
+    scores["environment"] = scores["setting"].map(environments)
+    scores["algorithm"] = scores["setting"].str.split(" ").str[0]  # A setting starts with its algorithm.
+    first = record["arms"][0]["config"]
+    aggregate = record["aggregate"]
+    args = argparse.Namespace(
+        aggregate_resamples=aggregate["resamples"], random_scores=aggregate["normalisation"]["random_scores"]
+    )
+    sections = settings_sections(
+        scores,
+        record["seeds"],
+        environments,
+        None if None in random.values() else random,
+        record["study"],
+        REPO / first["study_file"],
+        record["window_episodes"],
+        args,
+    )
+    path.write_text(json.dumps(record | sections, indent=1))
+    print(f"re-scored: {path}")
 
 
 def settings_table(tables: dict[str, dict], overall: dict, algorithms: dict[str, str]) -> str:

@@ -8,6 +8,7 @@ import argparse
 import importlib
 import io
 import json
+import shutil
 import sys
 from pathlib import Path
 
@@ -315,3 +316,65 @@ def test_an_arms_tp_head_calibration_is_the_mean_over_its_rolled_out_seeds():
         "tp_head_prediction_std_mean": 0.15,
     })  # fmt: skip
     assert learning_games.head_figures([{}, {}]) == {}  # No seed rolled out (a baseline, or --calibration-episodes 0).
+
+
+SPREAD = {  # game -> (baseline seeds' returns, TP seeds' returns): five distinct seeds, so the bootstrap has work.
+    "asterix": ([4.0, 6.5, 5.0, 9.0, 7.5], [3.0, 8.0, 4.5, 6.0, 10.0]),
+    "breakout": ([2.0, 3.5, 4.0, 6.5, 9.0], [3.0, 5.5, 6.0, 8.5, 11.0]),
+    "freeway": ([1.0, 7.0, 3.0, 2.5, 5.0], [2.0, 1.5, 6.0, 4.0, 3.5]),
+}
+
+
+def test_adding_a_game_changes_no_other_games_numbers(monkeypatch, capsys, tmp_path):
+    """Each game draws its bootstrap from a generator of its own: asterix, sorted first, moves nothing."""
+    two = {game: SPREAD[game] for game in ("breakout", "freeway")}
+    _, _, before = report(monkeypatch, capsys, write_games(tmp_path / "results", "two", two), tmp_path)
+    _, _, after = report(monkeypatch, capsys, write_games(tmp_path / "results", "three", SPREAD), tmp_path)
+    before_tables = {table["label"]: table["arms"] for table in before["settings"]}
+    after_tables = {table["label"]: table["arms"] for table in after["settings"]}
+    assert set(after_tables) == {"asterix", "breakout", "freeway"}
+    for game in ("breakout", "freeway"):
+        assert after_tables[game] == before_tables[game]
+        tp = before_tables[game][1]["figures"]
+        assert tp["final_return_ci_low"] < tp["final_return_mean"] < tp["final_return_ci_high"]  # A real interval.
+
+
+def test_a_settings_bootstrap_seed_is_its_name_and_the_studys_seed_in_every_process():
+    # SHA-256 of the name, not hash(), which PYTHONHASHSEED changes from process to process.
+    assert learning_games.setting_seeds("A3C rl_tp/MinAtar-v0 config.game=breakout") == (2895081042, 159634289)
+    assert learning_games.setting_seeds("A3C rl_tp/MinAtar-v0 config.game=breakout", seed=1) != (
+        learning_games.setting_seeds("A3C rl_tp/MinAtar-v0 config.game=breakout")
+    )
+
+
+def test_rescore_recomputes_a_reports_figures_from_its_json_alone(monkeypatch, capsys, tmp_path):
+    study_file = write_games(tmp_path / "results", "kept", SPREAD)
+    _, _, record = report(
+        monkeypatch, capsys, study_file, tmp_path, "--random-scores", str(write_random(tmp_path / "r"))
+    )
+    path = tmp_path / "json" / "learning_kept.json"
+    stale = record | {  # Figures from an older bootstrap, here none at all.
+        "arms": [arm | {"figures": {}} for arm in record["arms"]],
+        "aggregate": record["aggregate"] | {"arms": []},
+        "settings": [table | {"arms": []} for table in record["settings"]],
+    }
+    path.write_text(json.dumps(stale))
+    shutil.rmtree(tmp_path / "results")  # The trials are gone; only the JSON is left.
+    monkeypatch.setattr(sys, "argv", ["learning.py", "--rescore", str(path)])
+    learning.main()
+    rescored = json.loads(path.read_text())
+    for key in ("settings", "aggregate", "seeds", "code", "notes", "figure"):
+        assert rescored[key] == record[key], key
+    assert [arm["figures"] for arm in rescored["arms"]] == [arm["figures"] for arm in record["arms"]]
+    assert [arm["config"] for arm in rescored["arms"]] == [arm["config"] for arm in record["arms"]]
+
+
+def test_rescore_refuses_a_json_of_one_setting_in_one_line(monkeypatch, tmp_path):
+    path = tmp_path / "learning_one.json"
+    path.write_text(json.dumps({"study": "one", "arms": [], "seeds": []}))
+    monkeypatch.setattr(sys, "argv", ["learning.py", "--rescore", str(path)])
+    with pytest.raises(SystemExit) as refused:
+        learning.main()
+    assert str(refused.value) == (
+        f"learning.py: --rescore {path}: not the JSON of a study over several settings (no `settings`)"
+    )
