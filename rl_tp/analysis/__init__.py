@@ -1,8 +1,10 @@
 """Analysis of TP studies: tidy tables from a Tune study folder, the paper's figures, honest statistics.
 
 `rl-tp analyze STUDY_DIR` (`rl_tp.cli.analyze`) and `notebooks/analysis.ipynb`
-both use these functions, and so does `rl-tp evaluate` (playing a checkpoint:
-`rollout`, `evaluation`, `gif`); see docs/analysis.md.
+both use these functions, and so do `rl-tp evaluate` (playing a checkpoint:
+`rollout`, `evaluation`, `gif`) and `rl-tp probe` (is the TP target readable
+under a checkpoint's policy: `probe` and its `probe_*` modules); see
+docs/analysis.md.
 
 It reads a study folder from disk, never through Tune or the study file, so
 it works on a copied folder.

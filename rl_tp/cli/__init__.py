@@ -1,7 +1,7 @@
 """`rl-tp COMMAND ...`: one command line for running, analysing, evaluating and benchmarking TP studies.
 
 Each command is its own module (`rl_tp.cli.tune`, `.analyze`, `.evaluate`,
-`.bench`), imported only when it runs, so `rl-tp --help` starts no Ray and
+`.probe`, `.bench`), imported only when it runs, so `rl-tp --help` starts no Ray and
 loads no torch; `common` is what they share. `runner` is the body of `tune`:
 it runs (or dry-runs, or resumes) a study with Ray Tune, handing it the
 recording callbacks, and prints the summary; `dashboard` starts or joins Ray
@@ -27,6 +27,7 @@ COMMANDS = {
     "tune": ("CONFIG", "run (or --dry-run, or --resume) the study a YAML file describes, with Ray Tune"),
     "analyze": ("STUDY", "figures and the summary table (intervals, verdict) of a study folder"),
     "evaluate": ("PATH", "play a checkpoint, or a trial's or a study's latest checkpoint, and show its TP head"),
+    "probe": ("PATH", "is the TP target readable under a checkpoint's policy: online head, linear probe, fresh net"),
     "bench": ("", "run the benchmark scripts of this checkout (as `make bench`)"),
 }
 
