@@ -186,7 +186,7 @@ def main(argv: list[str] | None = None, prog: str = PROG) -> int:
         if len(episodes) < MIN_EPISODES:
             raise AnalysisError(
                 "--max-env-steps",
-                f"only {len(episodes)} episodes were played within {args.max_env_steps} steps; "
+                f"only {len(episodes)} episode(s) were played within {args.max_env_steps} steps; "
                 f"the probe needs {MIN_EPISODES}",
             )
         result = probe(

@@ -309,3 +309,9 @@ def test_probe_command_refuses_bad_input_in_one_line(tmp_path, capsys):
     assert probe_cli.main([str(tmp_path / "missing")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith(f"error: {tmp_path / 'missing'}: does not exist")
+
+
+def test_probe_command_needs_four_episodes_within_the_step_bound(trial, capsys):
+    assert probe_cli.main([str(trial), "--episodes", "6", "--max-env-steps", "5"]) == 2
+    err = capsys.readouterr().err.splitlines()[-1]
+    assert err == "error: --max-env-steps: only 1 episode(s) were played within 5 steps; the probe needs 4"
