@@ -56,6 +56,7 @@ This file is the command line; the work is in its neighbours, one role each:
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from learning_games import AGGREGATE_RESAMPLES, rescore
@@ -68,6 +69,8 @@ from learning_score import (  # noqa: F401 - CALIBRATION_FILE and tp_head_calibr
     WIN_RATE_WINDOW,
     tp_head_calibration,
 )
+
+from rl_tp.analysis.errors import AnalysisError
 
 RESULTS_DIR = REPO / "benchmarks" / "results"
 
@@ -153,11 +156,14 @@ def main() -> None:
         "holds, in place (for a study whose trials are gone)",
     )
     args = parser.parse_args()
-    if args.rescore is not None:
-        return rescore(args.rescore)
-    if args.study is not None:
-        return frozen_study(args)
-    return small_tasks(args)
+    try:
+        if args.rescore is not None:
+            return rescore(args.rescore)
+        if args.study is not None:
+            return frozen_study(args)
+        return small_tasks(args)
+    except AnalysisError as error:  # A study the analysis cannot use (no study there, no episode to score).
+        sys.exit(f"learning.py: {error}")
 
 
 if __name__ == "__main__":

@@ -24,6 +24,7 @@ import pandas as pd
 
 from rl_tp.analysis import outcomes, stats
 from rl_tp.analysis.curves import smoothed
+from rl_tp.analysis.errors import AnalysisError
 from rl_tp.analysis.study import GROUP_KEYS, Study
 
 METRICS = {
@@ -41,6 +42,8 @@ def trial_scores(study: Study, window: int, threshold: float | None = None) -> p
 
     `threshold` None: the study file's `report.threshold` (`Study.reporting`), else per setting the
     baseline's mean final return; every tool scores through here, so all of them define it alike.
+    Raises `AnalysisError` when no trial has an episode: an empty frame has no columns, and every
+    table made from it would fail on its first (`KeyError: 'setting'`) instead of saying why.
     """
     if threshold is None:
         threshold = study.reporting.threshold
@@ -60,9 +63,9 @@ def trial_scores(study: Study, window: int, threshold: float | None = None) -> p
                 "_frame": frame,
             }
         )
+    if not rows:
+        raise AnalysisError(study.path, "no trial has reported an episode yet (nothing to score)")
     scores = pd.DataFrame(rows)
-    if scores.empty:
-        return scores
     scores["threshold"] = threshold if threshold is not None else scores["setting"].map(_default_thresholds(scores))
     scores["steps_to_threshold"] = [
         stats.steps_to_threshold(row["_frame"]["env_steps"], row["_frame"]["smoothed"], row["threshold"])

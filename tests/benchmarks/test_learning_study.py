@@ -131,6 +131,14 @@ def test_a_study_without_episodes_is_refused_in_one_line(tmp_path):
     ]
 
 
+def test_a_folder_without_a_study_is_refused_in_one_line(tmp_path):
+    study_file = tmp_path / "results" / "absent.yaml"
+    (tmp_path / "results" / "absent").mkdir(parents=True)  # No trial folder in it: the study never started.
+    study_file.write_text("name: absent\n")
+    (line,) = refusal(study_file, tmp_path / "results", tmp_path / "json")
+    assert line.startswith(f"learning.py: {tmp_path / 'results' / 'absent'}: holds no study: ")
+
+
 def test_each_tp_seed_reports_its_tp_heads_calibration_on_its_final_checkpoint(pommerman_study, tmp_path):
     run, study_dir = pommerman_study  # One real A3C-TP trial with checkpoints (tests/conftest.py).
     assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
