@@ -16,10 +16,10 @@ as `benchmarks/learning.py` computes it); the checkpoints themselves are left be
 
 `pack` refuses a trial whose settings are not one of the study file's trials, and a trial of
 a cell (the study's swept values and seed) that another run already holds. `missing` prints
-one `python -m rl_tp.tune` command per group of cells not yet archived, each a part of the
-study file chosen with `--set`, so the study is completed with the file's own setting (one
-interrupted on the same machine continues with the command and `--resume`; pack what
-finished before the machine goes).
+one `python -m rl_tp.tune` command per group of cells not yet archived, in the grid's order
+(then the count of cells archived, on stderr), each a part of the study file chosen with `--set`,
+so the study is completed with the file's own setting (one interrupted on the same machine
+continues with the command and `--resume`; pack what finished before the machine goes).
 `unpack` rebuilds one study folder, `<into>/<study>/`, from every run of the archive, with
 one `code.json` that lists every run's commit.
 """
@@ -200,13 +200,23 @@ def _held_elsewhere(archive_dir: Path, study_file: Path, run: str) -> dict[str, 
 
 def missing_commands(study_file: Path, archive_dir: Path, storage_path: str) -> tuple[list[str], int, int]:
     """One `rl_tp.tune` command per group of cells the archive lacks (seeds together; both arms together
-    where they lack the same seeds), the cells archived and the cells in all."""
+    where they lack the same seeds), the cells archived and the cells in all.
+
+    The commands come in the grid's order: by the other swept values (a game) in the order the study's
+    trials first reach them, then by arm, then by seed. Tune lists the trials arm by arm, so the order in
+    which lacking cells turn up would put every baseline run before every TP-only run, however far down
+    the grid the baseline's game is.
+    """
     name, cells = study_cells(study_file)
     held = archived_cells(archive_dir, study_file) if archive_dir.exists() else {}
+    rest_rank: dict[tuple, int] = {}
+    coeff_rank: dict[Any, int] = {}
     lacking: dict[tuple, list[int]] = defaultdict(list)
     for cell in cells:
+        swept = dict(cell.swept)
+        rest_rank.setdefault(tuple((k, v) for k, v in cell.swept if k not in ("seed", "tp.coeff")), len(rest_rank))
+        coeff_rank.setdefault(swept.get("tp.coeff"), len(coeff_rank))
         if cell.label not in held:
-            swept = dict(cell.swept)
             lacking[tuple((k, v) for k, v in cell.swept if k != "seed")].append(swept["seed"])
     merged: dict[tuple, tuple[list[Any], list[int]]] = {}  # Cells that differ only by tp.coeff run together.
     for key, seeds in lacking.items():
@@ -214,9 +224,14 @@ def missing_commands(study_file: Path, archive_dir: Path, storage_path: str) -> 
         coeff = dict(key).get("tp.coeff")
         group = (rest, tuple(seeds))
         merged.setdefault(group, ([], list(seeds)))[0].append(coeff)
+
+    def grid_position(item: tuple) -> tuple[int, int, int]:
+        (rest, _), (coeffs, seeds) = item
+        return rest_rank[rest], min(coeff_rank[c] for c in coeffs), min(seeds)
+
     taken = {archive.name.removesuffix(".tar.gz") for archive in archive_dir.glob("*.tar.gz")}
     commands = []
-    for (rest, _), (coeffs, seeds) in merged.items():
+    for (rest, _), (coeffs, seeds) in sorted(merged.items(), key=grid_position):
         overrides = [f"{k}={json.dumps(v)}" for k, v in rest]  # JSON is YAML: --set reads it back as it was.
         if coeffs != [None]:
             overrides.append(f"tp.coeff={coeffs[0]}" if len(coeffs) == 1 else f"tp.coeff={{grid_search: {coeffs}}}")
@@ -315,8 +330,10 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{archive_dir}: {len(held)} of {len(cells)} cells archived")
         elif args.command == "missing":
             commands, held, total = missing_commands(args.study, archive_dir, args.storage_path)
+            for command in commands:  # One per line, each ended, for `| bash`; none prints nothing.
+                print(command)
+            sys.stdout.flush()  # The commands, then the count: in that order where both streams meet.
             print(f"study_archive.py: {archive_dir}: {held} of {total} cells archived", file=sys.stderr)
-            print("\n".join(commands))
         else:
             target, trials = unpack(args.study, archive_dir, args.into)
             print(f"{target}: {trials} trials from {archive_dir}")

@@ -162,3 +162,49 @@ def test_a_run_of_another_setting_and_a_used_folder_are_refused_in_one_line(fini
         tar.add(study_dir / "code.json", arcname="../code.json")
     status, _, err = archive(capsys, "missing", study_file, "--archive-dir", tmp_path / "archive")
     assert status == 2 and "stray.tar.gz: holds '../code.json', not written by `pack`" in err
+
+
+GAMES_PPO = REPO / "tune_configs" / "minatar_games_ppo.yaml"
+
+
+def archive_holding(folder: Path, study_file: Path, holds) -> Path:
+    """An archive (one run) with the params.json of every cell of `study_file` that `holds(swept)` picks."""
+    _, cells = study_archive.study_cells(study_file)
+    folder.mkdir()
+    with tarfile.open(folder / "done.tar.gz", "w:gz") as tar:
+        for index, cell in enumerate(c for c in cells if holds(dict(c.swept))):
+            study_archive._tar_add(tar, f"trial_{index}/params.json", json.dumps(cell.settings).encode())
+    return folder
+
+
+def test_missing_lists_the_runs_in_the_grids_order_and_ends_each_line_before_the_count(tmp_path):
+    """As the PPO games study stood: Breakout and Freeway archived, Seaquest but its TP seeds 43-44."""
+
+    def held(swept):
+        game = swept["env.config.game"]
+        return game in ("breakout", "freeway") or (
+            game == "seaquest" and (swept["tp.coeff"] == 0 or swept["seed"] < 43)
+        )
+
+    folder = archive_holding(tmp_path / "archive", GAMES_PPO, held)
+    run = subprocess.run(
+        [sys.executable, str(BENCHMARKS / "study_archive.py"), "missing", str(GAMES_PPO), "--archive-dir", str(folder)],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=300, cwd=REPO,
+    )  # fmt: skip
+    assert run.returncode == 0, run.stdout
+    *commands, count = run.stdout.splitlines()
+    assert run.stdout.endswith("\n") and count == f"study_archive.py: {folder}: 28 of 50 cells archived"
+    names = [shlex.split(command)[shlex.split(command).index("--name") + 1] for command in commands]
+    # The study's games are breakout, asterix, freeway, seaquest, space_invaders (Tune: arm by arm).
+    assert names == [
+        "minatar_games_ppo_asterix",
+        "minatar_games_ppo_seaquest_tp0.5",
+        "minatar_games_ppo_space_invaders",
+    ]
+    assert "--set 'seeds=[43, 44]'" in commands[1] and "--set 'seeds=[40, 41, 42, 43, 44]'" in commands[2]
+
+
+def test_missing_prints_no_command_line_for_a_complete_archive(tmp_path, capsys):
+    folder = archive_holding(tmp_path / "archive", GAMES_PPO, lambda swept: True)
+    status, out, err = archive(capsys, "missing", GAMES_PPO, "--archive-dir", folder)
+    assert (status, out, err) == (0, "", f"study_archive.py: {folder}: 50 of 50 cells archived\n")
