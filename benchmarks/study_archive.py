@@ -47,6 +47,7 @@ from rl_tp.recording.tables import EPISODES_FILE, PROGRESS_FILE
 from rl_tp.study.errors import StudyError
 from rl_tp.study.load import load_study_file
 from rl_tp.study.trials import expand_trials
+from rl_tp.tp.options import check_tp_options
 
 REPO = Path(__file__).resolve().parents[1]
 ARCHIVE_ROOT = REPO / "benchmarks" / "results" / "studies"
@@ -88,7 +89,16 @@ def _plain(value: Any) -> Any:
     return json.loads(json.dumps(value))
 
 
+def _with_later_defaults(params: dict[str, Any]) -> dict[str, Any]:
+    """`params` with the TP options added after it was written (`tp.head`, session 17) at their defaults.
+
+    A trial recorded before an option existed ran that option's default, so it is the same cell.
+    """
+    return {**params, "tp": {**check_tp_options({}), **params.get("tp", {})}}
+
+
 def _cell_of(params: dict[str, Any], cells: list[Cell], where: str, study_file: Path) -> Cell:
+    params = _with_later_defaults(params)
     for cell in cells:
         if cell.settings == params:
             return cell

@@ -2,7 +2,8 @@
 
 For each algorithm variant (A3C with K=1 and K=8 envs per worker, IMPALA,
 APPO and PPO with 8 envs per EnvRunner) and environment (CartPole, Pong with
-the paper's network, Mini Pommerman against the rule-based opponent) it
+the paper's network, Mini Pommerman against the rule-based opponent,
+BipedalWalker in the authors' continuous setting) it
 builds the algorithm with 2 EnvRunners and the learner in the driver, warms up
 one iteration, then measures env steps per second of wall time over the next
 iterations, TP off and on interleaved (off, on, off, on, ...), median of the
@@ -73,7 +74,12 @@ ENVIRONMENTS = {
     "cartpole": ("CartPole-v1", {}, "default"),
     "pong": ("rl_tp/PaperAtari-v0", {"game": "Pong"}, "paper_atari"),
     "pommerman_rule_based": ("rl_tp/MiniPommerman-v0", {"opponent": "rule_based"}, "paper_pommerman"),
+    "bipedal": ("rl_tp/PaperBipedalWalker-v0", {}, "paper_bipedal"),
 }
+# The A3C-TP authors' continuous setting (docs/a3c.md): their Gaussian and AMSGrad on A3C, their linear
+# TP head regressing unclipped targets on every algorithm.
+A3C_OPTIONS = {"bipedal": {"box_policy": "softplus_variance", "adam_amsgrad": True}}
+TP_OPTIONS = {"bipedal": {"head": "linear", "clip": False}}
 # RLlib's PPO defaults (4,000-step batches, 30 epochs of 128-step minibatches) make one iteration
 # on a conv network take minutes on 2 CPU cores; on the image-like environments PPO uses the
 # usual Atari setting instead (1,024-step batches, 4 epochs of 256-step minibatches).
@@ -99,8 +105,10 @@ def build_config(algorithm: str, environment: str, tp_on: bool, iteration_s: flo
         config = config.rl_module(model_config={"max_seq_len": 20})
         if config_class is PPOConfig:
             config = config.training(**PPO_ON_CONV_NETWORKS)
+    if config_class is A3CConfig:
+        config = config.training(**A3C_OPTIONS.get(environment, {}))
     config = apply_network_preset(config, preset)
-    return rl_tp.with_terminal_prediction(config, tp_coeff=0.5 if tp_on else 0.0)
+    return rl_tp.with_terminal_prediction(config, tp_coeff=0.5 if tp_on else 0.0, **TP_OPTIONS.get(environment, {}))
 
 
 def peak_rss_mb() -> float:

@@ -40,7 +40,7 @@ MAY_IMPORT: dict[str, frozenset[str]] = {
     "rl_tp.models": frozenset(),
     # The public face: importing it registers the envs and installs the log filters.
     "rl_tp": frozenset({"rl_tp._quiet", "rl_tp.envs", "rl_tp.tp"}),
-    "rl_tp.algorithms": frozenset({"rl_tp.tp"}),
+    "rl_tp.algorithms": frozenset({"rl_tp.tp", "rl_tp.models"}),
     "rl_tp.recording": frozenset({"rl_tp.tp"}),
     # build gives every trial the EpisodeRecorder; components names algorithms and models lazily.
     "rl_tp.study": frozenset({"rl_tp", "rl_tp.tp", "rl_tp.algorithms", "rl_tp.models", "rl_tp.recording"}),

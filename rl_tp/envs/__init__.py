@@ -1,6 +1,7 @@
 """Environments shipped with rl_tp; ``register_envs()`` makes them available to gymnasium.
 
-`atari` is the paper's Atari setting (`rl_tp/PaperAtari-v0`), `pommerman` the
+`atari` is the paper's Atari setting (`rl_tp/PaperAtari-v0`), `bipedal` the
+authors' BipedalWalker setting (`rl_tp/PaperBipedalWalker-v0`), `pommerman` the
 Mini Pommerman simulator and its RLlib env (`rl_tp/MiniPommerman-v0`), `minatar`
 MinAtar's five small Atari-like games (`rl_tp/MinAtar-v0`). All are registered
 by entry point, so their extras load only when an env is made.
@@ -18,12 +19,15 @@ PAPER_ATARI_ENV_ID = "rl_tp/PaperAtari-v0"
 
 MINATAR_ENV_ID = "rl_tp/MinAtar-v0"
 
+PAPER_BIPEDAL_ENV_ID = "rl_tp/PaperBipedalWalker-v0"
+
 
 def register_envs() -> None:
-    """Register ``rl_tp/MiniPommerman-v0``, ``rl_tp/PaperAtari-v0`` and ``rl_tp/MinAtar-v0`` (idempotent).
+    """Register ``rl_tp/MiniPommerman-v0``, ``rl_tp/PaperAtari-v0``, ``rl_tp/MinAtar-v0`` and
+    ``rl_tp/PaperBipedalWalker-v0`` (idempotent).
 
     All are registered by entry point, so no extra (`pommerman`, `atari`,
-    `minatar`) is imported here; making an env whose extra is missing raises
+    `minatar`, `box2d`) is imported here; making an env whose extra is missing raises
     one line naming it. ALE's own ids are registered when `ale_py` is installed.
     """
     from rl_tp._extras import missing
@@ -32,6 +36,8 @@ def register_envs() -> None:
         gym.register(id=POMMERMAN_ENV_ID, entry_point="rl_tp.envs.pommerman.env:MiniPommermanEnv")
     if MINATAR_ENV_ID not in gym.registry:
         gym.register(id=MINATAR_ENV_ID, entry_point="rl_tp.envs.minatar:MinAtarEnv")
+    if PAPER_BIPEDAL_ENV_ID not in gym.registry:
+        gym.register(id=PAPER_BIPEDAL_ENV_ID, entry_point="rl_tp.envs.bipedal:PaperBipedalWalkerEnv")
     if missing("atari"):
         if PAPER_ATARI_ENV_ID not in gym.registry:
             gym.register(id=PAPER_ATARI_ENV_ID, entry_point="rl_tp.envs.atari:PaperAtariEnv")

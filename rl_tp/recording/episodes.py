@@ -3,7 +3,10 @@
 The paper's figures are built from individual episodes, not from the
 iteration means Tune logs. `EpisodeRecorder` (an RLlib callback) buffers each
 completed episode's return, length and outcome (who won, from the final
-step's info: `rl_tp.recording.outcomes`) on its EnvRunner and, once per training
+step's info: `rl_tp.recording.outcomes`) on its EnvRunner. The return is the
+env's own where the env reports it in the final info under `env_episode_return`
+(an env that trains on clipped rewards, `rl_tp/PaperBipedalWalker-v0`), else
+the sum of the rewards RLlib saw and, once per training
 iteration on the algorithm's side, drains every EnvRunner into the result
 under `EPISODES_KEY`. `EpisodesCsvCallback` (a Tune callback, on the driver)
 removes that key from the result before Tune's loggers see it and appends the
@@ -43,6 +46,8 @@ THROUGHPUT_KEY = "env_steps_per_s"
 NODE_KEY = "ray_node_id"
 BUFFER_ATTR = "_rl_tp_episode_buffer"
 PENDING_ATTR = "_rl_tp_pending_episodes"
+ENV_RETURN_INFO_KEY = "env_episode_return"
+"""Final-info key of an episode's unclipped return (written by `rl_tp.envs.bipedal`, read here by name)."""
 MAX_BUFFERED = 100_000
 DRAIN_TIMEOUT_S = 60.0
 
@@ -72,10 +77,12 @@ class EpisodeRecorder(RLlibCallback):
         if env_runner is None or env_runner.config.in_evaluation:
             return
         chunks = list(prev_episode_chunks or []) + [episode]
-        episode_return = float(sum(chunk.get_return() for chunk in chunks))
+        # Only the last step's info is read: it is the one that says who won, and the env's own return.
+        final_info = episode.get_infos(-1) or {}
+        env_return = final_info.get(ENV_RETURN_INFO_KEY)
+        episode_return = float(sum(chunk.get_return() for chunk in chunks) if env_return is None else env_return)
         length = episode_length(episode)
-        # Only the last step's info is read: it is the one that says who won.
-        outcome = episode_outcome(episode.get_infos(-1))
+        outcome = episode_outcome(final_info)
         buffer = getattr(env_runner, BUFFER_ATTR, None)
         if buffer is None:
             buffer = []

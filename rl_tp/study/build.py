@@ -69,6 +69,7 @@ def build_algorithm_config(trial: dict[str, Any]) -> AlgorithmConfig:
         estimator=tp["estimator"],
         window=tp["window"],
         ema_decay=tp["ema_decay"],
+        head=tp["head"],
     )
 
 

@@ -23,7 +23,7 @@ from rl_tp._seams.rllib import user_learner_connector, user_model_config
 from rl_tp.tp.callbacks import TerminalPredictionCallback
 from rl_tp.tp.learner import TPAPPOTorchLearner, TPIMPALATorchLearner, TPPPOTorchLearner, with_tp_loss
 from rl_tp.tp.module import TPAPPOTorchRLModule, TPPPOTorchRLModule, with_tp_head
-from rl_tp.tp.options import check_tp_option, check_tp_options
+from rl_tp.tp.options import SIGMOID, TP_HEAD_KEY, check_tp_option, check_tp_options
 from rl_tp.tp.targets import AddTerminalPredictionTargets
 
 DEFAULT_TP_COEFF = 0.5
@@ -55,13 +55,21 @@ def tp_options(
     estimator: str = "mean",
     window: int = 100,
     ema_decay: float = 0.99,
+    head: str = SIGMOID,
 ) -> dict[str, Any]:
     """Validated TP options as the `learner_config_dict` entries the TP parts read.
 
     The rules are `rl_tp.tp.options.TPOptions`, the same the study file's `tp:` section follows.
     """
     values = check_tp_options(
-        {"coeff": tp_coeff, "clip": clip, "estimator": estimator, "window": window, "ema_decay": ema_decay}
+        {
+            "coeff": tp_coeff,
+            "clip": clip,
+            "estimator": estimator,
+            "window": window,
+            "ema_decay": ema_decay,
+            "head": head,
+        }
     )
     return {f"tp_{name}": value for name, value in values.items()}
 
@@ -78,7 +86,9 @@ def with_terminal_prediction(
             into the weight its loss needs (`rl_tp.tp.units`): lambda_TP on A3C's summed loss,
             lambda_TP / 20 on the mean losses of IMPALA, APPO and PPO.
         **options: `clip` (default True), `estimator` ("mean" of the last `window`
-            episodes, default, or "ema" with `ema_decay`), `window` (100), `ema_decay` (0.99).
+            episodes, default, or "ema" with `ema_decay`), `window` (100), `ema_decay` (0.99),
+            `head` ("sigmoid", the paper's, default; or "linear", the authors' continuous-control
+            code's, which regresses unclipped targets: use it with `clip=False`).
     """
     wiring = next(((learner, module) for cls, learner, module in _TP_ALGORITHMS if isinstance(config, cls)), None)
     if wiring is None:
@@ -91,7 +101,8 @@ def with_terminal_prediction(
     model_config = user_model_config(config)
     if model_config.get("vf_share_layers") is False:
         raise ValueError("Terminal Prediction needs the shared trunk, but model_config sets vf_share_layers=False")
-    config.rl_module(model_config={**model_config, "vf_share_layers": True})
+    # The head's output is the module's business: it reads `tp_head` from the model config.
+    config.rl_module(model_config={**model_config, "vf_share_layers": True, TP_HEAD_KEY: settings["tp_head"]})
 
     # The spec the algorithm would build: the user's (catalog, model config, module class) over its default.
     spec = config.rl_module_spec

@@ -1,4 +1,12 @@
-"""The TP head: one `Linear(latent_dim, 1)` + sigmoid on the shared trunk.
+"""The TP head: one `Linear(latent_dim, 1)` on the shared trunk, then a sigmoid (or nothing).
+
+The paper's head is linear -> sigmoid, in [0, 1] like its clipped targets. The
+authors' continuous-control code removed the activation ("bug fix: activation on
+the auxiliary task is removed") and regresses the unclipped i/N with the linear
+output: the model config's `tp_head` ("sigmoid", the default, or "linear"; set by
+`with_terminal_prediction(..., head=...)`) picks one. A catalog with a
+`build_tp_head()` method builds the linear layer (a preset's own initialisation);
+otherwise it is `torch.nn.Linear` with PyTorch's default.
 
 `TerminalPredictionModuleMixin` extends RLlib's default actor-critic modules
 (MLP, CNN and LSTM encoders alike) without touching their policy or value
@@ -20,6 +28,7 @@ from ray.rllib.algorithms.ppo.torch.default_ppo_torch_rl_module import DefaultPP
 from ray.rllib.core.columns import Columns
 
 from rl_tp.tp.columns import TP_PREDICTIONS
+from rl_tp.tp.options import SIGMOID, TP_HEAD_KEY, check_tp_option
 
 
 class TerminalPredictionModuleMixin:
@@ -32,8 +41,10 @@ class TerminalPredictionModuleMixin:
                 "Terminal Prediction needs the shared trunk: set model_config['vf_share_layers']=True "
                 "(rl_tp.with_terminal_prediction does this unless you set it to False)."
             )
+        self.tp_head_activation = check_tp_option("head", self.model_config.get(TP_HEAD_KEY, SIGMOID))
+        build_tp_head = getattr(self.catalog, "build_tp_head", None)
         with torch.random.fork_rng(devices=[]):
-            self.tp_head = torch.nn.Linear(self.catalog.latent_dims[0], 1)
+            self.tp_head = build_tp_head() if build_tp_head else torch.nn.Linear(self.catalog.latent_dims[0], 1)
 
     def _forward_train(self, batch: dict[str, Any], **kwargs) -> dict[str, Any]:
         output = super()._forward_train(batch, **kwargs)
@@ -41,8 +52,9 @@ class TerminalPredictionModuleMixin:
         return output
 
     def predict_terminal(self, embeddings: torch.Tensor) -> torch.Tensor:
-        """Closeness to the episode's end in [0, 1], one value per step."""
-        return torch.sigmoid(self.tp_head(embeddings)).squeeze(-1)
+        """Closeness to the episode's end (in [0, 1] with the sigmoid head), one value per step."""
+        prediction = self.tp_head(embeddings).squeeze(-1)
+        return torch.sigmoid(prediction) if self.tp_head_activation == SIGMOID else prediction
 
     def get_non_inference_attributes(self) -> list[str]:
         return super().get_non_inference_attributes() + ["tp_head"]

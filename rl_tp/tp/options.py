@@ -16,17 +16,23 @@ from typing import Any
 from rl_tp.validation import GRID, Boolean, Checker, Number, Text, option
 
 ESTIMATORS = ("mean", "ema")
+SIGMOID, LINEAR = "sigmoid", "linear"
+TP_HEADS = (SIGMOID, LINEAR)
+"""The TP head's output: the paper's sigmoid, or the authors' continuous-control code's linear (no activation)."""
+TP_HEAD_KEY = "tp_head"
+"""The model-config key the TP module reads its head from (the module, not the learner, applies it)."""
 
 
 @dataclasses.dataclass(frozen=True)
 class TPOptions:
-    """lambda_TP and how N (the typical episode length) is estimated. Every one may be swept in a study."""
+    """lambda_TP, how N (the typical episode length) is estimated, the head's output. Each may be swept in a study."""
 
     coeff: Any = option(0.5, Number(minimum=0), sweep=True)
     clip: Any = option(True, Boolean(), sweep=True)
     estimator: Any = option("mean", Text(ESTIMATORS), sweep=True)
     window: Any = option(100, Number(minimum=1, integer=True), sweep=True)
     ema_decay: Any = option(0.99, Number(minimum=0, below=1), sweep=True)
+    head: Any = option(SIGMOID, Text(TP_HEADS), sweep=True)
 
 
 API_PREFIX = "tp"

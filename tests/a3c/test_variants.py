@@ -1,4 +1,4 @@
-"""A3C with an LSTM network and with a Gaussian policy on a Box-action environment."""
+"""A3C with an LSTM network, with a Gaussian policy on a Box-action environment, and the authors' BipedalWalker."""
 
 import numpy as np
 import pytest
@@ -6,7 +6,10 @@ import tree
 from ray.rllib.core.columns import Columns
 from ray.rllib.core.distribution.torch.torch_distribution import TorchDiagGaussian
 
+import rl_tp
 from rl_tp.algorithms import A3CConfig
+from rl_tp.models import apply_network_preset
+from rl_tp.models.box_policy import SoftplusVarianceGaussian
 from tests.waiting import metric, train_until
 
 
@@ -80,3 +83,63 @@ def test_continuous_actions_use_a_gaussian_policy(ray_session):
         assert _finite_losses(result)
     finally:
         algo.stop()
+
+
+def _central_optimizer_settings(algo) -> dict:
+    def read(learner):
+        (optimizer,) = learner._named_optimizers.values()
+        module = learner.module["default_policy"]
+        return {
+            "amsgrad": optimizer.param_groups[0]["amsgrad"],
+            "dist": module.get_train_action_dist_cls().__name__,
+            "tp_head": module.tp_head_activation,
+        }
+
+    return algo.learner_group.foreach_learner(read).result_or_errors[0].get()
+
+
+def test_a3c_tp_on_bipedal_walker_with_every_authors_option(ray_session):
+    """The authors' continuous A3C-TP: their env transforms, network, Gaussian, AMSGrad, linear unclipped TP."""
+    config = (
+        A3CConfig()
+        .environment(
+            "rl_tp/PaperBipedalWalker-v0",
+            # A 100-step limit (gymnasium's own `max_episode_steps`) ends the first episodes soon: TP needs N.
+            env_config={
+                "observation_clip": 3.15,
+                "observation_range": 10.0,
+                "reward_clip": 1.0,
+                "max_episode_steps": 100,
+            },
+        )
+        .env_runners(num_env_runners=1, num_envs_per_env_runner=4)
+        .training(box_policy="softplus_variance", adam_amsgrad=True)
+        .reporting(min_time_s_per_iteration=1.0)
+        .debugging(seed=0)
+    )
+    config = rl_tp.with_terminal_prediction(
+        apply_network_preset(config, "paper_bipedal"), tp_coeff=0.5, head="linear", clip=False
+    )
+    algo = config.build_algo()
+    try:
+        # Until the TP tracker knows N (a first episode ended) and an update carried a TP loss.
+        results = train_until(algo, lambda rs: metric(rs[-1], "learners/default_policy/tp_episode_len_mean", 0) > 0)
+        result = results[-1]
+        assert _central_optimizer_settings(algo) == {
+            "amsgrad": True,
+            "dist": SoftplusVarianceGaussian.__name__,
+            "tp_head": "linear",
+        }
+        assert metric(result, "a3c/num_updates_lifetime", 0) > 0
+        assert _finite_losses(result)
+        assert np.isfinite(result["learners"]["default_policy"]["tp_loss"])
+        assert result["learners"]["default_policy"]["tp_episode_len_mean"] <= 100
+    finally:
+        algo.stop()
+
+
+def test_a3c_refuses_an_unknown_box_policy_or_amsgrad_value():
+    with pytest.raises(ValueError, match="box_policy must be one of"):
+        A3CConfig().environment("Pendulum-v1").training(box_policy="beta").validate()
+    with pytest.raises(ValueError, match="adam_amsgrad must be true or false"):
+        A3CConfig().environment("Pendulum-v1").training(adam_amsgrad="yes").validate()

@@ -114,34 +114,81 @@ def test_paper_atari_lstm_carries_history_across_calls(atari_module, pong_frames
     assert not torch.allclose(alone[Columns.EMBEDDINGS][:, 0], whole[Columns.EMBEDDINGS][:, 3])
 
 
-def test_paper_bipedal_gaussian_policy_on_bipedal_walker_observations():
-    env = gym.make("BipedalWalker-v3")
+def bipedal_observations(steps: int = 5) -> tuple[gym.Env, list[np.ndarray]]:
+    env = gym.make("rl_tp/PaperBipedalWalker-v0")
     obs, _ = env.reset(seed=0)
     env.action_space.seed(0)
     observations = [obs]
-    for _ in range(5):
+    for _ in range(steps):
         observations.append(env.step(env.action_space.sample())[0])
+    return env, observations
+
+
+def test_paper_bipedal_is_the_authors_network_on_bipedal_walker_observations():
+    env, observations = bipedal_observations()
     torch.manual_seed(0)
     module = build_tp_module(PaperBipedalCatalog, env.observation_space, env.action_space)
     env.close()
 
-    assert conv_shapes(module, torch.nn.Conv1d) == [(1, 32, (3,), (1,), "same"), (32, 32, (3,), (1,), "same")]
-    assert layers(module, torch.nn.MaxPool1d) == []
+    assert conv_shapes(module, torch.nn.Conv1d) == [
+        (1, 32, (3,), (1,), (1,)),
+        (32, 32, (3,), (1,), (1,)),
+        (32, 64, (2,), (1,), (1,)),
+        (64, 64, (1,), (1,), (0,)),
+    ]
+    assert [m.negative_slope for m in layers(module, torch.nn.LeakyReLU)] == [0.1] * 4
+    assert layers(module, torch.nn.ReLU) == [] and layers(module, torch.nn.MaxPool1d) == []
+    # The kernel-2 layer with padding 1 lengthens the 24 features to 25: 64 x 25 = 1600 into the LSTM.
+    convs = module.encoder.encoder.tokenizer.net
+    assert convs(torch.zeros(1, 1, 24)).shape == (1, 64 * 25)
     (lstm,) = layers(module, torch.nn.LSTM)
-    assert (lstm.input_size, lstm.hidden_size) == (32 * 24, 128)
-    conv_params = (3 * 1 * 32 + 32) + (3 * 32 * 32 + 32)
-    lstm_params = 4 * 128 * (768 + 128) + 2 * 4 * 128
-    heads = (128 * 8 + 8) + (128 + 1) + (128 + 1)  # pi (mean and log std of 4 joints), value, TP
-    assert num_parameters(module) == conv_params + lstm_params + heads == 464_298
+    assert (lstm.input_size, lstm.hidden_size) == (64 * 25, 128)
+    conv_params = (3 * 1 * 32 + 32) + (3 * 32 * 32 + 32) + (2 * 32 * 64 + 64) + (1 * 64 * 64 + 64)
+    lstm_params = 4 * 128 * (1600 + 128) + 2 * 4 * 128
+    heads = (128 * 8 + 8) + (128 + 1) + (128 + 1)  # pi (4 means, 4 spreads), value, TP
+    assert conv_params == 11_552 and lstm_params == 885_760
+    assert num_parameters(module) == conv_params + lstm_params + heads == 898_602
 
     batch = torch.from_numpy(np.stack(observations)).reshape(2, 3, 24)
     out = module.forward_train({Columns.OBS: batch, Columns.STATE_IN: initial_state(module, 2)})
     assert out[Columns.ACTION_DIST_INPUTS].shape == (2, 3, 8)
     assert out["tp_predictions"].shape == (2, 3)
     assert module.compute_values({}, embeddings=out[Columns.EMBEDDINGS]).shape == (2, 3)
+    # The policy is a separate choice: without `box_policy` it stays RLlib's diagonal Gaussian.
     dist_class = module.get_train_action_dist_cls()
     assert dist_class is TorchDiagGaussian
     assert dist_class.from_logits(out[Columns.ACTION_DIST_INPUTS]).sample().shape == (2, 3, 4)
+
+
+def test_paper_bipedal_starts_from_the_authors_initialisation():
+    space = gym.spaces.Box(-10.0, 10.0, (24,), np.float32)
+    torch.manual_seed(0)
+    module = build_tp_module(PaperBipedalCatalog, space, gym.spaces.Box(-1.0, 1.0, (4,), np.float32))
+    gain = torch.nn.init.calculate_gain("leaky_relu")
+    for conv in layers(module, torch.nn.Conv1d):
+        fan_in = conv.in_channels * conv.kernel_size[0]
+        fan_out = conv.out_channels * conv.kernel_size[0]
+        bound = gain * (6.0 / (fan_in + fan_out)) ** 0.5
+        assert conv.weight.abs().max() <= bound
+        assert conv.weight.abs().max() > 0.9 * bound  # uniform over the whole Glorot range, not torch's narrower one
+        assert torch.count_nonzero(conv.bias) == 0
+    (lstm,) = layers(module, torch.nn.LSTM)
+    assert torch.count_nonzero(lstm.bias_ih_l0) == 0 and torch.count_nonzero(lstm.bias_hh_l0) == 0
+    head_norms = {"pi": 0.01, "vf": 1.0}
+    for name, norm in head_norms.items():
+        (linear,) = [m for m in getattr(module, name).modules() if isinstance(m, torch.nn.Linear)]
+        torch.testing.assert_close(linear.weight.norm(dim=1), torch.full((linear.out_features,), norm))
+        assert torch.count_nonzero(linear.bias) == 0
+    torch.testing.assert_close(module.tp_head.weight.norm(dim=1), torch.ones(1))
+    assert torch.count_nonzero(module.tp_head.bias) == 0
+
+
+def test_the_other_presets_keep_pytorchs_default_initialisation():
+    space = gym.spaces.Box(0.0, 1.0, (22, 8, 8), np.float32)
+    torch.manual_seed(0)
+    module = build_tp_module(PaperPommermanCatalog, space, gym.spaces.Discrete(6))
+    assert all(torch.count_nonzero(conv.bias) > 0 for conv in layers(module, torch.nn.Conv2d))
+    assert module.pi.net.mlp[0].weight.norm(dim=1).min() > 0.1  # not the authors' 0.01 rows
 
 
 def test_paper_pommerman_layers_and_forward_on_feature_planes():
@@ -191,6 +238,8 @@ def test_conv_trunk_config_checks_its_layers():
         ConvTrunkConfig(input_dims=(1, 8, 8), conv_channels=(32, 32), kernel_sizes=(3,))
     with pytest.raises(ValueError, match="padding must be one of"):
         ConvTrunkConfig(input_dims=(1, 8, 8), conv_channels=(32,), kernel_sizes=(3,), padding="full")
+    with pytest.raises(ValueError, match="one int >= 0 per layer"):
+        ConvTrunkConfig(input_dims=(24,), conv_channels=(32, 32), kernel_sizes=(3, 3), padding=(1,))
     with pytest.raises(ValueError, match="too small"):  # Without padding, two 5x5 layers take 8 off each side.
         ConvTrunkConfig(input_dims=(1, 8, 8), conv_channels=(32, 32), kernel_sizes=(5, 5), padding="valid")
 
@@ -202,3 +251,7 @@ def test_conv_trunk_sizes_with_and_without_padding():
     assert valid.spatial_dims == (6, 6) and valid.output_dims == (16 * 36,)  # 10 -> 8 -> 6
     for config in (same, valid):
         assert config.build().net[:-1](torch.zeros(1, 4, 10, 10)).shape[1:] == (16, *config.spatial_dims)
+    # Explicit paddings: k3 pad 1 keeps 24, k2 pad 1 adds one, k1 pad 0 keeps it.
+    padded = ConvTrunkConfig(input_dims=(24,), conv_channels=(8, 8, 8), kernel_sizes=(3, 2, 1), padding=(1, 1, 0))
+    assert padded.spatial_dims == (25,) and padded.flat_dim == 8 * 25
+    assert padded.build().net[:-1](torch.zeros(1, 1, 24)).shape[1:] == (8, 25)

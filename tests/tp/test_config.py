@@ -40,7 +40,9 @@ def test_wires_learner_module_callback_and_options(config_class, learner_class, 
         "tp_estimator": "mean",
         "tp_window": 100,
         "tp_ema_decay": 0.99,
+        "tp_head": "sigmoid",
     }
+    assert config.model_config["tp_head"] == "sigmoid"  # the module, not the learner, applies the head
     pieces = config.build_learner_connector(None, None).connectors
     assert sum(isinstance(p, AddTerminalPredictionTargets) for p in pieces) == 1
 
@@ -86,6 +88,13 @@ def test_user_learner_class_is_extended():
 def test_bad_coeff_is_refused(bad):
     with pytest.raises(ValueError, match="tp_coeff"):
         with_terminal_prediction(PPOConfig(), tp_coeff=bad)
+
+
+def test_head_option_reaches_the_module_and_a_bad_one_is_refused():
+    config = with_terminal_prediction(PPOConfig(), head="linear", clip=False)
+    assert config.model_config["tp_head"] == "linear" and config.learner_config_dict["tp_clip"] is False
+    with pytest.raises(ValueError, match=r"tp_head.*sigmoid.*linear"):
+        with_terminal_prediction(PPOConfig(), head="tanh")
 
 
 def test_grid_search_coeff_is_accepted():

@@ -82,3 +82,37 @@ def test_with_tp_head_refuses_non_actor_critic_modules():
     with pytest.raises(ValueError, match="DefaultPPOTorchRLModule"):
         with_tp_head(TorchRLModule)
     assert with_tp_head(TPPPOTorchRLModule) is TPPPOTorchRLModule
+
+
+def test_linear_head_is_the_same_layer_without_the_sigmoid():
+    """`tp_head: linear` (the authors' continuous code) returns the layer's output itself, unbounded."""
+    obs_space, model_config, _ = CASES["mlp"]
+    modules = {}
+    for head in ("sigmoid", "linear"):
+        torch.manual_seed(0)
+        modules[head] = RLModuleSpec(
+            module_class=TPPPOTorchRLModule,
+            observation_space=obs_space,
+            action_space=ACTIONS,
+            model_config={"vf_share_layers": True, **model_config, "tp_head": head},
+        ).build()
+    with torch.no_grad():
+        modules["linear"].tp_head.bias.fill_(3.0)
+        modules["sigmoid"].tp_head.bias.fill_(3.0)
+    batch = {Columns.OBS: torch.rand((8,) + obs_space.shape)}
+    linear = modules["linear"].forward_train(batch)[TP_PREDICTIONS]
+    sigmoid = modules["sigmoid"].forward_train(batch)[TP_PREDICTIONS]
+    torch.testing.assert_close(torch.sigmoid(linear), sigmoid)
+    assert linear.min() > 1  # a bias of 3 puts the linear output above the sigmoid's range
+
+
+def test_unknown_head_is_refused():
+    obs_space, model_config, _ = CASES["mlp"]
+    spec = RLModuleSpec(
+        module_class=TPPPOTorchRLModule,
+        observation_space=obs_space,
+        action_space=ACTIONS,
+        model_config={"vf_share_layers": True, **model_config, "tp_head": "relu"},
+    )
+    with pytest.raises(ValueError, match=r"tp_head.*sigmoid.*linear"):
+        spec.build()

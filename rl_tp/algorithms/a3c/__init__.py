@@ -4,7 +4,7 @@ Importing this package teaches `rl_tp.with_terminal_prediction` about
 `A3CConfig`, so A3C-TP reuses the exact TP head, targets, tracker and loss of
 `rl_tp.tp`.
 
-May import: as `rl_tp.algorithms`, `rl_tp.tp` and the foundation modules.
+May import: as `rl_tp.algorithms`, `rl_tp.tp`, `rl_tp.models` and the foundation modules.
 """
 
 from rl_tp.algorithms.a3c.algorithm import A3C
