@@ -24,16 +24,9 @@ import sys
 import tempfile
 from pathlib import Path
 
-from rl_tp.cli.common import OK, OneLineParser, absolute, guarded
+from rl_tp.cli.common import OK, OneLineParser, absolute, add_resamples_and_seed, guarded, positive_int
 
 PROG = "rl-tp analyze"
-
-
-def _positive(text: str) -> int:
-    value = int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
-    return value
 
 
 def _win_rate(text: str) -> float:
@@ -53,7 +46,7 @@ def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
     parser.add_argument("--out", type=Path, help="output folder (default: STUDY_DIR/analysis)")
     parser.add_argument(
         "--window",
-        type=_positive,
+        type=positive_int,
         help=(
             f"moving-average window in episodes (default: the study file's report.window, else {DEFAULT_WINDOW}; "
             "the paper: 100 lambda study, 5000 Pommerman)"
@@ -78,13 +71,9 @@ def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
         help=f"episodes each TP seed's final checkpoint plays for the calibration plot, pooled per coefficient "
         f"(default {CALIBRATION_EPISODES}; 0 skips it)",
     )
-    parser.add_argument(
-        "--resamples",
-        type=_positive,
-        default=BOOTSTRAP_RESAMPLES,
-        help=f"bootstrap resamples (default {BOOTSTRAP_RESAMPLES})",
+    add_resamples_and_seed(
+        parser, BOOTSTRAP_RESAMPLES, "bootstrap resamples", "seed of the bootstrap and the roll-outs"
     )
-    parser.add_argument("--seed", type=int, default=0, help="seed of the bootstrap and the roll-outs (default 0)")
     return parser
 
 

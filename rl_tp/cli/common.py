@@ -1,4 +1,4 @@
-"""What every `rl-tp` command shares: one-line errors, exit statuses, absolute paths and printable commands.
+"""What every `rl-tp` command shares: one-line errors, exit statuses, options, absolute paths and printable commands.
 
 Exit statuses: 0 success, 1 a run that failed or was interrupted, 2 bad input
 (a wrong argument, a path that is not what the command needs, a missing extra).
@@ -29,6 +29,25 @@ class OneLineParser(argparse.ArgumentParser):
     def error(self, message: str) -> None:
         hint = f"; allowed: see `{self.prog} --help`" if self._allowed_hint else ""
         self.exit(BAD_INPUT, f"error: {self.prog}: {message}{hint}\n")
+
+
+def positive_int(text: str) -> int:
+    """An argparse `type`: an integer >= 1 (`must be >= 1, got 0` otherwise)."""
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
+def add_resamples_and_seed(
+    parser: argparse.ArgumentParser, resamples: int, resamples_help: str, seed_help: str
+) -> None:
+    """The `--resamples` (bootstrap resamples, >= 1, default `resamples`) and `--seed` (default 0) of the commands
+    that bootstrap their statistics; each help ends in its default."""
+    parser.add_argument(
+        "--resamples", type=positive_int, default=resamples, help=f"{resamples_help} (default {resamples})"
+    )
+    parser.add_argument("--seed", type=int, default=0, help=f"{seed_help} (default 0)")
 
 
 def absolute(path: str | Path) -> Path:

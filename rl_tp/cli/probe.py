@@ -22,7 +22,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from rl_tp.cli.common import BAD_INPUT, OK, OneLineParser, absolute, guarded
+from rl_tp.cli.common import BAD_INPUT, OK, OneLineParser, absolute, add_resamples_and_seed, guarded, positive_int
 
 if TYPE_CHECKING:
     from rl_tp.analysis.probe_record import ProbeEpisode, TrackerLength
@@ -37,13 +37,6 @@ def _fraction(text: str) -> float:
     value = float(text)
     if not 0 < value < 1:
         raise argparse.ArgumentTypeError(f"must be in (0, 1), got {value:g}")
-    return value
-
-
-def _positive(text: str) -> int:
-    value = int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
     return value
 
 
@@ -63,7 +56,7 @@ def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
     )
     parser.add_argument(
         "--max-env-steps",
-        type=_positive,
+        type=positive_int,
         default=MAX_ENV_STEPS,
         help=f"start no episode once this many steps are recorded (default {MAX_ENV_STEPS:,})",
     )
@@ -75,7 +68,7 @@ def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
     )
     parser.add_argument(
         "--fit-steps",
-        type=_positive,
+        type=positive_int,
         default=FIT_STEPS,
         help=f"most Adam steps for the fresh network, which stops once its loss stops improving (default {FIT_STEPS})",
     )
@@ -85,13 +78,9 @@ def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
         default=SAMPLED,
         help="sampled: actions drawn from the policy, as in training (default); greedy: the most likely action",
     )
-    parser.add_argument(
-        "--resamples",
-        type=_positive,
-        default=RESAMPLES,
-        help=f"bootstrap resamples over episodes (default {RESAMPLES})",
+    add_resamples_and_seed(
+        parser, RESAMPLES, "bootstrap resamples over episodes", "seed of the episodes, the split and the fits"
     )
-    parser.add_argument("--seed", type=int, default=0, help="seed of the episodes, the split and the fits (default 0)")
     parser.add_argument(
         "--out",
         type=Path,

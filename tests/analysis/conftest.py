@@ -1,4 +1,5 @@
-"""Synthetic study folders in the runner's layout, with returns we choose, and one real tiny study."""
+"""Synthetic study folders in the runner's layout, with returns we choose, one real tiny study and a real tiny
+PPO + TP checkpoint."""
 
 import csv
 import json
@@ -82,6 +83,32 @@ def make_study(tmp_path) -> Callable[..., Path]:
         return study_dir
 
     return make
+
+
+@pytest.fixture(scope="module")
+def save_ppo_tp(ray_session) -> Callable[[Path], Path]:
+    """`save_ppo_tp(path)` -> path: a tiny PPO + TP CartPole algorithm, trained for one iteration, saved there."""
+
+    def save(path: Path) -> Path:
+        from ray.rllib.algorithms.ppo import PPOConfig
+
+        import rl_tp
+
+        config = (
+            PPOConfig()
+            .environment("CartPole-v1")
+            .env_runners(num_env_runners=0)
+            .training(train_batch_size_per_learner=256, minibatch_size=128, num_epochs=1)
+        )
+        algo = rl_tp.with_terminal_prediction(config, tp_coeff=0.5).build_algo()
+        try:
+            algo.train()
+            algo.save_to_path(str(path))
+        finally:
+            algo.stop()
+        return path
+
+    return save
 
 
 @pytest.fixture(scope="session")

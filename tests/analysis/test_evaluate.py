@@ -14,26 +14,9 @@ from rl_tp.analysis.rollout import play, restore
 
 
 @pytest.fixture(scope="module")
-def checkpoint(ray_session, tmp_path_factory):
-    """A tiny PPO + TP CartPole algorithm, trained for one iteration and saved."""
-    from ray.rllib.algorithms.ppo import PPOConfig
-
-    import rl_tp
-
-    config = (
-        PPOConfig()
-        .environment("CartPole-v1")
-        .env_runners(num_env_runners=0)
-        .training(train_batch_size_per_learner=256, minibatch_size=128, num_epochs=1)
-    )
-    algo = rl_tp.with_terminal_prediction(config, tp_coeff=0.5).build_algo()
-    try:
-        algo.train()
-        path = tmp_path_factory.mktemp("ppo_tp") / "checkpoint"
-        algo.save_to_path(str(path))
-    finally:
-        algo.stop()
-    return path
+def checkpoint(save_ppo_tp, tmp_path_factory):
+    """A tiny PPO + TP CartPole algorithm, trained for one iteration and saved (no study's params.json beside it)."""
+    return save_ppo_tp(tmp_path_factory.mktemp("ppo_tp") / "checkpoint")
 
 
 def test_restore_finds_the_tp_head_and_the_environment(checkpoint):

@@ -250,25 +250,10 @@ def test_a_real_module_is_recorded_and_refitted_through_its_own_forward(use_lstm
 
 
 @pytest.fixture(scope="module")
-def trial(ray_session, tmp_path_factory):
+def trial(save_ppo_tp, tmp_path_factory):
     """A trial folder in the runner's layout holding a tiny PPO + TP CartPole checkpoint (one iteration)."""
-    from ray.rllib.algorithms.ppo import PPOConfig
-
-    import rl_tp
-
-    config = (
-        PPOConfig()
-        .environment("CartPole-v1")
-        .env_runners(num_env_runners=0)
-        .training(train_batch_size_per_learner=256, minibatch_size=128, num_epochs=1)
-    )
-    algo = rl_tp.with_terminal_prediction(config, tp_coeff=0.5).build_algo()
     trial_dir = tmp_path_factory.mktemp("study") / "PPO_CartPole-v1_00000"
-    try:
-        algo.train()
-        algo.save_to_path(str(trial_dir / "checkpoint_000001"))
-    finally:
-        algo.stop()
+    save_ppo_tp(trial_dir / "checkpoint_000001")
     params = {"algorithm": "PPO", "env": {"id": "CartPole-v1", "config": {}}, "tp": {"coeff": 0.5, "clip": True}}
     (trial_dir / "params.json").write_text(json.dumps(params))
     return trial_dir
