@@ -76,9 +76,10 @@ ENVIRONMENTS = {
     "pommerman_rule_based": ("rl_tp/MiniPommerman-v0", {"opponent": "rule_based"}, "paper_pommerman"),
     "bipedal": ("rl_tp/PaperBipedalWalker-v0", {}, "paper_bipedal"),
 }
-# The A3C-TP authors' continuous setting (docs/a3c.md): their Gaussian and AMSGrad on A3C, their linear
-# TP head regressing unclipped targets on every algorithm.
-A3C_OPTIONS = {"bipedal": {"box_policy": "softplus_variance", "adam_amsgrad": True}}
+# The A3C-TP authors' continuous setting (docs/a3c.md): their Gaussian on every algorithm, AMSGrad on A3C,
+# their linear TP head regressing unclipped targets.
+MODEL_OPTIONS = {"bipedal": {"box_policy": "softplus_variance"}}
+A3C_OPTIONS = {"bipedal": {"optimizer": "adam_amsgrad"}}
 TP_OPTIONS = {"bipedal": {"head": "linear", "clip": False}}
 # RLlib's PPO defaults (4,000-step batches, 30 epochs of 128-step minibatches) make one iteration
 # on a conv network take minutes on 2 CPU cores; on the image-like environments PPO uses the
@@ -102,7 +103,7 @@ def build_config(algorithm: str, environment: str, tp_on: bool, iteration_s: flo
         .reporting(min_time_s_per_iteration=iteration_s)
     )
     if preset != "default":
-        config = config.rl_module(model_config={"max_seq_len": 20})
+        config = config.rl_module(model_config={"max_seq_len": 20, **MODEL_OPTIONS.get(environment, {})})
         if config_class is PPOConfig:
             config = config.training(**PPO_ON_CONV_NETWORKS)
     if config_class is A3CConfig:

@@ -37,6 +37,6 @@ failures:
 rllib:
   training:
     lr: 1.0e-4
-    optimizer: adam
-    adam_amsgrad: true
-    box_policy: softplus_variance
+    optimizer: adam_amsgrad
+  rl_module:
+    model_config: {box_policy: softplus_variance}

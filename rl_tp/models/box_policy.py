@@ -14,9 +14,11 @@ variance, summed over the D dimensions. (The authors' code takes
 differ only where the density is below about 1e-5, i.e. for actions many standard
 deviations from the mean.)
 
-The choice travels as the model-config key `box_policy` (A3C sets it from
-`A3CConfig.training(box_policy=...)`), and every rl-tp catalog honours it through
-`BoxPolicyCatalogMixin`; other action spaces ignore it.
+The choice is the model-config key `box_policy`, beside RLlib's own `free_log_std`:
+`config.rl_module(model_config={"box_policy": "softplus_variance"})`. rl-tp's
+catalogs honour it through `BoxPolicyCatalogMixin`: A3C's default module and every
+network preset, on any algorithm. RLlib's own catalog (PPO, IMPALA or APPO without a
+preset) knows no such key. Other action spaces ignore it.
 """
 
 from __future__ import annotations

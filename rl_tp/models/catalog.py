@@ -178,6 +178,9 @@ def paper_lstm_config(
     )
 
 
+TRUNK_FIELDS = ("conv_channels", "kernel_sizes", "pool_size", "dense_dim", "padding", "leaky_relu_slope")
+"""The fields a `PaperNetwork` and its `ConvTrunkConfig` share, under the same names."""
+
 _READS = {3: "channels-first (C, H, W) observations", 1: "a 1-D feature vector"}
 """What a network reads, by the rank of its observations (for the error on a wrong rank)."""
 
@@ -205,16 +208,8 @@ class PaperNetwork:
         shape = observation_space.shape
         if len(shape) != self.input_rank:
             raise ValueError(f"{self.name} reads {_READS[self.input_rank]}, got observation shape {shape}")
-        trunk = ConvTrunkConfig(
-            input_dims=shape,
-            conv_channels=self.conv_channels,
-            kernel_sizes=self.kernel_sizes,
-            pool_size=self.pool_size,
-            dense_dim=self.dense_dim,
-            padding=self.padding,
-            leaky_relu_slope=self.leaky_relu_slope,
-            glorot_init=self.authors_init,
-        )
+        layers = {name: getattr(self, name) for name in TRUNK_FIELDS}
+        trunk = ConvTrunkConfig(input_dims=shape, glorot_init=self.authors_init, **layers)
         return paper_lstm_config(observation_space, trunk, zero_biases=self.authors_init) if self.lstm else trunk
 
 

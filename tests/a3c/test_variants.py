@@ -113,7 +113,8 @@ def test_a3c_tp_on_bipedal_walker_with_every_authors_option(ray_session):
             },
         )
         .env_runners(num_env_runners=1, num_envs_per_env_runner=4)
-        .training(box_policy="softplus_variance", adam_amsgrad=True)
+        .training(optimizer="adam_amsgrad")
+        .rl_module(model_config={"box_policy": "softplus_variance"})
         .reporting(min_time_s_per_iteration=1.0)
         .debugging(seed=0)
     )
@@ -138,8 +139,8 @@ def test_a3c_tp_on_bipedal_walker_with_every_authors_option(ray_session):
         algo.stop()
 
 
-def test_a3c_refuses_an_unknown_box_policy_or_amsgrad_value():
+def test_a3c_refuses_an_unknown_box_policy_or_optimizer():
     with pytest.raises(ValueError, match="box_policy must be one of"):
-        A3CConfig().environment("Pendulum-v1").training(box_policy="beta").validate()
-    with pytest.raises(ValueError, match="adam_amsgrad must be true or false"):
-        A3CConfig().environment("Pendulum-v1").training(adam_amsgrad="yes").validate()
+        A3CConfig().environment("Pendulum-v1").rl_module(model_config={"box_policy": "beta"}).validate()
+    with pytest.raises(ValueError, match=r"optimizer must be one of \('adam', 'adam_amsgrad', 'rmsprop_shared'\)"):
+        A3CConfig().environment("Pendulum-v1").training(optimizer="amsgrad").validate()

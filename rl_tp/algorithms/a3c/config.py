@@ -22,7 +22,7 @@ from rl_tp.algorithms.a3c.learner import LOSS_REDUCTIONS
 from rl_tp.algorithms.a3c.returns import AddNStepReturns
 from rl_tp.models.box_policy import BOX_POLICIES, BOX_POLICY_KEY, DIAG_GAUSSIAN, BoxPolicyCatalog
 
-OPTIMIZERS = ("adam", "rmsprop_shared")
+OPTIMIZERS = ("adam", "adam_amsgrad", "rmsprop_shared")
 
 
 class A3CConfig(AlgorithmConfig):
@@ -59,8 +59,6 @@ class A3CConfig(AlgorithmConfig):
         self.entropy_coeff = 0.01
         self.loss_reduction = "sum"
         self.optimizer = "adam"
-        self.adam_amsgrad = False
-        self.box_policy = DIAG_GAUSSIAN
         self.rmsprop_alpha = 0.99
         self.rmsprop_epsilon = 0.1
         self.wait_timeout_s = 0.1
@@ -81,8 +79,6 @@ class A3CConfig(AlgorithmConfig):
         entropy_coeff: float | None = NotProvided,
         loss_reduction: str | None = NotProvided,
         optimizer: str | None = NotProvided,
-        adam_amsgrad: bool | None = NotProvided,
-        box_policy: str | None = NotProvided,
         rmsprop_alpha: float | None = NotProvided,
         rmsprop_epsilon: float | None = NotProvided,
         wait_timeout_s: float | None = NotProvided,
@@ -102,14 +98,11 @@ class A3CConfig(AlgorithmConfig):
                 rollout, averaged over the worker's K envs; "mean": each term averaged over
                 the rollout's steps, value `(R - V)^2` (rl-tp up to session 8). lambda_TP is in
                 the paper's units under both (`rl_tp.tp.units`).
-            optimizer: "adam" (default) or "rmsprop_shared" (RMSProp whose statistics,
-                held by the central learner, are shared by all workers).
-            adam_amsgrad: Adam's AMSGrad variant (False; the authors' continuous A3C-TP code
-                sets it: each step divides by the running maximum of the squared-gradient
-                average rather than the average itself).
-            box_policy: The policy for Box actions (`rl_tp.models.box_policy`): "diag_gaussian"
-                (default, RLlib's: mean and log std) or "softplus_variance" (the A3C-TP authors':
-                softsign mean, softplus(.) + 1e-5 variance). Discrete actions ignore it.
+            optimizer: "adam" (default), "adam_amsgrad" (Adam's AMSGrad variant, as the
+                authors' continuous A3C-TP code runs it: each step divides by the running
+                maximum of the squared-gradient average rather than the average itself) or
+                "rmsprop_shared" (RMSProp whose statistics, held by the central learner, are
+                shared by all workers).
             rmsprop_alpha, rmsprop_epsilon: RMSProp decay (0.99) and epsilon (0.1).
             wait_timeout_s: Longest the driver blocks waiting for any worker's gradients
                 before handing control back to RLlib's iteration loop (0.1 s).
@@ -134,8 +127,6 @@ class A3CConfig(AlgorithmConfig):
             ("entropy_coeff", entropy_coeff),
             ("loss_reduction", loss_reduction),
             ("optimizer", optimizer),
-            ("adam_amsgrad", adam_amsgrad),
-            ("box_policy", box_policy),
             ("rmsprop_alpha", rmsprop_alpha),
             ("rmsprop_epsilon", rmsprop_epsilon),
             ("wait_timeout_s", wait_timeout_s),
@@ -151,10 +142,9 @@ class A3CConfig(AlgorithmConfig):
         super().validate()
         if self.optimizer not in OPTIMIZERS:
             config_error(self, f"A3C optimizer must be one of {OPTIMIZERS}, got {self.optimizer!r}")
-        if not isinstance(self.adam_amsgrad, bool):
-            config_error(self, f"A3C adam_amsgrad must be true or false, got {self.adam_amsgrad!r}")
-        if self.box_policy not in BOX_POLICIES:
-            config_error(self, f"A3C box_policy must be one of {BOX_POLICIES}, got {self.box_policy!r}")
+        box_policy = self.model_config.get(BOX_POLICY_KEY, DIAG_GAUSSIAN)
+        if box_policy not in BOX_POLICIES:
+            config_error(self, f"model_config's box_policy must be one of {BOX_POLICIES}, got {box_policy!r}")
         if self.loss_reduction not in LOSS_REDUCTIONS:
             config_error(self, f"A3C loss_reduction must be one of {LOSS_REDUCTIONS}, got {self.loss_reduction!r}")
         # The workers' loss reads entropy_coeff as a number and knows no env-step count to schedule it by.
@@ -211,23 +201,22 @@ class A3CConfig(AlgorithmConfig):
     def get_default_rl_module_spec(self) -> RLModuleSpec:
         from ray.rllib.algorithms.ppo.torch.default_ppo_torch_rl_module import DefaultPPOTorchRLModule
 
-        # RLlib's actor-critic catalog plus the `box_policy` choice (the network presets have it too).
+        # RLlib's actor-critic catalog plus the model config's `box_policy` choice for Box actions
+        # (`rl_tp.models.box_policy`; the network presets have it too).
         return RLModuleSpec(module_class=DefaultPPOTorchRLModule, catalog_class=BoxPolicyCatalog)
 
     @property
     def model_config(self):
         """RLlib's model config, with A3C's defaults under the user's settings.
 
-        A shared trunk (the paper's network, which TP also needs); `box_policy`, which tells
-        the catalog which policy to build for Box actions; and, for a recurrent network,
+        A shared trunk (the paper's network, which TP also needs) and, for a recurrent network,
         `max_seq_len = t_max`: one rollout is one truncated-BPTT sequence, whose start state
         the sampler carried over from the previous rollout. (RLlib's learner connector needs
         `max_seq_len` for any stateful module and has no default of its own.) RLlib's own
         configs put such defaults in the private `_model_config_auto_includes`; this is the
         same merge on the public property, which is what RLlib reads.
         """
-        defaults = {"vf_share_layers": True, BOX_POLICY_KEY: self.box_policy, "max_seq_len": self.t_max}
-        return defaults | super().model_config
+        return {"vf_share_layers": True, "max_seq_len": self.t_max} | super().model_config
 
     def build_learner_connector(self, input_observation_space, input_action_space, device=None):
         pipeline = super().build_learner_connector(input_observation_space, input_action_space, device)

@@ -102,7 +102,7 @@ class A3CTorchLearner(TorchLearner):
                 params, alpha=config.rmsprop_alpha, eps=config.rmsprop_epsilon, foreach=True
             )
         else:
-            optimizer = torch.optim.Adam(params, amsgrad=config.adam_amsgrad, foreach=True)
+            optimizer = torch.optim.Adam(params, amsgrad=config.optimizer == "adam_amsgrad", foreach=True)
         self.register_optimizer(module_id=module_id, optimizer=optimizer, params=params, lr_or_lr_schedule=config.lr)
         # RLlib starts an lr schedule at its first value as a tensor, which the multi-tensor Adam and
         # RMSprop refuse ("lr as a Tensor is not supported"); a float is the same lr.
