@@ -57,4 +57,7 @@ def test_a_missing_extra_is_named_in_one_line(monkeypatch):
 
 def test_unknown_command_is_one_line(capsys):
     assert main(["nope"]) == 2
-    assert capsys.readouterr().err == "error: rl-tp: unknown command 'nope'; allowed: tune, analyze, evaluate, bench\n"
+    assert (
+        capsys.readouterr().err
+        == "error: rl-tp: unknown command 'nope'; allowed: tune, analyze, evaluate, probe, bench\n"
+    )
