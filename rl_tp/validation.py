@@ -38,6 +38,20 @@ _NOTHING = object()
 _SPEC = "rl_tp.option"
 
 
+def did_you_mean(word: Any, choices: Iterable[str], n: int = 1, quoted: bool = True) -> str:
+    """` (did you mean 'X'?)`: the closest of `choices` to `word` (difflib's ratio), or "" when none is close.
+
+    Every unknown-key and unknown-value message (the study file, `--set`, `env.config`, the Python
+    API) suggests through here, so they pick and word the suggestion alike. `n` > 1 lists up to n
+    matches, best first and comma-separated; `quoted=False` leaves them unquoted (environment ids).
+    """
+    close = difflib.get_close_matches(str(word), list(choices), n=n)
+    if not close:
+        return ""
+    shown = [f"'{match}'" for match in close] if quoted else close
+    return f" (did you mean {', '.join(shown)}?)"
+
+
 class OptionError(ValueError):
     """An option holds a value its spec refuses (the Python API's error)."""
 
@@ -254,9 +268,7 @@ class Checker:
         for key in data:
             if key not in allowed:
                 full = f"{prefix}{sep}{key}" if prefix else str(key)
-                close = difflib.get_close_matches(str(key), allowed, n=1)
-                hint = f" (did you mean '{close[0]}'?)" if close else ""
-                raise self.fail(full, f"unknown key '{key}'{hint}", ", ".join(allowed))
+                raise self.fail(full, f"unknown key '{key}'{did_you_mean(key, allowed)}", ", ".join(allowed))
 
     # Sweeps.
 
@@ -370,8 +382,7 @@ class Checker:
                 key, f"must be a non-empty string, got {describe(value)}", allowed, expected=expected, value=value
             )
         if choices is not None and value not in choices:
-            close = difflib.get_close_matches(value, choices, n=1)
-            hint = f" (did you mean '{close[0]}'?)" if close else ""
+            hint = did_you_mean(value, choices)
             raise self.fail(key, f"unknown value '{value}'{hint}", allowed, expected=expected, value=value)
         return value
 

@@ -16,7 +16,6 @@ imported; a missing extra is the usual one-line `MissingExtra`.
 
 from __future__ import annotations
 
-import difflib
 import inspect
 import re
 from typing import Any
@@ -28,6 +27,7 @@ from rl_tp._extras import MissingExtra
 from rl_tp.study import components
 from rl_tp.study.errors import StudyError
 from rl_tp.study.schema import Study, StudyChecker
+from rl_tp.validation import did_you_mean
 
 UNKNOWN_KEY = re.compile(r"unexpected keyword argument '(?P<key>[^']+)'")
 ALLOWED_IN_TEXT = re.compile(r"^(?P<message>.+?); allowed: (?P<allowed>.+)$")
@@ -68,8 +68,7 @@ def _error(study: Study, env_id: str, config: dict[str, Any], refusal: Exception
     unknown = UNKNOWN_KEY.search(text) if isinstance(refusal, TypeError) else None
     if unknown:
         names = _keyword_names(env_id)
-        close = difflib.get_close_matches(unknown["key"], names, n=1)
-        hint = f" (did you mean '{close[0]}'?)" if close else ""
+        hint = did_you_mean(unknown["key"], names)
         return checker.fail(
             f"env.config.{unknown['key']}", f"unknown key '{unknown['key']}' for {env_id}{hint}", ", ".join(names)
         )

@@ -9,13 +9,13 @@ so a typo is refused rather than silently ignored.
 from __future__ import annotations
 
 import copy
-import difflib
 from collections.abc import Iterable
 from typing import Any
 
 from rl_tp.study.errors import StudyError
 from rl_tp.study.schema import FREE_FORM_SECTIONS, SECTIONS, SUBSECTIONS
 from rl_tp.study.source import parse_scalar
+from rl_tp.validation import did_you_mean
 
 
 def _check_key(file: str, key: str) -> None:
@@ -35,9 +35,7 @@ def _check_key(file: str, key: str) -> None:
         choices += [f"{free}.<key>" for free in FREE_FORM_SECTIONS if free.split(".")[0] == top]
     else:
         choices = list(SECTIONS)
-    close = difflib.get_close_matches(key, sorted(valid), n=1)
-    hint = f" (did you mean '{close[0]}'?)" if close else ""
-    raise StudyError(file, f"--set {key}", f"unknown key{hint}", ", ".join(choices))
+    raise StudyError(file, f"--set {key}", f"unknown key{did_you_mean(key, sorted(valid))}", ", ".join(choices))
 
 
 def apply_overrides(data: dict[str, Any], assignments: Iterable[str], file: str) -> tuple[dict[str, Any], list[str]]:

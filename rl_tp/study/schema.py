@@ -17,7 +17,6 @@ file and every key's line) validates them all. The `tp:` section is
 
 from __future__ import annotations
 
-import difflib
 import importlib.util
 import inspect
 import re
@@ -37,6 +36,7 @@ from rl_tp.validation import (
     Section,
     Text,
     describe,
+    did_you_mean,
     has_sampled,
     is_grid,
     key_and_parents,
@@ -391,8 +391,7 @@ def _env_id(c: Checker, value: Any, key: str) -> str:
     if not components.env_exists(env_id):
         import gymnasium as gym
 
-        close = difflib.get_close_matches(env_id, list(gym.registry), n=3)
-        hint = f" (did you mean {', '.join(close)}?)" if close else ""
+        hint = did_you_mean(env_id, gym.registry, n=3, quoted=False)
         raise c.fail(
             key,
             f"environment '{env_id}' is not registered with gymnasium{hint}",
