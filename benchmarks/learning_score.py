@@ -19,9 +19,9 @@ import pandas as pd
 from benchlib import emit, versions
 
 from rl_tp.analysis import outcomes, stats
-from rl_tp.analysis.calibration import calibrate, fraction_and_prediction
+from rl_tp.analysis.calibration import CALIBRATION_STEPS, calibrate, calibration_rollouts, fraction_and_prediction
 from rl_tp.analysis.curves import smoothed
-from rl_tp.analysis.rollout import play, restore
+from rl_tp.analysis.rollout import restore
 from rl_tp.analysis.study import Study
 from rl_tp.analysis.summary import summarize
 
@@ -31,7 +31,8 @@ WIN_RATE_WINDOW = 500
 TARGET_WIN_RATE = 0.6
 CURVE_POINTS = 100
 CALIBRATION_EPISODES = 50
-"""Games each TP seed's final checkpoint plays (sampled actions, as in training) to calibrate its TP head."""
+"""Games each TP seed's final checkpoint plays (sampled actions, as in training) to calibrate its TP head, or fewer:
+none starts past `CALIBRATION_STEPS` env steps (rl_tp/analysis/calibration.py)."""
 CALIBRATION_FILE = "tp_calibration.json"
 """A trial folder's stored calibration (`benchmarks/study_archive.py` writes it), read in place of a checkpoint."""
 
@@ -70,16 +71,20 @@ def _win_rate_seed(trial_games: pd.DataFrame, score: pd.Series, window: int, tar
 def tp_head_calibration(checkpoint: Path, episodes: int, seed: int = 0) -> dict:
     """How the TP head of `checkpoint` tracks the true fraction of the episode elapsed, over `episodes` games.
 
-    The games use sampled actions, the policy as it trained. `corr_with_fraction_elapsed` is the
-    Pearson correlation over all steps: 0 for a head that predicts one value whatever the state.
+    The games use sampled actions, the policy as it trained, and stop early at `CALIBRATION_STEPS` env
+    steps (`calibration_rollouts`: no game starts past them), so that a game of long episodes costs no
+    more than one of short ones; `episodes` in the record is the number played, `max_env_steps` the bound.
+    `corr_with_fraction_elapsed` is the Pearson correlation over all steps: 0 for a head that predicts
+    one value whatever the state.
     """
-    rollouts = play(restore(checkpoint), episodes, explore=True, seed=seed)
+    rollouts = calibration_rollouts(restore(checkpoint), episodes, CALIBRATION_STEPS, explore=True, seed=seed)
     calibration = calibrate(rollouts)
     fraction, prediction = fraction_and_prediction(rollouts)
     spread = float(prediction.std())
     return {
         "checkpoint": checkpoint.name,
-        "episodes": episodes,
+        "episodes": len(rollouts),
+        "max_env_steps": CALIBRATION_STEPS,
         "steps": int(prediction.size),
         "mean_episode_length": float(np.mean([r.length for r in rollouts])),
         "prediction_mean": float(prediction.mean()),

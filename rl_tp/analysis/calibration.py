@@ -12,15 +12,24 @@ checkpoints of all its TP seeds (`pooled_calibration`) and says how many.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
+import torch
 
-from rl_tp.analysis.rollout import EpisodeRollout
+from rl_tp.analysis.rollout import Agent, EpisodeRollout, make_env, one_torch_thread, play_episode
 
 CALIBRATION_EPISODES = 5
 """Episodes each TP seed's final checkpoint plays for the calibration plot."""
+
+CALIBRATION_STEPS = 20_000
+"""At most this many env steps per checkpoint: no episode starts once they are reached.
+
+A number of episodes alone makes the calibration's cost grow with the game (50 games of MinAtar
+Freeway, 2,500 steps each, took 5 minutes per seed); 20,000 steps fill 10 bins with about 2,000
+steps each. An episode is never cut short (its fraction elapsed needs its length), and at least
+one is always played."""
 
 BINS = 10
 
@@ -76,3 +85,33 @@ def pooled_calibration(per_seed: Sequence[Sequence[EpisodeRollout]], bins: int =
     """
     pooled = calibrate([rollout for rollouts in per_seed for rollout in rollouts], bins)
     return replace(pooled, seeds=sum(1 for rollouts in per_seed if any(r.tp_predictions.size for r in rollouts)))
+
+
+def within_budget(
+    play_one: Callable[[int], EpisodeRollout], episodes: int, max_steps: int = CALIBRATION_STEPS
+) -> list[EpisodeRollout]:
+    """`play_one(0)`, `play_one(1)`, ... until `episodes` episodes or `max_steps` env steps, whichever comes first.
+
+    The step budget is checked between episodes, so the last one ends as it would (its length is the
+    calibration's T) and the total exceeds `max_steps` by less than that episode; the first is always played.
+    """
+    rollouts: list[EpisodeRollout] = []
+    steps = 0
+    while len(rollouts) < episodes and (not rollouts or steps < max_steps):
+        rollouts.append(play_one(len(rollouts)))
+        steps += rollouts[-1].length
+    return rollouts
+
+
+def calibration_rollouts(
+    agent: Agent, episodes: int, max_steps: int = CALIBRATION_STEPS, explore: bool = False, seed: int = 0
+) -> list[EpisodeRollout]:
+    """The checkpoint's calibration episodes: `rollout.play`'s (seeded `seed`, `seed+1`, ...; one torch thread),
+    stopped by `within_budget`, so a game of long episodes plays fewer of them."""
+    env = make_env(agent, render=False)
+    try:
+        with one_torch_thread():
+            torch.manual_seed(seed)
+            return within_budget(lambda i: play_episode(agent, env, explore, seed + i, False), episodes, max_steps)
+    finally:
+        env.close()

@@ -18,11 +18,11 @@ import pandas as pd
 
 from rl_tp.analysis import figures, stats
 from rl_tp.analysis.aggregate import MIN_ENVIRONMENTS, aggregate_figure, normalised_scores
-from rl_tp.analysis.calibration import CALIBRATION_EPISODES, Calibration, pooled_calibration
+from rl_tp.analysis.calibration import CALIBRATION_EPISODES, Calibration, calibration_rollouts, pooled_calibration
 from rl_tp.analysis.curves import DEFAULT_WINDOW
 from rl_tp.analysis.errors import AnalysisError
 from rl_tp.analysis.outcomes import has_outcomes, study_win_rates
-from rl_tp.analysis.rollout import play, restore
+from rl_tp.analysis.rollout import restore
 from rl_tp.analysis.study import Study
 from rl_tp.analysis.summary import summarize, trial_scores, write_summary
 
@@ -55,11 +55,11 @@ def calibration_checkpoints(study: Study) -> dict[tuple[str, float], list[Path]]
 def study_calibration(
     study: Study, episodes: int = CALIBRATION_EPISODES, seed: int = 0
 ) -> dict[str, dict[float, Calibration]]:
-    """Per setting and TP coefficient: each seed's final checkpoint plays `episodes` greedy episodes, and the TP
-    head's calibration pools them all."""
+    """Per setting and TP coefficient: each seed's final checkpoint plays `episodes` greedy episodes (fewer where
+    they would pass `CALIBRATION_STEPS` env steps), and the TP head's calibration pools them all."""
     calibrations: dict[str, dict[float, Calibration]] = {}
     for (setting, coeff), paths in calibration_checkpoints(study).items():
-        per_seed = [play(restore(path), episodes, explore=False, seed=seed) for path in paths]
+        per_seed = [calibration_rollouts(restore(path), episodes, explore=False, seed=seed) for path in paths]
         calibrations.setdefault(setting, {})[coeff] = pooled_calibration(per_seed)
     return calibrations
 

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from rl_tp.analysis import figures, load_results, report
-from rl_tp.analysis.calibration import calibrate, pooled_calibration
-from rl_tp.analysis.rollout import EpisodeRollout
+from rl_tp.analysis.calibration import calibrate, calibration_rollouts, pooled_calibration, within_budget
+from rl_tp.analysis.rollout import Agent, EpisodeRollout, play
 
 
 def perfect(length: int) -> EpisodeRollout:
@@ -60,7 +60,7 @@ def test_every_tp_seeds_final_checkpoint_is_rolled_out_and_pooled_per_coefficien
         return [collapsed(20) if module.parent.name == "0" else perfect(20) for _ in range(episodes)]
 
     monkeypatch.setattr(report, "restore", lambda path: path)
-    monkeypatch.setattr(report, "play", play)
+    monkeypatch.setattr(report, "calibration_rollouts", play)
     calibration = report.study_calibration(swept_study, episodes=4, seed=7)
 
     (setting,) = calibration
@@ -79,3 +79,36 @@ def test_every_tp_seeds_final_checkpoint_is_rolled_out_and_pooled_per_coefficien
     figure = figures.tp_diagnostics_figure(swept_study, calibration)
     legend = [text.get_text() for text in figure.axes[2].get_legend().get_texts()]
     assert legend == ["perfect", "A3C-TP (λ=0.5): 3 seeds, 12 episodes", "A3C-TP (λ=1): 2 seeds, 8 episodes"]
+
+
+def test_the_step_budget_stops_between_episodes_and_always_plays_the_first():
+    asked = []
+
+    def play_one(index: int) -> EpisodeRollout:
+        asked.append(index)
+        return perfect(300)
+
+    played = within_budget(play_one, episodes=50, max_steps=1000)
+    assert asked == [0, 1, 2, 3] and sum(r.length for r in played) == 1200  # 900 < 1000: a 4th episode starts
+    assert len(within_budget(lambda i: perfect(5000), episodes=50, max_steps=1000)) == 1
+    assert len(within_budget(lambda i: perfect(10), episodes=3, max_steps=1000)) == 3  # the episodes first
+    assert within_budget(lambda i: perfect(10), episodes=0, max_steps=1000) == []
+
+
+@pytest.fixture(scope="module")
+def cartpole_agent() -> Agent:
+    """An untrained PPO module on CartPole (episodes of a few dozen steps), built without a checkpoint or Ray."""
+    import gymnasium as gym
+    from ray.rllib.algorithms.ppo import PPOConfig
+
+    env = gym.make("CartPole-v1")
+    spec = PPOConfig().environment("CartPole-v1").get_default_rl_module_spec()
+    spec.observation_space, spec.action_space, spec.model_config = env.observation_space, env.action_space, {}
+    return Agent(spec.build(), "CartPole-v1", {}, "PPO", has_tp_head=False)
+
+
+def test_a_checkpoints_calibration_stops_at_the_step_budget_and_otherwise_plays_as_before(cartpole_agent):
+    lengths = [r.length for r in calibration_rollouts(cartpole_agent, 50, max_steps=100, explore=True, seed=3)]
+    assert len(lengths) < 50 and sum(lengths[:-1]) < 100 <= sum(lengths), lengths
+    unbounded = calibration_rollouts(cartpole_agent, 4, max_steps=10**9, explore=True, seed=3)
+    assert [r.length for r in unbounded] == [r.length for r in play(cartpole_agent, 4, explore=True, seed=3)]
