@@ -8,10 +8,8 @@ per-rollout sampling and gradient times on the workers, then a table.
 
 from __future__ import annotations
 
-import argparse
-
 import ray
-from benchlib import add_label_argument, begin_run, emit, versions
+from benchlib import benchmark_parser, emit, parse_and_begin, versions
 
 from rl_tp.algorithms import A3CConfig
 
@@ -41,11 +39,8 @@ def measure(num_workers: int, seconds: float, iterations: int) -> dict:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="1 and 2 workers, one 3 s iteration each")
-    add_label_argument(parser)
-    args = parser.parse_args()
-    begin_run(args.label)
+    parser = benchmark_parser(__doc__, "1 and 2 workers, one 3 s iteration each")
+    args = parse_and_begin(parser)
     worker_counts, seconds, iterations = ((1, 2), 3.0, 1) if args.quick else ((1, 2, 4), 10.0, 3)
     package_versions = versions(["ray", "torch"])
     # Enough logical CPUs for every worker: on a 2-core machine, 4 workers share the cores.

@@ -102,6 +102,21 @@ def add_label_argument(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--label", help='recorded in every row, e.g. "session 7\'s code, for comparison"')
 
 
+def benchmark_parser(doc: str, quick_help: str) -> argparse.ArgumentParser:
+    """What every benchmark script's command line starts with: its docstring's first line and `--quick`."""
+    parser = argparse.ArgumentParser(description=doc.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help=quick_help)
+    return parser
+
+
+def parse_and_begin(parser: argparse.ArgumentParser) -> argparse.Namespace:
+    """`--label` added, the arguments parsed and the run's code recorded (`begin_run`): a script's start."""
+    add_label_argument(parser)
+    args = parser.parse_args()
+    begin_run(args.label)
+    return args
+
+
 def interleaved_medians(
     variants: Sequence[str], measure: Callable[[str], dict[str, float]], repeats: int
 ) -> dict[str, dict[str, float]]:

@@ -55,10 +55,10 @@ This file is the command line; the work is in its neighbours, one role each:
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
+from benchlib import benchmark_parser
 from learning_games import AGGREGATE_RESAMPLES, rescore
 from learning_run import RETURN_WINDOW, TASKS, frozen_study, small_tasks
 from learning_score import (  # noqa: F401 - CALIBRATION_FILE and tp_head_calibration: study_archive.py's imports
@@ -76,8 +76,7 @@ RESULTS_DIR = REPO / "benchmarks" / "results"
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="CartPole, 2 seeds, a few thousand steps")
+    parser = benchmark_parser(__doc__, "CartPole, 2 seeds, a few thousand steps")
     parser.add_argument("--tasks", nargs="+", default=list(TASKS), choices=list(TASKS))
     parser.add_argument("--seeds", type=int, default=5)
     parser.add_argument(

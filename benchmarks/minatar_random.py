@@ -28,7 +28,7 @@ import time
 
 import gymnasium as gym
 import numpy as np
-from benchlib import add_label_argument, begin_run, emit, versions
+from benchlib import add_label_argument, begin_run, benchmark_parser, emit, versions
 
 from rl_tp.envs import MINATAR_ENV_ID
 from rl_tp.envs.minatar import MINATAR_GAMES
@@ -112,8 +112,7 @@ def figures(returns: list[float], lengths: list[int], seconds: float, cpu_second
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help=f"{QUICK_EPISODES} episodes per game")
+    parser = benchmark_parser(__doc__, f"{QUICK_EPISODES} episodes per game")
     parser.add_argument("--games", nargs="+", default=list(MINATAR_GAMES), choices=list(MINATAR_GAMES))
     parser.add_argument("--seed", type=int, default=0, help="seeds each game's first reset and the action draw")
     parser.add_argument("--episodes", type=int, default=None, help="play exactly this many episodes per game")

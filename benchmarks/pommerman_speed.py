@@ -8,12 +8,11 @@ episodes that end are reset inside the timed loop, so resets are part of the ste
 
 from __future__ import annotations
 
-import argparse
 import statistics
 import time
 
 import numpy as np
-from benchlib import add_label_argument, begin_run, emit, versions
+from benchlib import benchmark_parser, emit, parse_and_begin, versions
 
 from rl_tp.envs.pommerman import MiniPommermanEnv
 
@@ -45,11 +44,8 @@ def reset_ms(resets: int, seed: int) -> float:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="a few seconds, one repeat")
-    add_label_argument(parser)
-    args = parser.parse_args()
-    begin_run(args.label)
+    parser = benchmark_parser(__doc__, "a few seconds, one repeat")
+    args = parse_and_begin(parser)
     steps, resets, repeats = (5_000, 200, 1) if args.quick else (200_000, 5_000, 3)
     # Warm up (numba loads or compiles its kernels on first call).
     for opponent in ("static", "random", "rule_based"):

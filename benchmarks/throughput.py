@@ -42,6 +42,7 @@ import references
 from benchlib import (
     add_label_argument,
     begin_run,
+    benchmark_parser,
     checkout_commit,
     emit,
     figures_in_fresh_process,
@@ -273,8 +274,7 @@ def compare_with_baseline(
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="A3C on CartPole, one short repeat")
+    parser = benchmark_parser(__doc__, "A3C on CartPole, one short repeat")
     parser.add_argument("--algorithms", nargs="+", default=list(VARIANTS), choices=list(VARIANTS))
     parser.add_argument("--environments", nargs="+", default=list(ENVIRONMENTS), choices=list(ENVIRONMENTS))
     parser.add_argument("--repeats", type=int, default=3, help="interleaved repeats per variant (median)")

@@ -26,12 +26,11 @@ TP head's few extra gradients; `throughput.py`'s distributed rows hold those.
 
 from __future__ import annotations
 
-import argparse
 import time
 
 import numpy as np
 import torch
-from benchlib import add_label_argument, begin_run, emit, versions
+from benchlib import benchmark_parser, emit, parse_and_begin, versions
 from throughput import ENVIRONMENTS, build_config
 
 from rl_tp.algorithms.a3c.env_runner import A3CEnvRunner
@@ -92,13 +91,10 @@ def measure_row(environment: str, algorithm: str, blocks: int, block_s: float, w
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="CartPole K=1, two short blocks")
+    parser = benchmark_parser(__doc__, "CartPole K=1, two short blocks")
     parser.add_argument("--blocks", type=int, default=12, help="blocks of interleaved TP off/on updates per row")
     parser.add_argument("--block-s", type=float, default=6.0, help="seconds per block (both workers together)")
-    add_label_argument(parser)
-    args = parser.parse_args()
-    begin_run(args.label)
+    args = parse_and_begin(parser)
     rows = ROWS[:1] if args.quick else ROWS
     blocks, block_s, warmup = (2, 0.6, 2) if args.quick else (args.blocks, args.block_s, 10)
     torch.set_num_threads(1)  # One worker per core, as in the distributed runs.
