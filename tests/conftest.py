@@ -1,18 +1,53 @@
-"""Shared fixtures: a real local Ray session per test module, and two real tiny studies for the suite."""
+"""Shared fixtures: a real local Ray session per test module, and two real tiny studies for the suite.
 
+Also the suite's time factor (`tests/timescale.py`): set or measured once here, shown in the header,
+and applied to pytest-timeout's limits; the helpers scale the rest.
+"""
+
+import os
 from pathlib import Path
 
 import pytest
 import ray
 import yaml
 
+from tests import timescale
 from tests.study_files import run_cli, write_study
 
 REPO = Path(__file__).resolve().parents[1]
 
 
+@pytest.hookimpl(tryfirst=True)
+def pytest_configure(config) -> None:
+    """Fix the time factor for the session and scale pytest-timeout's per-test limit by it.
+
+    tryfirst: before pytest-timeout's own `pytest_configure` reads `--timeout` (its global limit:
+    the option, else PYTEST_TIMEOUT, else `timeout` in pyproject.toml), which it then takes as set
+    here. The factor goes into the environment, so that the xdist workers, which start later from
+    this process, use it instead of measuring their own (each worker scales its own limit once).
+    """
+    try:
+        factor, _ = timescale.measure()
+    except ValueError as error:
+        raise pytest.UsageError(str(error)) from None
+    os.environ[timescale.ENV] = repr(factor)
+    if config.pluginmanager.hasplugin("timeout"):
+        from pytest_timeout import get_env_settings
+
+        limit = get_env_settings(config).timeout
+        if limit:
+            config.option.timeout = limit * factor
+
+
+def pytest_report_header(config) -> str:
+    factor, how = timescale.measure()
+    return f"rl-tp time scale: {factor:g} ({how}); each time limit of the suite is its idle-machine value times it"
+
+
 def pytest_collection_modifyitems(config, items) -> None:
     """Keep what shares a fixture on one pytest-xdist worker (`make test` runs `-n 2 --dist loadgroup`).
+
+    Also scales each `pytest.mark.timeout` by the time factor (the global limit: `pytest_configure`).
 
     A module's tests share module-scoped fixtures (a Ray session, a study run once), so each
     module is one group; every test that uses one of the session-wide studies joins that study's
@@ -20,6 +55,9 @@ def pytest_collection_modifyitems(config, items) -> None:
     """
     groups = {}
     for item in items:
+        mark = item.get_closest_marker("timeout")
+        if mark is not None:
+            item.add_marker(timescale.scaled_timeout_mark(mark), append=False)  # The closest now.
         shared = [name for name in SESSION_STUDIES if name in item.fixturenames]
         groups[item.nodeid] = shared[0] if shared else item.nodeid.split("::")[0]
         item.add_marker(pytest.mark.xdist_group(groups[item.nodeid]))

@@ -23,6 +23,7 @@ from ray.train._internal.storage import StorageContext
 from ray.tune.experiment import Trial
 
 from rl_tp.recording.episodes import EPISODES_KEY
+from tests.timescale import scaled
 from tests.waiting import wait_for_exit
 
 REPO = Path(__file__).resolve().parents[1]
@@ -115,8 +116,12 @@ def with_repo_on_path(env: dict[str, str] | None = None) -> dict[str, str]:
 def run_cli(
     *argv: Any, timeout: float = 300, module: str = "rl_tp.tune", env: dict[str, str] | None = None
 ) -> subprocess.CompletedProcess:
-    """Run the command to the end; a run past `timeout` fails the test with the output so far."""
+    """Run the command to the end; a run past `timeout` fails the test with the output so far.
+
+    `timeout`: idle-machine seconds, scaled by the suite's time factor (`tests/timescale.py`).
+    """
     command = cli_command(*argv, module=module)
+    timeout = scaled(timeout)
     try:
         return subprocess.run(command, cwd=REPO, env=env, capture_output=True, text=True, timeout=timeout)
     except subprocess.TimeoutExpired as error:
@@ -146,7 +151,7 @@ class CliProcess:
         return "".join(list(self.lines))
 
     def wait(self, timeout: float) -> int:
-        """The exit status; fails the test (with the output's tail) past `timeout`."""
+        """The exit status; fails the test (with the output's tail) past `timeout` (idle-machine seconds, scaled)."""
         return wait_for_exit(self.process, timeout, f"`{' '.join(self.command)}`", self.output)
 
     def __enter__(self) -> "CliProcess":
@@ -156,7 +161,7 @@ class CliProcess:
         if self.process.poll() is None:
             self.process.kill()
             self.process.wait()
-        self._reader.join(timeout=10)
+        self._reader.join(timeout=scaled(10))
 
 
 # --- reading a study folder -----------------------------------------------------

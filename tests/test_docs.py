@@ -17,6 +17,8 @@ from urllib.parse import unquote
 
 import pytest
 
+from tests.timescale import scaled
+
 REPO = Path(__file__).resolve().parents[1]
 README = REPO / "README.md"
 DOC_FILES = [README, *sorted((REPO / "docs").glob("*.md"))]
@@ -157,7 +159,7 @@ def test_docs_show_dry_runs():
 
 
 def _run(argv: list[str]) -> subprocess.CompletedProcess:
-    return subprocess.run(argv, cwd=REPO, capture_output=True, text=True, timeout=120)
+    return subprocess.run(argv, cwd=REPO, capture_output=True, text=True, timeout=scaled(120))
 
 
 def test_rl_tp_help_lists_the_subcommands():

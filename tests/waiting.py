@@ -5,6 +5,10 @@ may time out, a file may not be written yet or be half-written (a JSON decode
 error). `wait_until` retries those until its deadline; when the deadline passes
 it fails with what it waited for, how long, the last value and the last error,
 instead of a bare traceback from the first refused connection.
+
+Every limit here is in seconds on the idle reference machine and is scaled by the suite's time
+factor (`tests/timescale.py`): pass `Deadline(240)`, `wait_until(..., 20, ...)`, never a value
+already scaled.
 """
 
 import json
@@ -14,6 +18,8 @@ import time
 import urllib.error
 from collections.abc import Callable
 from typing import Any
+
+from tests.timescale import scaled
 
 TRANSIENT: tuple[type[BaseException], ...] = (
     ConnectionError,  # refused, reset, aborted
@@ -34,18 +40,31 @@ def ray_transient() -> tuple[type[BaseException], ...]:
 
 ACTOR_START_S = 240
 """Budget for waiting on something that needs a fresh Ray actor (a restarted EnvRunner, the TP
-tracker): a new process that imports RLlib takes tens of seconds on a busy 2-core machine."""
+tracker): a new process that imports RLlib takes tens of seconds on a busy 2-core machine (in
+idle-machine seconds, as every limit here: `Deadline` scales it)."""
 
 
 class Deadline:
-    """One time budget shared by several waits (`wait_until(..., deadline, ...)`)."""
+    """One time budget shared by several waits (`wait_until(..., deadline, ...)`).
+
+    `seconds` is the budget on the idle reference machine; `self.seconds` is that times the suite's
+    time factor (`tests.timescale.scaled`), the budget on this machine.
+    """
 
     def __init__(self, seconds: float) -> None:
-        self.seconds = seconds
-        self.end = time.monotonic() + seconds
+        self.seconds = scaled(seconds)
+        self.end = time.monotonic() + self.seconds
 
     def remaining(self) -> float:
+        """Seconds left on this machine (already scaled: not a value to pass as a new limit)."""
         return max(0.0, self.end - time.monotonic())
+
+    def at_most(self, seconds: float) -> "Deadline":
+        """This deadline, or `seconds` (idle-machine seconds, scaled) from now if that comes first."""
+        sooner = Deadline(seconds)
+        if sooner.end > self.end:
+            sooner.seconds, sooner.end = self.remaining(), self.end
+        return sooner
 
 
 class WaitTimeout(AssertionError):
@@ -53,7 +72,7 @@ class WaitTimeout(AssertionError):
 
 
 def train_until(algo, done: Callable[[list], bool], seconds: float = ACTOR_START_S) -> list:
-    """Train `algo` once, then again until `done(results)` or `seconds` pass; the results, in order.
+    """Train `algo` once, then again until `done(results)` or `seconds` (scaled) pass; the results, in order.
 
     For what arrives with training (a restarted worker's updates, the TP tracker's first
     episodes). Reaching the deadline is not a failure by itself: the caller's assertions on the
@@ -94,7 +113,8 @@ def wait_until(
     """Call `predicate` until it returns something truthy and return that.
 
     Errors in `TRANSIENT` (and `transient`) count as "not yet". `process`: stop
-    waiting when that process exits. At the deadline (or the exit) a required
+    waiting when that process exits. A number `deadline` is idle-machine seconds
+    (scaled, as `Deadline`'s). At the deadline (or the exit) a required
     wait raises `WaitTimeout` naming `what`; otherwise it returns None and says
     on stderr what it gave up on (the test's own assertions then decide).
     """
@@ -125,8 +145,9 @@ def wait_until(
 def wait_for_exit(
     process: subprocess.Popen, deadline_s: float, what: str, output: Callable[[], str] = lambda: ""
 ) -> int:
-    """The exit status of `process`; `WaitTimeout` (with the output's tail) if it runs past `deadline_s`."""
+    """The exit status of `process`; `WaitTimeout` (with the output's tail) if it runs past `deadline_s` (scaled)."""
+    limit = scaled(deadline_s)
     try:
-        return process.wait(timeout=deadline_s)
+        return process.wait(timeout=limit)
     except subprocess.TimeoutExpired:
-        raise WaitTimeout(f"{what} did not exit within {deadline_s:.0f} s; last output:\n{output()[-3000:]}") from None
+        raise WaitTimeout(f"{what} did not exit within {limit:.0f} s; last output:\n{output()[-3000:]}") from None

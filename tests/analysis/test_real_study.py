@@ -15,6 +15,7 @@ from rl_tp.analysis.calibration import calibrate
 from rl_tp.analysis.report import study_calibration
 from rl_tp.analysis.rollout import play, restore
 from tests.analysis.conftest import write_trial
+from tests.timescale import scaled
 
 REPO = Path(__file__).resolve().parents[2]
 NOTEBOOK = REPO / "notebooks" / "analysis.ipynb"
@@ -52,7 +53,7 @@ def test_the_notebook_executes_top_to_bottom(tiny_study, tmp_path, monkeypatch):
     notebook = nbformat.read(NOTEBOOK, as_version=4)
     assert all(not cell.get("outputs") for cell in notebook.cells if cell.cell_type == "code")  # committed clean
     NotebookClient(
-        notebook, timeout=240, kernel_name="python3", resources={"metadata": {"path": str(NOTEBOOK.parent)}}
+        notebook, timeout=scaled(240), kernel_name="python3", resources={"metadata": {"path": str(NOTEBOOK.parent)}}
     ).execute()
     images = [
         o
@@ -83,7 +84,7 @@ def test_the_notebook_shows_a_running_study_and_scores_only_its_finished_trials(
     monkeypatch.setenv("RL_TP_CALIBRATION_EPISODES", "0")
     notebook = nbformat.read(NOTEBOOK, as_version=4)
     NotebookClient(
-        notebook, timeout=240, kernel_name="python3", resources={"metadata": {"path": str(NOTEBOOK.parent)}}
+        notebook, timeout=scaled(240), kernel_name="python3", resources={"metadata": {"path": str(NOTEBOOK.parent)}}
     ).execute()
     printed = "".join(o.get("text", "") for cell in notebook.cells if cell.cell_type == "code" for o in cell.outputs)
     assert printed.count("not scored yet:") == 2 and "not finished (at 400 env steps)" in printed

@@ -8,6 +8,8 @@ from pathlib import Path
 
 import pytest
 
+from tests.timescale import scaled
+
 SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "learning.py"
 FIGURES = {
     "steps_to_threshold_mean", "steps_to_threshold_ci_low", "steps_to_threshold_ci_high",
@@ -19,7 +21,7 @@ FIGURES = {
 def test_quick_learning_benchmark_prints_one_record_per_tp_coefficient(tmp_path):
     out = subprocess.run(
         [sys.executable, str(SCRIPT), "--quick", "--storage-path", str(tmp_path)],
-        capture_output=True, text=True, timeout=600, check=True,
+        capture_output=True, text=True, timeout=scaled(600), check=True,
     ).stdout  # fmt: skip
     records = [json.loads(line) for line in out.splitlines() if line.startswith("{")]
     assert [(r["config"]["task"], r["config"]["tp_coeff"]) for r in records] == [("cartpole", 0.0), ("cartpole", 0.5)]

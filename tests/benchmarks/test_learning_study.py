@@ -11,6 +11,7 @@ import pytest
 from rl_tp.cli import analyze
 from rl_tp.recording.code_record import TP_COEFF_UNITS, rl_tp_commit
 from rl_tp.recording.tables import EPISODE_COLUMNS
+from tests.timescale import scaled
 
 SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "learning.py"
 GAMES = {  # (tp_coeff, seed) -> the trial's games in order: Win, Loss, Tie.
@@ -61,7 +62,7 @@ def analyse_only(study_file: Path, storage: Path, results_dir: Path, *options: s
     out = subprocess.run(
         [sys.executable, str(SCRIPT), "--study", str(study_file), "--analyse-only", "--storage-path", str(storage),
          "--results-dir", str(results_dir), *options],
-        capture_output=True, text=True, timeout=300, check=True,
+        capture_output=True, text=True, timeout=scaled(300), check=True,
     ).stdout  # fmt: skip
     return out, [json.loads(line) for line in out.splitlines() if line.startswith("{")]
 
@@ -115,7 +116,7 @@ def refusal(study_file: Path, storage: Path, results_dir: Path) -> list[str]:
     run = subprocess.run(
         [sys.executable, str(SCRIPT), "--study", str(study_file), "--analyse-only",
          "--storage-path", str(storage), "--results-dir", str(results_dir)],
-        capture_output=True, text=True, timeout=300,
+        capture_output=True, text=True, timeout=scaled(300),
     )  # fmt: skip
     assert run.returncode != 0
     assert not results_dir.exists()
@@ -146,7 +147,7 @@ def test_each_tp_seed_reports_its_tp_heads_calibration_on_its_final_checkpoint(p
         [sys.executable, str(SCRIPT), "--study", str(study_dir.parents[1] / "study.yaml"), "--analyse-only",
          "--storage-path", str(study_dir.parent), "--window", "5", "--calibration-episodes", "3",
          "--results-dir", str(tmp_path)],
-        capture_output=True, text=True, timeout=300, check=True,
+        capture_output=True, text=True, timeout=scaled(300), check=True,
     ).stdout  # fmt: skip
     record = json.loads((tmp_path / "learning_pommerman.json").read_text())
     # The runner's code.json travels into the report: this checkout's commit ran it, A3C's default loss.

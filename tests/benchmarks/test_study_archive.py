@@ -21,6 +21,7 @@ from rl_tp.analysis.study import finished_only, load_results
 from rl_tp.analysis.summary import trial_scores
 from rl_tp.cli import tune
 from tests.conftest import QUICKSTART_ENV_STEPS
+from tests.timescale import scaled
 
 REPO = Path(__file__).resolve().parents[2]
 BENCHMARKS = REPO / "benchmarks"
@@ -101,7 +102,7 @@ def test_an_unpacked_study_is_reported_as_the_study_tune_wrote(finished, tmp_pat
     subprocess.run(
         [sys.executable, str(BENCHMARKS / "learning.py"), "--study", str(study_file), "--analyse-only",
          "--storage-path", str(tmp_path), "--results-dir", str(tmp_path / "json"), "--window", "5"],
-        capture_output=True, text=True, timeout=300, check=True,
+        capture_output=True, text=True, timeout=scaled(300), check=True,
     )  # fmt: skip
     report = json.loads((tmp_path / "json" / "learning_tiny.json").read_text())
     scores = trial_scores(original, 5).set_index(["tp_coeff", "seed"])["final_return"]
@@ -189,7 +190,7 @@ def test_missing_lists_the_runs_in_the_grids_order_and_ends_each_line_before_the
     folder = archive_holding(tmp_path / "archive", GAMES_PPO, held)
     run = subprocess.run(
         [sys.executable, str(BENCHMARKS / "study_archive.py"), "missing", str(GAMES_PPO), "--archive-dir", str(folder)],
-        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=300, cwd=REPO,
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=scaled(300), cwd=REPO,
     )  # fmt: skip
     assert run.returncode == 0, run.stdout
     *commands, count = run.stdout.splitlines()

@@ -6,6 +6,7 @@ import sys
 import pytest
 
 from tests.benchmark_runs import BENCHMARKS, run_quick
+from tests.timescale import scaled
 
 
 def test_quick_measures_the_study_as_written_and_the_variant_with_ratios_to_the_first(tmp_path):
@@ -45,7 +46,7 @@ def test_a_trial_or_key_the_study_does_not_have_is_one_line_and_a_non_zero_exit(
         [sys.executable, str(BENCHMARKS / "study_speed.py"), "--study", study, *args],
         capture_output=True,
         text=True,
-        timeout=120,
+        timeout=scaled(120),
     )
     assert run.returncode != 0 and message in run.stderr
     assert len(run.stderr.strip().splitlines()) == 1 and "Traceback" not in run.stderr

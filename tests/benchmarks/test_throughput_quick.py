@@ -6,6 +6,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from tests.timescale import scaled
+
 SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "throughput.py"
 HEAD = subprocess.run(
     ["git", "-C", str(SCRIPT.parent), "rev-parse", "HEAD"], capture_output=True, text=True
@@ -31,7 +33,7 @@ TRAINING_FIGURES = {
 
 def test_quick_throughput_benchmark_prints_complete_json():
     out = subprocess.run(
-        [sys.executable, str(SCRIPT), "--quick"], capture_output=True, text=True, timeout=600, check=True
+        [sys.executable, str(SCRIPT), "--quick"], capture_output=True, text=True, timeout=scaled(600), check=True
     ).stdout
     records = [json.loads(line) for line in out.splitlines() if line.startswith("{")]
     by_name = {}
@@ -74,7 +76,7 @@ def test_quick_comparison_with_a_baseline_checkout_runs_both_sides(tmp_path):
         [sys.executable, str(SCRIPT), "--quick", "--baseline", str(root)],
         capture_output=True,
         text=True,
-        timeout=600,
+        timeout=scaled(600),
         check=True,
     )
     (record,) = [json.loads(line) for line in run.stdout.splitlines() if line.startswith("{")]

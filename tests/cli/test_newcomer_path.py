@@ -15,6 +15,8 @@ from pathlib import Path
 
 import pytest
 
+from tests.timescale import scaled
+
 REPO = Path(__file__).resolve().parents[2]
 RL_TP = Path(sys.executable).parent / "rl-tp"
 NOISE = [
@@ -29,7 +31,10 @@ NOISE = [
 
 
 def fresh_shell(command: str, cwd: Path, timeout: int = 300) -> subprocess.CompletedProcess:
-    """`command` in a new login-less bash with a bare environment: no activated virtualenv, no PYTHONPATH."""
+    """`command` in a new login-less bash with a bare environment: no activated virtualenv, no PYTHONPATH.
+
+    `timeout`: idle-machine seconds, scaled by the suite's time factor (`tests/timescale.py`).
+    """
     env = {"PATH": "/usr/local/bin:/usr/bin:/bin", "HOME": os.environ.get("HOME", "/root"), "LANG": "C.UTF-8"}
     return subprocess.run(
         ["bash", "--noprofile", "--norc", "-c", command],
@@ -37,7 +42,7 @@ def fresh_shell(command: str, cwd: Path, timeout: int = 300) -> subprocess.Compl
         env=env,
         capture_output=True,
         text=True,
-        timeout=timeout,
+        timeout=scaled(timeout),
     )
 
 
@@ -59,7 +64,7 @@ def analysed(run):
 
 
 def test_rl_tp_help_lists_the_subcommands():
-    result = subprocess.run([str(RL_TP), "--help"], capture_output=True, text=True, timeout=60)
+    result = subprocess.run([str(RL_TP), "--help"], capture_output=True, text=True, timeout=scaled(60))
     assert result.returncode == 0
     for command in ("tune CONFIG", "analyze STUDY", "evaluate PATH", "bench"):
         assert re.search(rf"^  {command}\s", result.stdout, re.M), result.stdout

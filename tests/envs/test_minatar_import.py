@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from rl_tp.envs.minatar import MINATAR_GAMES, MinAtarEnv, MinAtarGame
+from tests.timescale import scaled
 
 HEAVY = ("matplotlib", "seaborn")
 
@@ -65,7 +66,9 @@ restored = pickle.loads(open({str(pickled)!r}, "rb").read())
 steps = [restored.step(action)[0].tolist() for action in (0, 1, 2)]
 print(json.dumps({{"steps": steps, "loaded": [m for m in {HEAVY!r} if m in sys.modules]}}))
 """
-    result = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True, timeout=300)
+    result = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, check=True, timeout=scaled(300)
+    )
     out = json.loads(result.stdout.splitlines()[-1])
     assert out["loaded"] == []
     assert out["steps"] == expected  # The unpickled env goes on exactly as the original.

@@ -18,6 +18,7 @@ import rl_tp.tp.tracker
 from rl_tp.tp.callbacks import INACTIVE_WARNING
 from rl_tp.tp.learner import TRACKER_STATE_KEY
 from tests.reliability.envs import NeverEndingEnv
+from tests.timescale import scaled
 from tests.waiting import ray_transient, train_until, wait_until
 
 
@@ -36,7 +37,7 @@ def ppo_tp(env="CartPole-v1", tp_coeff=0.5):
 def pid_of(actor) -> int:
     """The actor's process id; waits (retrying timed-out calls) while Ray restarts it."""
     return wait_until(
-        lambda: ray.get(actor.__ray_call__.remote(lambda self: os.getpid()), timeout=20),
+        lambda: ray.get(actor.__ray_call__.remote(lambda self: os.getpid()), timeout=scaled(20)),
         120,
         "the actor's pid",
         transient=ray_transient(),

@@ -15,6 +15,7 @@ import pytest
 from rl_tp.tune import main
 from tests.studies.test_bad_input import refused, write
 from tests.study_files import REPO, tiny_study
+from tests.timescale import scaled
 
 MINATAR = "rl_tp/MinAtar-v0"
 POMMERMAN = "rl_tp/MiniPommerman-v0"
@@ -108,7 +109,7 @@ def test_a_valid_env_config_passes_and_only_the_named_envs_are_imported(tmp_path
         f"statuses.append(main([{str(pommerman)!r}, '--dry-run']))\n"
         "print(json.dumps([statuses, after_cartpole, loaded()]))\n"
     )
-    run = subprocess.run([sys.executable, "-c", script], cwd=REPO, capture_output=True, text=True, timeout=300)
+    run = subprocess.run([sys.executable, "-c", script], cwd=REPO, capture_output=True, text=True, timeout=scaled(300))
     assert run.returncode == 0, run.stderr[-3000:]
     statuses, after_cartpole, after_pommerman = json.loads(run.stdout.strip().splitlines()[-1])
     assert statuses == [0, 0]

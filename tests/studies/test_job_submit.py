@@ -16,6 +16,7 @@ import pytest
 import yaml
 
 from tests.study_files import read_csv
+from tests.timescale import scaled
 
 REPO = Path(__file__).resolve().parents[2]
 BIN = Path(sys.executable).parent
@@ -49,7 +50,8 @@ def free_port() -> int:
 
 
 def ray_cli(*args, timeout=120) -> subprocess.CompletedProcess:
-    return subprocess.run([str(BIN / "ray"), *map(str, args)], capture_output=True, text=True, timeout=timeout)
+    """`ray ARGS...`; `timeout` in idle-machine seconds, scaled (`tests/timescale.py`)."""
+    return subprocess.run([str(BIN / "ray"), *map(str, args)], capture_output=True, text=True, timeout=scaled(timeout))
 
 
 @pytest.fixture(scope="module")
@@ -78,19 +80,19 @@ def head():
     )
     address = f"http://127.0.0.1:{dashboard}"
     try:
-        deadline = time.time() + 120
+        deadline = time.time() + scaled(120)
         while time.time() < deadline:
             if ray_cli("job", "list", "--address", address, timeout=60).returncode == 0:
                 break
             assert process.poll() is None, "ray start --head exited"
             time.sleep(2)
         else:
-            pytest.fail("the Ray head's job API did not come up in 120 s")
+            pytest.fail(f"the Ray head's job API did not come up in {scaled(120):.0f} s")
         yield address
     finally:
         process.send_signal(signal.SIGTERM)
         try:
-            process.wait(timeout=60)
+            process.wait(timeout=scaled(60))
         except subprocess.TimeoutExpired:
             process.kill()
         shutil.rmtree(temp_dir, ignore_errors=True)
@@ -101,7 +103,7 @@ def test_a_study_submitted_as_a_ray_job_runs_on_the_cluster(head, tmp_path):
     config.write_text(STUDY)
     storage = tmp_path / "shared"
     runtime_env = {"working_dir": str(REPO), "excludes": ["results/", ".venv/", "**/__pycache__/"]}
-    deadline = time.time() + 120
+    deadline = time.time() + scaled(120)
     while True:  # The head's job agent starts a little after its HTTP API: "No available agent", try again.
         submitted = ray_cli(
             "job",
@@ -124,7 +126,7 @@ def test_a_study_submitted_as_a_ray_job_runs_on_the_cluster(head, tmp_path):
             break
         time.sleep(3)
     assert submitted.returncode == 0, submitted.stdout[-2000:] + submitted.stderr[-2000:]
-    deadline, status = time.time() + 420, ""
+    deadline, status = time.time() + scaled(420), ""
     while time.time() < deadline:
         status = ray_cli("job", "status", "rl_tp_tiny", "--address", head).stdout.lower()
         if any(state in status for state in ("succeeded", "failed", "stopped")):

@@ -36,6 +36,7 @@ from tests.study_files import (
     study_in_tmp,
     tiny_study,
 )
+from tests.timescale import scaled
 from tests.waiting import Deadline, wait_until
 
 REPO = Path(__file__).resolve().parents[2]
@@ -71,7 +72,7 @@ def auth_token() -> str:
 def get(url: str) -> bytes:
     token = auth_token()
     headers = {"Authorization": f"Bearer {token}"} if token else {}
-    with urllib.request.urlopen(urllib.request.Request(url, headers=headers), timeout=10) as response:
+    with urllib.request.urlopen(urllib.request.Request(url, headers=headers), timeout=scaled(10)) as response:
         return response.read()
 
 
@@ -169,7 +170,7 @@ def study(tmp_path_factory):
 
         wait_until(
             gauges_or_a_finished_trial,
-            min(deadline.remaining(), SECONDS_FOR_GAUGES),
+            deadline.at_most(SECONDS_FOR_GAUGES),
             f"a {SERVED_TP_LOSS.pattern} gauge on the node's metrics endpoint",
             interval_s=0.5,
             process=cli.process,
