@@ -20,7 +20,8 @@ that a run of X beats a run of Y, averaged over games).
 from __future__ import annotations
 
 import warnings
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
 from typing import Any
 
 from rl_tp._extras import require
@@ -69,22 +70,29 @@ def _iqm(scores: np.ndarray) -> np.ndarray:
     return np.array([metrics.aggregate_iqm(scores)])
 
 
-def _interval_estimates(score_dict: dict, func, resamples: int, seed: int) -> tuple[dict, dict]:
-    """rliable's stratified-bootstrap point estimates and 95% intervals, seeded (a pair of matrices: independent).
+@contextmanager
+def _seeded_rliable(seed: int) -> Iterator[None]:
+    """Seed NumPy's global generator for one rliable call, and restore it after.
 
-    rliable 1.2's bootstraps draw their resamples from NumPy's global generator, not from the
-    `random_state` they hand to arch, so the global generator is seeded here (and restored after):
-    without it the same study gave intervals that differed in their second decimal from run to run.
+    rliable 1.2's bootstraps draw their resamples from the global generator, not from the
+    `random_state` they hand to arch: without this the same study gave intervals that differed in
+    their second decimal from run to run. rliable also still passes arch the deprecated
+    `random_state`, whose warning is silenced here.
     """
     global_state = np.random.get_state()
     np.random.seed(seed)
     try:
-        with warnings.catch_warnings():  # rliable 1.2 still passes arch the deprecated `random_state`.
+        with warnings.catch_warnings():
             warnings.filterwarnings("ignore", category=FutureWarning, module="arch")
-            generator = np.random.RandomState(seed)
-            return rly.get_interval_estimates(score_dict, func, reps=resamples, random_state=generator)
+            yield
     finally:
         np.random.set_state(global_state)
+
+
+def _interval_estimates(score_dict: dict, func, resamples: int, seed: int) -> tuple[dict, dict]:
+    """rliable's stratified-bootstrap point estimates and 95% intervals, seeded (a pair of matrices: independent)."""
+    with _seeded_rliable(seed):
+        return rly.get_interval_estimates(score_dict, func, reps=resamples, random_state=np.random.RandomState(seed))
 
 
 def reference_normalised_scores(
@@ -161,7 +169,7 @@ def _arm_colors(scores: pd.DataFrame, arms: list[str]) -> dict[str, str]:
 def aggregate_figure(scores: pd.DataFrame, resamples: int = AGGREGATE_RESAMPLES, seed: int = 0) -> Figure:
     """IQM with 95% stratified-bootstrap intervals (left) and performance profiles (right).
 
-    rliable draws the profiles' bootstrap from NumPy's global generator, which is seeded with `seed` here.
+    Both bootstraps are seeded with `seed` (`_seeded_rliable`).
     """
     matrices, environments = normalised_scores(scores)
     if len(environments) < MIN_ENVIRONMENTS:
@@ -170,9 +178,7 @@ def aggregate_figure(scores: pd.DataFrame, resamples: int = AGGREGATE_RESAMPLES,
     colors = _arm_colors(scores, arms)
     taus = np.linspace(0.0, 1.0, TAU_POINTS)
     points, intervals = _interval_estimates(matrices, _iqm, resamples, seed)
-    with warnings.catch_warnings():  # rliable 1.2 still passes arch the deprecated `random_state`.
-        warnings.filterwarnings("ignore", category=FutureWarning, module="arch")
-        np.random.seed(seed)
+    with _seeded_rliable(seed):
         profiles, profile_cis = rly.create_performance_profile(matrices, taus, reps=resamples)
 
     figure = Figure(figsize=(10, 3.6), dpi=DPI, layout="constrained")

@@ -180,10 +180,13 @@ def study(tmp_path_factory):
         wait_until(
             lambda: finished_trials(study_dir), deadline, "a finished trial", interval_s=0.3, process=cli.process
         )
-        facts["finished_before_interrupt"] = finished_progress(study_dir)
         cli.process.send_signal(signal.SIGINT)
         facts["interrupted_status"] = cli.wait(timeout=180)
     facts["interrupted_output"] = cli.output()
+    # Read once the run has exited, from the files the analysis reads: a trial may still finish
+    # between the wait above and the moment Tune acts on the signal, so a snapshot taken before
+    # the SIGINT could hold one finished trial fewer than the analysis reads after it.
+    facts["finished_at_interrupt"] = finished_progress(study_dir)
     trials = load_results(study_dir).trials
     facts["read_as_finished_at_interrupt"] = sorted(trials.loc[trials["finished"].map(bool), "trial"])
     facts["read_as_unfinished_at_interrupt"] = int(trials["finished"].map(lambda value: value is False).sum())
@@ -216,9 +219,9 @@ def test_interrupt_stops_with_a_resume_hint(study):
         os.path.relpath(Path(sys.executable).parent / "rl-tp", REPO)
     )  # The exact command, for a fresh shell in REPO.
     assert f"{rl_tp} tune {study['config']} --resume --storage-path {study['storage']}" in study["interrupted_output"]
-    assert 1 <= len(study["finished_before_interrupt"]) < TRIALS, "the interrupt must leave unfinished trials"
+    assert 1 <= len(study["finished_at_interrupt"]) < TRIALS, "the interrupt must leave unfinished trials"
     # The analysis reads the same trials as finished (so benchmarks/learning.py scores only those).
-    assert study["read_as_finished_at_interrupt"] == sorted(study["finished_before_interrupt"])
+    assert study["read_as_finished_at_interrupt"] == sorted(study["finished_at_interrupt"])
     # ... and the runner's summary scores only those, saying how many it left out.
     left_out = study["read_as_unfinished_at_interrupt"]
     assert (f"summary: {left_out} unfinished trial(s) left out" in study["interrupted_output"]) == (left_out > 0)
@@ -242,7 +245,7 @@ def test_resume_completes_every_trial_without_gaps_or_duplicates(study):
             assert float(row["env_runners/num_env_steps_sampled_lifetime"]) == BATCH * int(row["training_iteration"])
 
 
-@pytest.mark.parametrize("interrupt", ["finished_before_interrupt", "finished_before_hard_interrupt"])
+@pytest.mark.parametrize("interrupt", ["finished_at_interrupt", "finished_before_hard_interrupt"])
 def test_resume_reruns_nothing_that_had_finished(study, interrupt):
     for name, progress in study[interrupt].items():
         assert (study["study_dir"] / name / "progress.csv").read_text() == progress
