@@ -57,9 +57,10 @@ STUDY = tiny_study(
 STUDY_ALGORITHM = "PPO"  # tiny_study's
 SECONDS_TO_FIRST_FINISHED_TRIAL = 420
 SECONDS_FOR_GAUGES = 90
-SERVED_TP_LOSS = re.compile(r"ray_rl_tp_tp_loss(_1)?\{")
-"""The gauge `rl_tp_tp_loss` as the node serves it: Ray's prefix, and the unit suffix `_1` that the
-OpenTelemetry Prometheus exporter appends in some versions (0.42b0 did, 0.67b1 does not; docs/studies.md)."""
+SERVED_TP_LOSS = re.compile(r"ray_rl_tp_tp_loss\{")
+"""The gauge `rl_tp_tp_loss` as the node serves it: Ray's prefix and no unit suffix. The OpenTelemetry
+Prometheus exporter pinned in pyproject.toml (0.67) maps Ray's unit "1" to no suffix; 0.42b0 appended `_1`
+(docs/studies.md), and a name with it fails the test below."""
 SECONDS_TO_PART_WAY = 240
 
 
@@ -209,8 +210,9 @@ def test_tp_metrics_are_ray_gauges_on_the_metrics_endpoint(study):
     assert losses, study["gauges"]
     assert all('module="default_policy"' in line and 'trial="PPO_CartPole-v1_' in line for line in losses)
     assert all(float(line.rsplit(" ", 1)[1]) >= 0.0 for line in losses)
-    exported = {line.split("{", 1)[0].removesuffix("_1") for line in study["gauges"] if not line.startswith("#")}
+    exported = {line.split("{", 1)[0] for line in study["gauges"] if not line.startswith("#")}
     assert {"ray_rl_tp_tp_loss", "ray_rl_tp_tp_prediction_mean", "ray_rl_tp_tp_target_mean"} <= exported
+    assert not [name for name in exported if name.endswith("_1")], exported
 
 
 def test_interrupt_stops_with_a_resume_hint(study):
