@@ -10,6 +10,7 @@ from __future__ import annotations
 import importlib
 import inspect
 import logging
+import signal
 from typing import Any
 
 import gymnasium as gym
@@ -302,6 +303,30 @@ def test_tune_adds_no_second_csv_logger_beside_ours():
         f"ray {ray.__version__}: Tune adds its own CSVLoggerCallback beside rl_tp's ResumableCSVLoggerCallback; "
         "both would write progress.csv (rl_tp/recording/progress_csv.py)"
     )
+
+
+def test_tunes_graceful_stop_is_its_sigusr1_handler_and_leaves_sigint_when_switched_off(monkeypatch):
+    from ray.tune import tune as tune_run
+
+    catching = require(tune_run, "_setup_signal_catching", tune.graceful_stop_handler)
+    saved = {number: signal.getsignal(number) for number in (signal.SIGINT, signal.SIGUSR1)}
+    try:
+        signal.signal(signal.SIGUSR1, signal.SIG_DFL)
+        assert tune.graceful_stop_handler() is None  # no Tune run has started in this process
+        monkeypatch.setenv("TUNE_DISABLE_SIGINT_HANDLER", "1")
+        ours = signal.getsignal(signal.SIGINT)
+        stopped = catching()
+        stop = tune.graceful_stop_handler()
+        check(
+            stop is not None and signal.getsignal(signal.SIGINT) is ours,
+            "ray.tune.tune._setup_signal_catching (its SIGUSR1 handler, and SIGINT left alone when switched off)",
+            tune.graceful_stop_handler,
+        )
+        stop(signal.SIGINT, None)
+        check(stopped.is_set(), "the interrupted event Tune's SIGUSR1 handler sets", tune.graceful_stop_handler)
+    finally:
+        for number, handler in saved.items():
+            signal.signal(number, handler)
 
 
 # ---- Ray core --------------------------------------------------------------------------------

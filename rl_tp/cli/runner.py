@@ -12,11 +12,13 @@ import contextlib
 import logging
 import os
 import shlex
+import signal
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from rl_tp._seams.tune import graceful_stop_handler
 from rl_tp.recording.code_record import record_code
 from rl_tp.study.errors import StudyError
 from rl_tp.study.load import load_study_file
@@ -302,6 +304,58 @@ def _loss_reduction(study: Study) -> Any:
     return study.rllib.get("training", {}).get("loss_reduction", default)
 
 
+TUNE_SIGINT_SWITCH = "TUNE_DISABLE_SIGINT_HANDLER"
+"""Tune's documented switch for its own SIGINT handler (read when `fit()` starts)."""
+
+
+class InterruptRecord:
+    """While a study runs, the only SIGINT handler: every SIGINT is recorded, so that the exit status can say so.
+
+    Tune's own SIGINT handler stops the run gracefully but leaves nothing the driver can read once
+    `fit()` returns, and it stays installed when no SIGINT came during the run, so a SIGINT that
+    arrives while Tune winds down or the summary is printed was swallowed and the run exited 0.
+    Here Tune's is switched off (`TUNE_DISABLE_SIGINT_HANDLER=1`) and this one is installed instead:
+    the first SIGINT is recorded and handed to Tune's graceful stop (a last save of the experiment
+    state: the unfinished trials resume); a second one, or one before Tune runs, raises
+    KeyboardInterrupt, as Tune's own handler then would. The SIGINT handler and the switch are restored on exit.
+    """
+
+    def __init__(self) -> None:
+        self.received = False
+        self._previous_handler: Any = None
+        self._previous_switch: str | None = None
+
+    def __enter__(self) -> InterruptRecord:
+        self._previous_switch = os.environ.get(TUNE_SIGINT_SWITCH)
+        os.environ[TUNE_SIGINT_SWITCH] = "1"
+        self._previous_handler = signal.signal(signal.SIGINT, self._on_sigint)
+        return self
+
+    def __exit__(self, *exc_info: object) -> None:
+        signal.signal(signal.SIGINT, self._previous_handler)
+        if self._previous_switch is None:
+            os.environ.pop(TUNE_SIGINT_SWITCH, None)
+        else:
+            os.environ[TUNE_SIGINT_SWITCH] = self._previous_switch
+
+    def _on_sigint(self, signum: int, frame: Any) -> None:
+        first = not self.received
+        self.received = True
+        stop = graceful_stop_handler() if first else None
+        if stop is None:
+            raise KeyboardInterrupt
+        stop(signum, frame)
+
+
+def exit_status(interrupted: bool, failed: int, unfinished: int) -> int:
+    """0 only for a study that ran to its end: no SIGINT, no failed trial, no unfinished one; else 1.
+
+    A SIGINT counts even when every trial then reads as finished (it came as Tune was ending, or
+    during the summary): the run was interrupted, and scripts that wait for it must be told so.
+    """
+    return 1 if interrupted or failed or unfinished else 0
+
+
 def run_study(study: Study, options: RunOptions) -> int:
     """Run (or resume) every trial of `study`; print the summary. Returns the exit status."""
     os.environ.setdefault("RAY_AIR_NEW_OUTPUT", "0")  # Tune's classic table shows our columns.
@@ -341,25 +395,25 @@ def run_study(study: Study, options: RunOptions) -> int:
             )
         if "://" not in study_path:
             record_code(Path(study_path), study.algorithm, _loss_reduction(study), resumed=options.resume)
-        results = tuner.fit()
-        _print_summary(study_path)
-        print(f"results: {study_path}")
-        for line in _next_commands(study_path):
-            print(line)
-        if results.errors:
-            for result in results:
-                if result.error is not None:
-                    print(f"failed: {result.path}/error.txt", file=sys.stderr)
-            print(
-                f"{len(results.errors)} trial(s) failed; retry them with `{_resume_command(study, options)}`",
-                file=sys.stderr,
-            )
-            return 1
-        unfinished = [r for r in results if not (r.metrics or {}).get("done")]
-        if unfinished:
-            print(f"study interrupted: continue it with `{_resume_command(study, options)}`", file=sys.stderr)
-            return 1
-        return 0
+        with InterruptRecord() as interrupt:
+            results = tuner.fit()
+            _print_summary(study_path)
+            print(f"results: {study_path}")
+            for line in _next_commands(study_path):
+                print(line)
+            unfinished = [r for r in results if r.error is None and not (r.metrics or {}).get("done")]
+            status = exit_status(interrupt.received, len(results.errors), len(unfinished))
+            if results.errors:
+                for result in results:
+                    if result.error is not None:
+                        print(f"failed: {result.path}/error.txt", file=sys.stderr)
+                print(
+                    f"{len(results.errors)} trial(s) failed; retry them with `{_resume_command(study, options)}`",
+                    file=sys.stderr,
+                )
+            elif status:
+                print(f"study interrupted: continue it with `{_resume_command(study, options)}`", file=sys.stderr)
+            return status
     finally:
         ray.shutdown()
 
