@@ -104,7 +104,9 @@ def build_config(algorithm: str, environment: str, tp_on: bool, iteration_s: flo
         .reporting(min_time_s_per_iteration=iteration_s)
     )
     if preset != "default":
-        config = config.rl_module(model_config={"max_seq_len": 20, **MODEL_OPTIONS.get(environment, {})})
+        # A3C's own default max_seq_len is t_max + 1 (a rollout and its bootstrap step: one sequence).
+        sequence = {} if config_class is A3CConfig else {"max_seq_len": 20}
+        config = config.rl_module(model_config={**sequence, **MODEL_OPTIONS.get(environment, {})})
         if config_class is PPOConfig:
             config = config.training(**PPO_ON_CONV_NETWORKS)
     if config_class is A3CConfig:

@@ -212,6 +212,21 @@ def test_recurrent_returns_bootstrap_on_each_chunks_own_slot():
         start += length
 
 
+def test_a_recurrent_rollout_is_one_sequence_with_its_bootstrap_step():
+    """A3C's default max_seq_len is t_max + 1: a full chunk and its bootstrap slot make one sequence, unpadded."""
+    worker = _worker(num_envs=1, model_config={"fcnet_hiddens": [8], "use_lstm": True, "lstm_cell_size": 8})
+    assert worker.module.model_config["max_seq_len"] == T_MAX + 1
+    worker.sample_rollout()
+    chunks, _ = worker.sample_rollout()
+    learner = worker.gradient_learner
+    batch = learner_connector(learner)(
+        rl_module=learner.module, batch={}, episodes=chunks, shared_data={}, metrics=learner.metrics
+    )
+    observations = batch[DEFAULT_MODULE_ID][Columns.OBS]
+    # One [T_MAX + 1]-step row per chunk (an episode that ends inside the rollout gives two chunks).
+    assert observations.shape[:2] == (len(chunks), T_MAX + 1)
+
+
 def test_env_to_module_connectors_are_refused():
     config = A3CConfig().environment("CartPole-v1").env_runners(env_to_module_connector=lambda env, spaces, device: [])
     with pytest.raises(ValueError, match="runs no env-to-module or module-to-env connector"):

@@ -210,13 +210,16 @@ class A3CConfig(AlgorithmConfig):
         """RLlib's model config, with A3C's defaults under the user's settings.
 
         A shared trunk (the paper's network, which TP also needs) and, for a recurrent network,
-        `max_seq_len = t_max`: one rollout is one truncated-BPTT sequence, whose start state
-        the sampler carried over from the previous rollout. (RLlib's learner connector needs
+        `max_seq_len = t_max + 1`: one rollout is one truncated-BPTT sequence, whose start state
+        the sampler carried over from the previous rollout, plus the one bootstrap step the
+        learner connector appends to each chunk. With `t_max` alone, every full chunk's
+        bootstrap step would start a second sequence of its own, zero-padded to `t_max` steps:
+        twice the forward and backward work for the same loss. (RLlib's learner connector needs
         `max_seq_len` for any stateful module and has no default of its own.) RLlib's own
         configs put such defaults in the private `_model_config_auto_includes`; this is the
         same merge on the public property, which is what RLlib reads.
         """
-        return {"vf_share_layers": True, "max_seq_len": self.t_max} | super().model_config
+        return {"vf_share_layers": True, "max_seq_len": self.t_max + 1} | super().model_config
 
     def build_learner_connector(self, input_observation_space, input_action_space, device=None):
         pipeline = super().build_learner_connector(input_observation_space, input_action_space, device)
