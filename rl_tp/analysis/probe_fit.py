@@ -37,15 +37,21 @@ from rl_tp.tp.columns import TP_PREDICTIONS
 RIDGE_ALPHAS = (1e-6, 1e-4, 1e-3, 1e-2, 1e-1, 1.0, 10.0)
 """Ridge penalties per fit step, on standardised inputs."""
 RIDGE_FOLDS = 4
+"""Cross-validation folds of whole fit episodes for the ridge penalty."""
 LEARNING_RATE = 1e-3
+"""Adam's for the fresh network: a supervised regression converges at 10x the paper's RL rate."""
 BATCH_STEPS = 256
 """Steps per minibatch of a feed-forward network."""
 SEQUENCE_STEPS = 2048
 """Steps per minibatch of a recurrent network (whole episodes, at least one)."""
 PREDICT_STEPS = 4096
+"""Steps per forward pass when predicting, so an Atari-sized recording never goes through at once."""
 ROUND_STEPS = 100
+"""Adam steps per round: the stopping rule compares rounds' mean losses, not single noisy minibatches."""
 PATIENCE = 3
+"""Rounds without a MIN_IMPROVEMENT gain on the best before training stops."""
 MIN_IMPROVEMENT = 0.01
+"""Relative gain of a round's mean loss over the best so far that counts as still improving."""
 
 
 @dataclass(frozen=True)
