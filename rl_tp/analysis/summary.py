@@ -24,7 +24,6 @@ import pandas as pd
 
 from rl_tp.analysis import outcomes, stats
 from rl_tp.analysis.curves import smoothed
-from rl_tp.analysis.errors import AnalysisError
 from rl_tp.analysis.study import GROUP_KEYS, Study
 
 METRICS = {
@@ -37,13 +36,18 @@ SUMMARY_CSV = "summary.csv"
 SUMMARY_MD = "summary.md"
 
 
+SCORE_COLUMNS = ["trial", *GROUP_KEYS, "seed", "episodes", "final_return", "auc", "threshold", "steps_to_threshold"]
+"""The columns of `trial_scores`' frame (one row per trial that has an episode)."""
+
+
 def trial_scores(study: Study, window: int, threshold: float | None = None) -> pd.DataFrame:
     """One row per trial that has episodes: its final return, AUC and steps to the threshold.
 
     `threshold` None: the study file's `report.threshold` (`Study.reporting`), else per setting the
     baseline's mean final return; every tool scores through here, so all of them define it alike.
-    Raises `AnalysisError` when no trial has an episode: an empty frame has no columns, and every
-    table made from it would fail on its first (`KeyError: 'setting'`) instead of saying why.
+    With no trial that has an episode (a study that is still starting, or whose finished trials
+    are not in yet) the frame is empty but has its columns, so `scores.empty` says so and the
+    tables made from it do not fail on a missing column; `summarize` refuses it in one line.
     """
     if threshold is None:
         threshold = study.reporting.threshold
@@ -64,7 +68,7 @@ def trial_scores(study: Study, window: int, threshold: float | None = None) -> p
             }
         )
     if not rows:
-        raise AnalysisError(study.path, "no trial has reported an episode yet (nothing to score)")
+        return pd.DataFrame(columns=SCORE_COLUMNS)
     scores = pd.DataFrame(rows)
     scores["threshold"] = threshold if threshold is not None else scores["setting"].map(_default_thresholds(scores))
     scores["steps_to_threshold"] = [
@@ -102,7 +106,10 @@ def summarize(scores: pd.DataFrame, resamples: int = stats.BOOTSTRAP_RESAMPLES, 
     """Aggregate `trial_scores` into one row per (setting, tp_coeff), with the comparison to the baseline.
 
     `seed` fixes the bootstrap's random stream, so the same study gives the same table.
+    Raises `ValueError` (one line) for scores with no trial: there is nothing to summarise.
     """
+    if scores.empty:
+        raise ValueError("no trial has reported an episode yet: nothing to summarise")
     rng = np.random.default_rng(seed)
     rows = []
     for keys, group in scores.groupby(GROUP_KEYS, sort=True):

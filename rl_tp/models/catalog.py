@@ -92,16 +92,15 @@ class ConvTrunkConfig(ModelConfig):
         sizes = self.conv_input_shape[1:]
         for kernel_size, padding in zip(self.kernel_sizes, self.layer_paddings, strict=True):
             if padding != "same":
-                sizes = tuple(size + 2 * (padding or 0) - (kernel_size - 1) for size in sizes)
+                per_side = 0 if padding == "valid" else padding
+                sizes = tuple(size + 2 * per_side - (kernel_size - 1) for size in sizes)
             sizes = tuple(size // (self.pool_size or 1) for size in sizes)
         return sizes
 
     @property
     def layer_paddings(self) -> tuple[str | int, ...]:
-        """Each layer's padding as torch's Conv takes it: "same", or elements per side (0 for "valid")."""
-        if isinstance(self.padding, tuple):
-            return self.padding
-        return tuple("same" if self.padding == "same" else 0 for _ in self.kernel_sizes)
+        """Each layer's padding as torch's Conv takes it: "same", "valid", or elements per side."""
+        return self.padding if isinstance(self.padding, tuple) else (self.padding,) * len(self.kernel_sizes)
 
     @property
     def flat_dim(self) -> int:

@@ -4,6 +4,7 @@ calibration over its TP seeds and the `report:` keys its params.json records."""
 import base64
 import csv
 import json
+import math
 from pathlib import Path
 
 import nbformat
@@ -53,7 +54,10 @@ def test_the_notebook_executes_top_to_bottom(tiny_study, tmp_path, monkeypatch):
     notebook = nbformat.read(NOTEBOOK, as_version=4)
     assert all(not cell.get("outputs") for cell in notebook.cells if cell.cell_type == "code")  # committed clean
     NotebookClient(
-        notebook, timeout=scaled(240), kernel_name="python3", resources={"metadata": {"path": str(NOTEBOOK.parent)}}
+        notebook,
+        timeout=math.ceil(scaled(240)),
+        kernel_name="python3",
+        resources={"metadata": {"path": str(NOTEBOOK.parent)}},
     ).execute()
     images = [
         o
@@ -84,7 +88,10 @@ def test_the_notebook_shows_a_running_study_and_scores_only_its_finished_trials(
     monkeypatch.setenv("RL_TP_CALIBRATION_EPISODES", "0")
     notebook = nbformat.read(NOTEBOOK, as_version=4)
     NotebookClient(
-        notebook, timeout=scaled(240), kernel_name="python3", resources={"metadata": {"path": str(NOTEBOOK.parent)}}
+        notebook,
+        timeout=math.ceil(scaled(240)),
+        kernel_name="python3",
+        resources={"metadata": {"path": str(NOTEBOOK.parent)}},
     ).execute()
     printed = "".join(o.get("text", "") for cell in notebook.cells if cell.cell_type == "code" for o in cell.outputs)
     assert printed.count("not scored yet:") == 2 and "not finished (at 400 env steps)" in printed

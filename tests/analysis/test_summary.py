@@ -4,7 +4,6 @@ import numpy as np
 import pytest
 
 from rl_tp.analysis import load_results
-from rl_tp.analysis.errors import AnalysisError
 from rl_tp.analysis.summary import summarize, summary_markdown, trial_scores
 
 
@@ -23,13 +22,14 @@ def test_scores_per_trial_are_exact(make_study):
     assert score["auc"] == pytest.approx(11.5)
 
 
-def test_a_study_with_no_episode_to_score_is_one_line_not_a_key_error(make_study):
+def test_a_study_with_no_episode_to_score_is_an_empty_table_and_one_line_not_a_key_error(make_study):
     study_dir = make_study({(0.0, 0): [1.0], (0.5, 0): [2.0]})
     for episodes in study_dir.glob("*/episodes.csv"):
         episodes.write_text(episodes.read_text().splitlines()[0] + "\n")  # Trials that ended before an episode.
-    with pytest.raises(AnalysisError) as refused:
-        summarize(trial_scores(load_results(study_dir), window=1))
-    assert refused.value.one_line() == f"error: {study_dir}: no trial has reported an episode yet (nothing to score)"
+    scores = trial_scores(load_results(study_dir), window=1)
+    assert scores.empty and {"setting", "tp_coeff", "final_return", "steps_to_threshold"} <= set(scores.columns)
+    with pytest.raises(ValueError, match="^no trial has reported an episode yet: nothing to summarise$"):
+        summarize(scores)
 
 
 def test_tp_better_with_enough_seeds(make_study):
