@@ -42,6 +42,8 @@ def test_exit_status_is_0_only_for_a_study_that_ran_to_its_end(interrupted, fail
 
 def test_a_sigint_during_fit_is_recorded_and_stops_tune_gracefully(handlers, monkeypatch):
     monkeypatch.delenv(TUNE_SIGINT_SWITCH, raising=False)
+    # Whatever the process had: Python's default, or SIG_IGN where a shell started it in the background.
+    before = signal.getsignal(signal.SIGINT)
     with InterruptRecord() as interrupt:
         assert os.environ[TUNE_SIGINT_SWITCH] == "1"
         tune_stopped = _setup_signal_catching()  # what `Tuner.fit()` does first
@@ -50,7 +52,7 @@ def test_a_sigint_during_fit_is_recorded_and_stops_tune_gracefully(handlers, mon
         assert interrupt.received and tune_stopped.is_set()
         with pytest.raises(KeyboardInterrupt):  # a second Ctrl-C skips the graceful stop, as with Tune's own
             signal.raise_signal(signal.SIGINT)
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    assert signal.getsignal(signal.SIGINT) is before  # the runner's handler is gone again
     assert TUNE_SIGINT_SWITCH not in os.environ
 
 
