@@ -111,10 +111,13 @@ def score_lines(record: dict[str, Any]) -> list[str]:
 def _header(
     checkpoint: Path, agent: Agent, args: argparse.Namespace, length: TrackerLength, episodes: list[ProbeEpisode]
 ) -> dict[str, Any]:
-    """The JSON's opening keys: what was probed, how, and what was played."""
+    """The JSON's opening keys: what was probed, by which code, how, and what was played."""
+    from rl_tp.recording.code_record import rl_tp_commit
+
     lengths = [e.length for e in episodes]
     return {
         "checkpoint": str(checkpoint),
+        "commit": rl_tp_commit(),
         "algorithm": agent.algorithm,
         "env": agent.env_id,
         "env_config": agent.env_config,

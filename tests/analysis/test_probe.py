@@ -10,6 +10,7 @@ observation), the other shows a constant and lasts a random number of steps
 import io
 import json
 import pickle
+import re
 
 import gymnasium as gym
 import numpy as np
@@ -268,6 +269,7 @@ def test_probe_command_end_to_end_on_a_real_checkpoint(trial, tmp_path, capsys):
     assert f"checkpoint: {checkpoint}" in printed.out and "playing [" in printed.err
     record = json.loads(out.read_text())
     assert record["algorithm"] == "PPO" and record["env"] == "CartPole-v1" and record["recurrent"] is False
+    assert re.fullmatch(r"[0-9a-f]{40}(\+dirty)?", record["commit"])  # the code that made the figures
     assert record["episode_length_mean"] == pytest.approx(tracker_length(checkpoint).value)
     assert record["played"]["episodes"] == 8 and record["fit_target"] == "clipped"
     assert len(record["episodes"]["fit"]) + len(record["episodes"]["held_out"]) == 8
