@@ -20,7 +20,7 @@ from rl_tp._seams.rllib import config_error, user_env_runner_connectors
 from rl_tp.algorithms.a3c.env_runner import A3CEnvRunner
 from rl_tp.algorithms.a3c.learner import LOSS_REDUCTIONS
 from rl_tp.algorithms.a3c.returns import AddNStepReturns
-from rl_tp.models.box_policy import BOX_POLICIES, BOX_POLICY_KEY, DIAG_GAUSSIAN, BoxPolicyCatalog
+from rl_tp.models.box_policy import BOX_POLICY_KEY, DIAG_GAUSSIAN, BoxPolicyCatalog, check_box_policy
 
 OPTIMIZERS = ("adam", "adam_amsgrad", "rmsprop_shared")
 
@@ -142,9 +142,10 @@ class A3CConfig(AlgorithmConfig):
         super().validate()
         if self.optimizer not in OPTIMIZERS:
             config_error(self, f"A3C optimizer must be one of {OPTIMIZERS}, got {self.optimizer!r}")
-        box_policy = self.model_config.get(BOX_POLICY_KEY, DIAG_GAUSSIAN)
-        if box_policy not in BOX_POLICIES:
-            config_error(self, f"model_config's box_policy must be one of {BOX_POLICIES}, got {box_policy!r}")
+        try:  # The catalog's own check, before any module is built (a study refuses it before Ray starts).
+            check_box_policy(self.model_config.get(BOX_POLICY_KEY, DIAG_GAUSSIAN))
+        except ValueError as error:
+            config_error(self, f"model_config's {error}")
         if self.loss_reduction not in LOSS_REDUCTIONS:
             config_error(self, f"A3C loss_reduction must be one of {LOSS_REDUCTIONS}, got {self.loss_reduction!r}")
         # The workers' loss reads entropy_coeff as a number and knows no env-step count to schedule it by.
