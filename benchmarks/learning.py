@@ -71,6 +71,7 @@ from learning_score import (  # noqa: F401 - CALIBRATION_FILE and tp_head_calibr
 )
 
 from rl_tp.analysis.errors import AnalysisError
+from rl_tp.cli.common import add_calibration_episodes
 
 RESULTS_DIR = REPO / "benchmarks" / "results"
 
@@ -141,11 +142,8 @@ def main() -> None:
         default=AGGREGATE_RESAMPLES,
         help=f"with --study over several settings: rliable's bootstrap resamples (default {AGGREGATE_RESAMPLES})",
     )
-    parser.add_argument(
-        "--calibration-episodes",
-        type=int,
-        default=CALIBRATION_EPISODES,
-        help=f"with --study: games per TP seed for its TP head's calibration (default {CALIBRATION_EPISODES}; 0 skips)",
+    add_calibration_episodes(
+        parser, CALIBRATION_EPISODES, "with --study: games per TP seed for its TP head's calibration"
     )
     parser.add_argument(
         "--rescore",

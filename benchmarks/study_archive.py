@@ -42,6 +42,7 @@ from learning import CALIBRATION_EPISODES, CALIBRATION_FILE, tp_head_calibration
 
 from rl_tp.analysis.errors import AnalysisError
 from rl_tp.analysis.study import PARAMS_FILE, RESULT_KEYS, TP_METRIC_PATTERN, finished_only, load_results
+from rl_tp.cli.common import add_calibration_episodes
 from rl_tp.recording.code_record import CODE_FILE
 from rl_tp.recording.tables import EPISODES_FILE, PROGRESS_FILE
 from rl_tp.study.errors import StudyError
@@ -315,9 +316,7 @@ def build_parser() -> argparse.ArgumentParser:
         sub.add_argument("--archive-dir", type=Path, help="default: benchmarks/results/studies/<study name>")
         if command == "pack":
             sub.add_argument("runs", type=Path, nargs="+", help="run folders (<storage>/<run name>)")
-            sub.add_argument(
-                "--calibration-episodes", type=int, default=CALIBRATION_EPISODES, help="games per TP trial (0 skips)"
-            )
+            add_calibration_episodes(sub, CALIBRATION_EPISODES, "games per TP trial")
         if command == "missing":
             sub.add_argument("--storage-path", default="results", help="where the printed runs write")
         if command == "unpack":

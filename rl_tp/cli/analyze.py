@@ -24,7 +24,15 @@ import sys
 import tempfile
 from pathlib import Path
 
-from rl_tp.cli.common import OK, OneLineParser, absolute, add_resamples_and_seed, guarded, positive_int
+from rl_tp.cli.common import (
+    OK,
+    OneLineParser,
+    absolute,
+    add_calibration_episodes,
+    add_resamples_and_seed,
+    guarded,
+    positive_int,
+)
 
 PROG = "rl-tp analyze"
 
@@ -64,12 +72,10 @@ def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
         help="a win rate in (0, 1] whose first crossing is scored besides 50%% and 80%% "
         "(default: the study file's report.win_rate_target)",
     )
-    parser.add_argument(
-        "--calibration-episodes",
-        type=int,
-        default=CALIBRATION_EPISODES,
-        help=f"episodes each TP seed's final checkpoint plays for the calibration plot, pooled per coefficient "
-        f"(default {CALIBRATION_EPISODES}; 0 skips it)",
+    add_calibration_episodes(
+        parser,
+        CALIBRATION_EPISODES,
+        "episodes each TP seed's final checkpoint plays for the calibration plot, pooled per coefficient",
     )
     add_resamples_and_seed(
         parser, BOOTSTRAP_RESAMPLES, "bootstrap resamples", "seed of the bootstrap and the roll-outs"

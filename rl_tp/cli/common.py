@@ -39,6 +39,26 @@ def positive_int(text: str) -> int:
     return value
 
 
+def non_negative_int(text: str) -> int:
+    """An argparse `type`: an integer >= 0 (`must be >= 0, got -1` otherwise), for counts where 0 skips a step."""
+    value = int(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
+    return value
+
+
+def add_calibration_episodes(parser: argparse.ArgumentParser, default: int, what: str) -> None:
+    """The `--calibration-episodes` of every command that plots the TP head's calibration (`rl-tp analyze`,
+    benchmarks/learning.py and study_archive.py): `what` they count, >= 0 (0 skips the calibration); the help
+    ends in its default."""
+    parser.add_argument(
+        "--calibration-episodes",
+        type=non_negative_int,
+        default=default,
+        help=f"{what} (default {default}; 0 skips the calibration)",
+    )
+
+
 def add_resamples_and_seed(
     parser: argparse.ArgumentParser, resamples: int, resamples_help: str, seed_help: str
 ) -> None:

@@ -45,12 +45,13 @@ def test_load_results_reads_every_trial_of_the_real_run(tiny_study):
         assert (episodes["episode_return"] == episodes["episode_length"]).all()  # CartPole
 
 
-def test_the_notebook_executes_top_to_bottom(tiny_study, tmp_path, monkeypatch):
-    out = tmp_path / "analysis"
-    monkeypatch.setenv("RL_TP_STUDY", str(tiny_study))
+def execute_notebook(monkeypatch, study: Path, out: Path, window: int, calibration_episodes: int):
+    """The committed notebook, run top to bottom on `study` the way a user points it there (its environment
+    variables), with its outputs."""
+    monkeypatch.setenv("RL_TP_STUDY", str(study))
     monkeypatch.setenv("RL_TP_ANALYSIS_OUT", str(out))
-    monkeypatch.setenv("RL_TP_WINDOW", "10")
-    monkeypatch.setenv("RL_TP_CALIBRATION_EPISODES", "2")
+    monkeypatch.setenv("RL_TP_WINDOW", str(window))
+    monkeypatch.setenv("RL_TP_CALIBRATION_EPISODES", str(calibration_episodes))
     notebook = nbformat.read(NOTEBOOK, as_version=4)
     assert all(not cell.get("outputs") for cell in notebook.cells if cell.cell_type == "code")  # committed clean
     NotebookClient(
@@ -59,6 +60,12 @@ def test_the_notebook_executes_top_to_bottom(tiny_study, tmp_path, monkeypatch):
         kernel_name="python3",
         resources={"metadata": {"path": str(NOTEBOOK.parent)}},
     ).execute()
+    return notebook
+
+
+def test_the_notebook_executes_top_to_bottom(tiny_study, tmp_path, monkeypatch):
+    out = tmp_path / "analysis"
+    notebook = execute_notebook(monkeypatch, tiny_study, out, window=10, calibration_episodes=2)
     images = [
         o
         for cell in notebook.cells
@@ -82,17 +89,7 @@ def test_the_notebook_shows_a_running_study_and_scores_only_its_finished_trials(
     study_dir = tmp_path / "running"
     write_trial(study_dir, 0, [1.0] * 20, coeff=0.0, seed=0, done=False)
     write_trial(study_dir, 1, [2.0] * 20, coeff=0.5, seed=0, done=False)
-    monkeypatch.setenv("RL_TP_STUDY", str(study_dir))
-    monkeypatch.setenv("RL_TP_ANALYSIS_OUT", str(tmp_path / "analysis"))
-    monkeypatch.setenv("RL_TP_WINDOW", "5")
-    monkeypatch.setenv("RL_TP_CALIBRATION_EPISODES", "0")
-    notebook = nbformat.read(NOTEBOOK, as_version=4)
-    NotebookClient(
-        notebook,
-        timeout=math.ceil(scaled(240)),
-        kernel_name="python3",
-        resources={"metadata": {"path": str(NOTEBOOK.parent)}},
-    ).execute()
+    notebook = execute_notebook(monkeypatch, study_dir, tmp_path / "analysis", window=5, calibration_episodes=0)
     printed = "".join(o.get("text", "") for cell in notebook.cells if cell.cell_type == "code" for o in cell.outputs)
     assert printed.count("not scored yet:") == 2 and "not finished (at 400 env steps)" in printed
     assert "no finished trial yet: no summary" in printed

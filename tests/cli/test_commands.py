@@ -61,3 +61,31 @@ def test_unknown_command_is_one_line(capsys):
         capsys.readouterr().err
         == "error: rl-tp: unknown command 'nope'; allowed: tune, analyze, evaluate, probe, bench\n"
     )
+
+
+def test_a_negative_calibration_count_is_one_line_on_every_command_that_takes_it(make_study, capsys):
+    """`rl-tp analyze`, benchmarks/learning.py and study_archive.py share one `--calibration-episodes`: 0 skips
+    the calibration, a negative count is refused before any work, in one line, with exit status 2."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    study_dir = make_study({(0.0, 0): [1.0] * 10, (0.5, 0): [2.0] * 10})
+    with pytest.raises(SystemExit) as exit_:
+        main(["analyze", str(study_dir), "--calibration-episodes", "-1"])
+    assert exit_.value.code == 2
+    assert capsys.readouterr().err == ("error: rl-tp analyze: argument --calibration-episodes: must be >= 0, got -1\n")
+    assert not (study_dir / "analysis").exists()
+    benchmarks = Path(__file__).resolve().parents[2] / "benchmarks"
+    for script in (
+        ["learning.py", "--study", "x.yaml", "--analyse-only"],
+        ["study_archive.py", "pack", "x.yaml", str(study_dir)],
+    ):
+        done = subprocess.run(
+            [sys.executable, str(benchmarks / script[0]), *script[1:], "--calibration-episodes", "-1"],
+            capture_output=True,
+            text=True,
+            check=False,
+        )
+        assert done.returncode == 2, done.stderr
+        assert done.stderr.splitlines()[-1].endswith("argument --calibration-episodes: must be >= 0, got -1")
