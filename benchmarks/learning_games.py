@@ -20,7 +20,17 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 from benchlib import emit, versions
-from learning_score import REPO, arm_config, fmt, number, return_figures, return_seed, study_path, write_results
+from learning_score import (
+    REPO,
+    arm_config,
+    fmt,
+    number,
+    return_figures,
+    return_seed,
+    study_path,
+    with_improvement_intervals,
+    write_results,
+)
 
 from rl_tp.analysis import stats
 from rl_tp.analysis.study import Study
@@ -204,13 +214,7 @@ def setting_arms(
             mine = [s for s in seeds if s["setting"] == setting and s["tp_coeff"] == coeff]
             figures = return_figures(row, mine, baseline)
             if coeff != 0:
-                for metric in ("final_return", "auc"):
-                    low, high = stats.two_sample_interval(
-                        stats.pairwise_improvement, [s[metric] for s in mine], [s[metric] for s in baseline], rng=rng
-                    )
-                    figures[f"{metric}_p_improvement_ci_low"], figures[f"{metric}_p_improvement_ci_high"] = (
-                        number(low), number(high),
-                    )  # fmt: skip
+                figures = with_improvement_intervals(figures, mine, baseline, rng)
             figures.update(head_figures(mine))
             where = {"setting": setting, "label": labels[setting]}
             arms.append((arm_config(row, name, study_file, len(mine), window, where), figures))

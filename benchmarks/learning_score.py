@@ -33,6 +33,9 @@ CURVE_POINTS = 100
 CALIBRATION_EPISODES = 50
 """Games each TP seed's final checkpoint plays (sampled actions, as in training) to calibrate its TP head, or fewer:
 none starts past `CALIBRATION_STEPS` env steps (rl_tp/analysis/calibration.py)."""
+IMPROVEMENT_SEED = 0
+"""The bootstrap seed of a one-setting report's P(improvement) intervals (a study of several seeds each setting
+apart, `learning_games.setting_seeds`)."""
 CALIBRATION_FILE = "tp_calibration.json"
 """A trial folder's stored calibration (`benchmarks/study_archive.py` writes it), read in place of a checkpoint."""
 
@@ -146,6 +149,18 @@ def return_figures(row: pd.Series, mine: list[dict], baseline: list[dict]) -> di
     return figures
 
 
+def with_improvement_intervals(figures: dict, mine: list[dict], baseline: list[dict], rng: np.random.Generator) -> dict:
+    """A TP arm's figures with the 95% bootstrap interval of its P(improvement) on final return and AUC (arms
+    resampled independently, drawn from `rng` in that order)."""
+    for metric in ("final_return", "auc"):
+        low, high = stats.two_sample_interval(
+            stats.pairwise_improvement, [s[metric] for s in mine], [s[metric] for s in baseline], rng=rng
+        )
+        figures[f"{metric}_p_improvement_ci_low"] = number(low)
+        figures[f"{metric}_p_improvement_ci_high"] = number(high)
+    return figures
+
+
 def arm_config(
     row: pd.Series, name: str, study_file: Path, seeds: int, window: int, setting: dict | None = None
 ) -> dict:
@@ -166,10 +181,14 @@ def return_report(
     seeds = [return_seed(study, score, window, args.calibration_episodes) for _, score in scores.iterrows()]
     baseline = [s for s in seeds if s["tp_coeff"] == 0]
     arms = []
+    rng = np.random.default_rng(IMPROVEMENT_SEED)
     for _, row in summarize(scores).iterrows():
         mine = [s for s in seeds if s["tp_coeff"] == float(row["tp_coeff"])]
         config = arm_config(row, name, study_file, len(mine), window)
-        arms.append(emit("learning_return", config, return_figures(row, mine, baseline), package_versions))
+        figures = return_figures(row, mine, baseline)
+        if row["tp_coeff"] != 0:
+            figures = with_improvement_intervals(figures, mine, baseline, rng)
+        arms.append(emit("learning_return", config, figures, package_versions))
     out = write_results(args, name, study, window_episodes=window, arms=arms, seeds=seeds)
     print(f"\n{'tp':>4} {'seed':>4} {'episodes':>8} {'final return':>12} {'max return':>10} {'steps to thr.':>13} "
           f"{'AUC':>8} {'TP head: mean, std, corr(fraction elapsed)':>44}")  # fmt: skip

@@ -127,6 +127,50 @@ def pairwise_improvement(a: np.ndarray, b: np.ndarray, axis: int = -1) -> np.nda
     return np.mean((pairs > 0) + 0.5 * (pairs == 0), axis=(-2, -1))
 
 
+def std_ratio(treatment: Sequence[float], control: Sequence[float]) -> float:
+    """std(treatment) / std(control) over seeds (ddof 1): how widely one arm's seeds spread against the other's.
+
+    The paper's "lower variance" claim compares the arms' spreads over seeds; their ratio is scale-free,
+    so it reads the same whatever the game's returns (below 1: less spread). inf for a control that does
+    not vary, NaN where neither does or an arm has fewer than 2 values.
+    """
+    a, b = _finite(treatment), _finite(control)
+    if a.size < 2 or b.size < 2:
+        return float("nan")
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return float(np.std(a, ddof=1) / np.std(b, ddof=1))
+
+
+def std_ratio_interval(
+    treatment: Sequence[float],
+    control: Sequence[float],
+    resamples: int = BOOTSTRAP_RESAMPLES,
+    confidence: float = CONFIDENCE,
+    rng: np.random.Generator | None = None,
+) -> tuple[float, float]:
+    """Percentile-bootstrap interval of `std_ratio`, arms resampled independently; NaNs for fewer than 2 values.
+
+    With a handful of seeds some resamples repeat one value, whose std is 0, so the ratio itself
+    is inf or undefined there and its percentiles are not. The percentiles are taken of
+    s_t / (s_t + s_c) instead, which is in [0, 1] and rises with the ratio, and mapped back
+    (p -> p / (1 - p)); only resamples where both arms repeat one value (no ratio at all) are left out.
+    """
+    a, b = _finite(treatment), _finite(control)
+    if a.size < 2 or b.size < 2:
+        return float("nan"), float("nan")
+    rng = rng if rng is not None else np.random.default_rng()
+    spread_a = np.std(a[rng.integers(0, a.size, (resamples, a.size))], axis=1, ddof=1)
+    spread_b = np.std(b[rng.integers(0, b.size, (resamples, b.size))], axis=1, ddof=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        share = spread_a / (spread_a + spread_b)
+        if np.isnan(share).all():
+            point = std_ratio(a, b)
+            return point, point
+        tail = 100 * (1 - confidence) / 2
+        low, high = np.nanpercentile(share, [tail, 100 - tail])
+        return float(low / (1 - low)), float(high / (1 - high))
+
+
 def probability_of_improvement(treatment: Sequence[float], control: Sequence[float]) -> float:
     """P(X > Y), ties counted half, for X a treatment seed's score and Y a control seed's; NaN if an arm is empty.
 

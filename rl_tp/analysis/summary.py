@@ -8,7 +8,9 @@ the study file's `report.threshold`, else per setting the baseline's mean
 final performance: "how soon does it get where the baseline ends up"). Each
 is reported as mean +- std over seeds with a 95% bootstrap interval; each TP
 coefficient is compared with the setting's baseline (coefficient 0) by the
-difference of means, its bootstrap interval and a Welch t-test p-value. The
+difference of means, its bootstrap interval and a Welch t-test p-value, and
+by the ratio of the two arms' standard deviations of final return over seeds
+with its bootstrap interval (the paper's "lower variance"). The
 `verdict` column says in words what may be concluded, and says plainly when
 the seeds are too few for anything.
 A study whose episodes record who won (Mini Pommerman) also gets the win-rate
@@ -32,6 +34,8 @@ METRICS = {
     "steps_to_threshold": "steps to threshold",
 }
 ALPHA = 0.05
+SPREAD_STREAM = 1
+"""Mixed into `summarize`'s seed for the spread ratio's bootstrap, so adding it moved none of the other intervals."""
 SUMMARY_CSV = "summary.csv"
 SUMMARY_MD = "summary.md"
 
@@ -111,6 +115,7 @@ def summarize(scores: pd.DataFrame, resamples: int = stats.BOOTSTRAP_RESAMPLES, 
     if scores.empty:
         raise ValueError("no trial has reported an episode yet: nothing to summarise")
     rng = np.random.default_rng(seed)
+    spread_rng = np.random.default_rng([seed, SPREAD_STREAM])  # Its own stream: the other intervals stay put.
     rows = []
     for keys, group in scores.groupby(GROUP_KEYS, sort=True):
         setting = keys[0]
@@ -122,6 +127,8 @@ def summarize(scores: pd.DataFrame, resamples: int = stats.BOOTSTRAP_RESAMPLES, 
             control = baseline[metric].to_numpy(dtype=float) if is_tp else None
             estimates = stats.estimates(group[metric].to_numpy(dtype=float), control, resamples, rng)
             row.update({f"{metric}_{name}": value for name, value in estimates.items()})
+        control = baseline["final_return"].to_numpy(dtype=float) if is_tp else None
+        row.update(_spread_ratio(group["final_return"].to_numpy(dtype=float), control, resamples, spread_rng))
         row["verdict"] = _verdict(
             keys[3],
             len(group),
@@ -133,6 +140,19 @@ def summarize(scores: pd.DataFrame, resamples: int = stats.BOOTSTRAP_RESAMPLES, 
         )
         rows.append(row)
     return pd.DataFrame(rows)
+
+
+def _spread_ratio(
+    values: np.ndarray, control: np.ndarray | None, resamples: int, rng: np.random.Generator
+) -> dict[str, float]:
+    """`final_return_std_ratio`: a TP arm's std of final return over seeds divided by the baseline's, with its
+    percentile-bootstrap interval (arms resampled independently); NaN without a control or 2 seeds an arm."""
+    keys = ("final_return_std_ratio", "final_return_std_ratio_ci_low", "final_return_std_ratio_ci_high")
+    if control is None:
+        return dict.fromkeys(keys, float("nan"))
+    a, b = values, control
+    low, high = stats.std_ratio_interval(a, b, resamples, rng=rng)
+    return dict(zip(keys, (stats.std_ratio(a, b), low, high), strict=True))
 
 
 def _number(value: float) -> str:
@@ -160,6 +180,15 @@ def _markdown_table(header: list[str], rows: list[list[str]]) -> str:
     lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
     lines += ["| " + " | ".join(cell.replace("|", "\\|") for cell in row) + " |" for row in rows]
     return "\n".join(lines)
+
+
+def _spread(row: pd.Series) -> str:
+    if not np.isfinite(row["final_return_std_ratio"]):
+        return "–"
+    return (
+        f"{_number(row['final_return_std_ratio'])} "
+        f"[{_number(row['final_return_std_ratio_ci_low'])}, {_number(row['final_return_std_ratio_ci_high'])}]"
+    )
 
 
 def _improvement(row: pd.Series, metric: str) -> str:
@@ -226,7 +255,8 @@ def summary_markdown(
     With a non-empty `win_rates` (`outcomes.summarize_outcomes`) a `## Win rate` section follows the table.
     """
     header = ["setting", "λ_TP", "seeds"] + [f"{label}" for label in METRICS.values()]
-    header += [f"Δ {label} vs baseline" for label in METRICS.values()] + ["verdict"]
+    header += [f"Δ {label} vs baseline" for label in METRICS.values()]
+    header += ["std of final return, TP / baseline", "verdict"]
     rows = []
     for _, row in table.iterrows():
         steps = (
@@ -243,7 +273,7 @@ def summary_markdown(
                 steps,
             ]
             + [_difference(row, metric) for metric in METRICS]
-            + [row["verdict"]]
+            + [_spread(row), row["verdict"]]
         )
     few = table[table["verdict"].str.startswith("too few seeds")]
     lines = ["# Study summary", ""]
@@ -262,7 +292,9 @@ def summary_markdown(
         "Steps to threshold: env steps until that moving average first reaches the threshold "
         "(mean over the seeds that reached it). "
         "Δ: TP mean minus baseline (λ_TP = 0) mean [bootstrap interval, arms resampled independently], "
-        "p: two-sided Welch t-test.",
+        "p: two-sided Welch t-test. "
+        "std of final return, TP / baseline: how widely the TP seeds' final returns spread against the "
+        "baseline's (below 1: less) [bootstrap interval, arms resampled independently].",
         "",
         _markdown_table(header, rows),
     ]

@@ -78,3 +78,29 @@ def test_welch_p_value_matches_the_textbook_formula_and_scipy():
         0.021, abs=1e-3
     )  # Wikipedia's Welch example 1: t = -2.46, p = 0.021
     assert np.isnan(stats.welch_p_value([1.0], [2.0, 3.0]))
+
+
+def test_std_ratio_is_the_ratio_of_sample_standard_deviations_and_its_interval_brackets_a_known_ratio():
+    a, b = [1.0, 2.0, 3.0, 4.0], [0.0, 4.0, 8.0, 12.0]  # std (ddof 1): 1.291 and 5.164
+    assert stats.std_ratio(a, b) == pytest.approx(0.25)
+    assert stats.std_ratio(b, a) == pytest.approx(4.0)
+    assert np.isinf(stats.std_ratio(a, [7.0, 7.0, 7.0]))  # a control that does not vary
+    assert np.isnan(stats.std_ratio(a, [7.0])) and all(np.isnan(stats.std_ratio_interval(a, [7.0])))
+    rng = np.random.default_rng(4)
+    trials, hits, below_one = 200, 0, 0
+    for _ in range(trials):
+        low, high = stats.std_ratio_interval(rng.normal(0.0, 1.0, 30), rng.normal(0.0, 3.0, 30), 999, rng=rng)
+        hits += low <= 1 / 3 <= high
+        below_one += high < 1.0
+    assert 0.85 <= hits / trials <= 0.99
+    assert below_one / trials > 0.95  # a three-fold spread is found at 30 seeds an arm
+
+
+def test_the_std_ratio_interval_is_finite_and_ordered_at_five_seeds_where_resamples_repeat_one_value():
+    # At 5 seeds an arm, about 1 resample in 600 repeats one seed (std 0): the interval stays defined.
+    rng = np.random.default_rng(5)
+    for _ in range(50):
+        tp, baseline = rng.normal(0.0, 1.0, 5), rng.normal(0.0, 2.0, 5)
+        low, high = stats.std_ratio_interval(tp, baseline, 2000, rng=rng)
+        assert 0 <= low <= stats.std_ratio(tp, baseline) <= high < np.inf
+    assert all(np.isnan(stats.std_ratio_interval([1.0, 1.0], [2.0, 2.0])))  # neither arm varies: no ratio

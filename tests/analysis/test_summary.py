@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from rl_tp.analysis import load_results
-from rl_tp.analysis.summary import summarize, summary_markdown, trial_scores
+from rl_tp.analysis import load_results, stats
+from rl_tp.analysis.summary import METRICS, summarize, summary_markdown, trial_scores
 
 
 def flat(value, episodes=20):
@@ -68,3 +68,29 @@ def test_a_trial_that_never_reaches_the_threshold_is_counted_not_averaged(make_s
     table = summarize(trial_scores(load_results(make_study(trials)), window=1), resamples=500)
     tp = table[table["tp_coeff"] == 0.5].iloc[0]
     assert tp["reached_threshold"] == "1/2" and tp["steps_to_threshold_mean"] == 100
+
+
+def test_the_spread_ratio_compares_the_arms_final_returns_over_seeds_and_moves_no_other_interval(make_study):
+    baseline, tp = [0.0, 4.0, 8.0, 12.0], [5.0, 6.0, 7.0, 8.0]  # std 5.164 and 1.291: ratio 0.25
+    trials = {(0.0, s): flat(v) for s, v in enumerate(baseline)} | {(0.5, s): flat(v) for s, v in enumerate(tp)}
+    study = load_results(make_study(trials))
+    table = summarize(trial_scores(study, window=5), resamples=2000)
+    base_row, tp_row = table.iloc[0], table.iloc[1]
+    assert tp_row["final_return_std_ratio"] == pytest.approx(0.25)
+    assert tp_row["final_return_std_ratio_ci_low"] < 0.25 < tp_row["final_return_std_ratio_ci_high"]
+    assert np.isnan(base_row["final_return_std_ratio"]) and np.isnan(base_row["final_return_std_ratio_ci_low"])
+    # The spread draws from a stream of its own: every other interval is the one the main stream
+    # (`default_rng(seed)`, drawn group by group and metric by metric) gives without it.
+    scores, rng = trial_scores(study, window=5), np.random.default_rng(0)
+    for (_, row), coeff in zip(table.iterrows(), (0.0, 0.5), strict=True):
+        group, control = scores[scores["tp_coeff"] == coeff], scores[scores["tp_coeff"] == 0.0]
+        for metric in METRICS:
+            alone = stats.estimates(
+                group[metric].to_numpy(dtype=float),
+                control[metric].to_numpy(dtype=float) if coeff else None,
+                2000,
+                rng,
+            )
+            np.testing.assert_equal({k: row[f"{metric}_{k}"] for k in alone}, alone)
+    text = summary_markdown(table, 5, 2000, study.problems)
+    assert "| 0.25 [" in text and "std of final return, TP / baseline" in text

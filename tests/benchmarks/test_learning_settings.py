@@ -280,10 +280,15 @@ def test_a_single_setting_study_keeps_todays_json(monkeypatch, capsys, tmp_path)
         assert set(arm["config"]) == {
             "study", "study_file", "tp_coeff", "seeds", "window_episodes", "threshold", "reached_threshold", "verdict",
         }  # fmt: skip
+    # TP's arm adds P(improvement) with its interval; both have the spread ratio (the baseline's None).
     assert set(record["arms"][1]["figures"]) == set(record["arms"][0]["figures"]) | {
-        "final_return_p_improvement",
-        "auc_p_improvement",
+        f"{metric}_p_improvement{suffix}"
+        for metric in ("final_return", "auc")
+        for suffix in ("", "_ci_low", "_ci_high")
     }
+    assert {"final_return_std_ratio", "final_return_std_ratio_ci_low", "final_return_std_ratio_ci_high"} <= set(
+        record["arms"][0]["figures"]
+    )
     assert {(s["tp_coeff"], s["seed"]) for s in record["seeds"]} == set(RETURN_CURVES)
     assert all("setting" not in s for s in record["seeds"])
     assert not (tmp_path / "json" / "learning_one_setting.png").exists()

@@ -192,7 +192,21 @@ def test_a_study_without_winners_is_reported_by_return_per_arm_and_per_seed(tmp_
     assert baseline["figures"]["final_return_mean"] == pytest.approx(3.0)
     assert tp["figures"]["final_return_diff"] == pytest.approx(2.0)
     assert tp["figures"]["final_return_p_improvement"] == pytest.approx(1.0)  # Every TP seed beats every baseline one.
+    assert (
+        tp["figures"]["final_return_p_improvement_ci_low"],
+        tp["figures"]["final_return_p_improvement_ci_high"],
+    ) == (
+        1.0,
+        1.0,
+    )  # However the seeds are resampled.
+    # The paper's "lower variance": TP's final returns (5, 5) do not spread, the baseline's (4, 2) do.
+    assert tp["figures"]["final_return_std_ratio"] == 0.0
+    assert tp["figures"]["final_return_std_ratio_ci_low"] == tp["figures"]["final_return_std_ratio_ci_high"] == 0.0
     assert baseline["figures"]["final_return_diff"] is None  # The baseline is the reference.
+    assert (
+        baseline["figures"]["final_return_std_ratio"] is None
+        and "final_return_p_improvement" not in baseline["figures"]
+    )
 
     record = json.loads((tmp_path / "json" / "learning_tiny_returns.json").read_text())
     assert record["window_episodes"] == 4
