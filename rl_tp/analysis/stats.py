@@ -141,14 +141,14 @@ def std_ratio(treatment: Sequence[float], control: Sequence[float]) -> float:
         return float(np.std(a, ddof=1) / np.std(b, ddof=1))
 
 
+Stream = np.random.Generator | None
+"""A bootstrap's random stream: a seeded generator gives the same table every time; None, a fresh one."""
+
+
 def std_ratio_interval(
-    treatment: Sequence[float],
-    control: Sequence[float],
-    resamples: int = BOOTSTRAP_RESAMPLES,
-    confidence: float = CONFIDENCE,
-    rng: np.random.Generator | None = None,
+    treatment: Sequence[float], control: Sequence[float], resamples: int = BOOTSTRAP_RESAMPLES, rng: Stream = None
 ) -> tuple[float, float]:
-    """Percentile-bootstrap interval of `std_ratio`, arms resampled independently; NaNs for fewer than 2 values.
+    """95% percentile-bootstrap interval of `std_ratio`, arms resampled independently; NaNs for fewer than 2 values.
 
     With a handful of seeds some resamples repeat one value, whose std is 0, so the ratio itself
     is inf or undefined there and its percentiles are not. The percentiles are taken of
@@ -166,7 +166,7 @@ def std_ratio_interval(
         if np.isnan(share).all():
             point = std_ratio(a, b)
             return point, point
-        tail = 100 * (1 - confidence) / 2
+        tail = 100 * (1 - CONFIDENCE) / 2
         low, high = np.nanpercentile(share, [tail, 100 - tail])
         return float(low / (1 - low)), float(high / (1 - high))
 
