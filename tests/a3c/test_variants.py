@@ -139,6 +139,33 @@ def test_a3c_tp_on_bipedal_walker_with_every_authors_option(ray_session):
         algo.stop()
 
 
+def test_a_network_of_1d_convolutions_samples_without_onednn_and_learns_with_it():
+    """`paper_bipedal` acts on PyTorch's own kernels (faster there at K envs) and learns on oneDNN's."""
+    import torch
+
+    from rl_tp.algorithms.a3c.env_runner import A3CEnvRunner, convolutions_are_1d
+
+    config = apply_network_preset(
+        A3CConfig()
+        .environment("rl_tp/PaperBipedalWalker-v0")
+        .env_runners(num_envs_per_env_runner=2)
+        .training(t_max=4)
+        .rl_module(model_config={"box_policy": "softplus_variance"}),
+        "paper_bipedal",
+    )
+    worker = A3CEnvRunner(config=config, worker_index=1, num_workers=1)
+    first_conv = next(m for m in worker.module.modules() if isinstance(m, torch.nn.Conv1d))
+    seen = []
+    first_conv.register_forward_pre_hook(lambda module, args: seen.append(torch.backends.mkldnn.enabled))
+    enabled = torch.backends.mkldnn.enabled
+    worker.sample_and_compute_gradients()
+    assert len(seen) >= 5 and not any(seen[:-1]) and seen[-1]  # >= 4 locksteps without it, then one training pass
+    assert torch.backends.mkldnn.enabled == enabled
+    assert convolutions_are_1d(worker.module)
+    assert not convolutions_are_1d(torch.nn.Sequential(torch.nn.Conv1d(1, 2, 3), torch.nn.Conv2d(2, 2, 3)))
+    assert not convolutions_are_1d(torch.nn.Sequential(torch.nn.Linear(2, 2)))  # no convolution: nothing to gain
+
+
 def test_a3c_refuses_an_unknown_box_policy_or_optimizer():
     with pytest.raises(ValueError, match="box_policy must be one of"):
         A3CConfig().environment("Pendulum-v1").rl_module(model_config={"box_policy": "beta"}).validate()

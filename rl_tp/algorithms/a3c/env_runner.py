@@ -24,7 +24,9 @@ driver-side EnvRunner keep RLlib's own `sample()`.
 
 from __future__ import annotations
 
+import contextlib
 import time
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -55,6 +57,30 @@ from rl_tp.algorithms.a3c.rollout import OngoingEpisode, RolloutBuffer, Segment
 from rl_tp.tp.callbacks import env_runner_tracker
 
 
+def convolutions_are_1d(module: torch.nn.Module) -> bool:
+    """Whether `module` has convolutions and all are 1-D: such a network samples faster without oneDNN.
+
+    Measured on this project's 2-core machine (benchmarks/RESULTS.md, session 18): at a batch of
+    K = 8 envs the exploration forward pass of `paper_bipedal` (4 x Conv1d + LSTM) took 1.4-1.9 ms
+    on PyTorch's own kernels and 2.0-2.4 ms on oneDNN's, while 2-D networks went the other way
+    (`paper_pommerman` 2.0-2.5 vs 1.6-1.9 ms, `paper_atari` 62-88 vs 25-35 ms). Training keeps
+    oneDNN: its backward pass is several times faster there.
+    """
+    convolutions = [m for m in module.modules() if isinstance(m, (torch.nn.Conv1d, torch.nn.Conv2d, torch.nn.Conv3d))]
+    return bool(convolutions) and all(isinstance(m, torch.nn.Conv1d) for m in convolutions)
+
+
+@contextlib.contextmanager
+def onednn_off() -> Iterator[None]:
+    """PyTorch's own CPU kernels instead of oneDNN's inside the block; the setting is restored after it."""
+    enabled = torch.backends.mkldnn.enabled
+    torch.backends.mkldnn.enabled = False
+    try:
+        yield
+    finally:
+        torch.backends.mkldnn.enabled = enabled
+
+
 class A3CEnvRunner(SingleAgentEnvRunner):
     """Samples `t_max` locksteps of K envs and returns the A3C gradients of that rollout."""
 
@@ -78,6 +104,7 @@ class A3CEnvRunner(SingleAgentEnvRunner):
         # `forward_exploration` minus its per-call eval()/train() walk over every submodule (11% of
         # a K=1 worker's time in the profile): `_try_rollout` puts the module in eval mode once.
         self._explore = exploration_forward(self.module)
+        self._sample_without_onednn = convolutions_are_1d(self.module)
         self._action_dist_cls = self.module.get_exploration_action_dist_cls()
         self._initial_state = (
             tree.map_structure(lambda s: s.detach().cpu().numpy(), self.module.get_initial_state())
@@ -145,7 +172,8 @@ class A3CEnvRunner(SingleAgentEnvRunner):
         while True:
             if self._observations is None:
                 self._reset_all_envs()
-            rollout = self._try_rollout()
+            with onednn_off() if self._sample_without_onednn else contextlib.nullcontext():
+                rollout = self._try_rollout()
             if rollout is not None:
                 return rollout
 
