@@ -44,11 +44,11 @@ def test_greedy_rollouts_are_reproducible_and_exploration_differs(checkpoint):
 
 def test_evaluate_prints_statistics_and_writes_a_gif(checkpoint, tmp_path, capsys):
     gif = tmp_path / "episode.gif"
-    assert evaluate.main([str(checkpoint), "--episodes", "2", "--gif", str(gif)]) == 0
+    assert evaluate.main([str(checkpoint), "--gif", str(gif)]) == 0  # 5 episodes: the default off Mini Pommerman
     out = capsys.readouterr().out
-    assert "PPO on CartPole-v1 (greedy), TP head: yes" in out
+    assert "PPO on CartPole-v1 (greedy), TP head: yes\nepisodes: 5\n" in out
     mean = float(re.search(r"^return: ([\d.]+) ± [\d.]+", out, re.M).group(1))
-    lengths = [r.length for r in play(restore(checkpoint), 2, seed=0)]
+    lengths = [r.length for r in play(restore(checkpoint), 5, seed=0)]
     assert mean == pytest.approx(np.mean(lengths), abs=1e-3)
     image = Image.open(gif)
     assert image.size[0] > image.size[1] > 0  # the frame, and the TP bar beside it

@@ -17,7 +17,7 @@ from PIL import Image
 
 from rl_tp import evaluate
 from rl_tp.analysis import AnalysisError
-from rl_tp.analysis.evaluation import default_record_path, with_opponent
+from rl_tp.analysis.evaluation import default_episodes, default_record_path, with_opponent
 from rl_tp.analysis.gif import (
     BAR_MARGIN,
     BAR_TOP,
@@ -155,12 +155,16 @@ def test_the_gif_shows_the_first_game_with_its_tp_prediction_as_the_bar(study, c
 
 
 def test_defaults_the_trained_opponent_200_games_greedy_and_the_json_beside_the_checkpoint(checkpoint, capsys):
-    assert evaluate.main([str(checkpoint)]) == 0
+    # 200 games is the default on Mini Pommerman (5 episodes elsewhere); 20 are played here, the
+    # rest of the defaults as a user gets them (the opponent it trained against, greedy, the JSON path).
+    assert default_episodes(restore(checkpoint)) == 200
+    assert evaluate.build_parser().parse_args([str(checkpoint)]).episodes is None  # resolved per env
+    assert evaluate.main([str(checkpoint), "--episodes", "20"]) == 0
     out = capsys.readouterr().out
-    assert "A3C on rl_tp/MiniPommerman-v0 vs static (greedy), TP head: yes\nepisodes: 200\n" in out
+    assert "A3C on rl_tp/MiniPommerman-v0 vs static (greedy), TP head: yes\nepisodes: 20\n" in out
     record = json.loads(default_record_path(checkpoint).read_text())
     assert default_record_path(checkpoint) == checkpoint.parent / "evaluation_checkpoint_000002.json"
-    assert [(s["opponent"], s["mode"], s["episodes"]) for s in record["settings"]] == [("static", "greedy", 200)]
+    assert [(s["opponent"], s["mode"], s["episodes"]) for s in record["settings"]] == [("static", "greedy", 20)]
     assert latest_checkpoint(checkpoint.parent) == checkpoint  # the record is not taken for a checkpoint
 
 
