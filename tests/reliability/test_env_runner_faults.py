@@ -19,7 +19,7 @@ from rl_tp.recording.episodes import EPISODES_KEY, EpisodeRecorder
 from rl_tp.study.build import build_algorithm_config
 from rl_tp.study.load import load_study_file
 from rl_tp.study.trials import expand_trials
-from tests.waiting import train_until
+from tests.waiting import metric, train_until
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -72,8 +72,9 @@ def _kill_and_train(algo, rejoined, on_kill=lambda: None):
 
 
 def lifetime_steps(result):
-    # An IMPALA iteration in which no rollout arrived (e.g. right after the kill) reports no count.
-    return result.get("num_env_steps_sampled_lifetime") or result["env_runners"].get("num_env_steps_sampled_lifetime")
+    # An iteration in which no rollout arrived reports no count: IMPALA's right after the kill, or
+    # A3C's first on a loaded machine (0 at the top level and no `env_runners` section at all).
+    return result.get("num_env_steps_sampled_lifetime") or metric(result, "env_runners/num_env_steps_sampled_lifetime")
 
 
 def check_survived(algo, before, initial_weights, results, in_flight_steps):
