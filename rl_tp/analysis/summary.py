@@ -150,9 +150,8 @@ def _spread_ratio(
     keys = ("final_return_std_ratio", "final_return_std_ratio_ci_low", "final_return_std_ratio_ci_high")
     if control is None:
         return dict.fromkeys(keys, float("nan"))
-    a, b = values, control
-    low, high = stats.std_ratio_interval(a, b, resamples, rng=rng)
-    return dict(zip(keys, (stats.std_ratio(a, b), low, high), strict=True))
+    low, high = stats.std_ratio_interval(values, control, resamples, rng=rng)
+    return dict(zip(keys, (stats.std_ratio(values, control), low, high), strict=True))
 
 
 def _number(value: float) -> str:
@@ -182,22 +181,19 @@ def _markdown_table(header: list[str], rows: list[list[str]]) -> str:
     return "\n".join(lines)
 
 
-def _spread(row: pd.Series) -> str:
-    if not np.isfinite(row["final_return_std_ratio"]):
+def _with_interval(row: pd.Series, column: str) -> str:
+    """`value [ci_low, ci_high]` of `column` and its `_ci_low` / `_ci_high` columns, or "–" where it is undefined."""
+    if not np.isfinite(row[column]):
         return "–"
-    return (
-        f"{_number(row['final_return_std_ratio'])} "
-        f"[{_number(row['final_return_std_ratio_ci_low'])}, {_number(row['final_return_std_ratio_ci_high'])}]"
-    )
+    return f"{_number(row[column])} [{_number(row[f'{column}_ci_low'])}, {_number(row[f'{column}_ci_high'])}]"
+
+
+def _spread(row: pd.Series) -> str:
+    return _with_interval(row, "final_return_std_ratio")
 
 
 def _improvement(row: pd.Series, metric: str) -> str:
-    if not np.isfinite(row[f"{metric}_p_improvement"]):
-        return "–"
-    return (
-        f"{_number(row[f'{metric}_p_improvement'])} "
-        f"[{_number(row[f'{metric}_p_improvement_ci_low'])}, {_number(row[f'{metric}_p_improvement_ci_high'])}]"
-    )
+    return _with_interval(row, f"{metric}_p_improvement")
 
 
 def win_rate_markdown(win_rates: pd.DataFrame, window: int) -> list[str]:

@@ -72,7 +72,10 @@ def convolutions_are_1d(module: torch.nn.Module) -> bool:
 
 @contextlib.contextmanager
 def onednn_off() -> Iterator[None]:
-    """PyTorch's own CPU kernels instead of oneDNN's inside the block; the setting is restored after it."""
+    """PyTorch's own CPU kernels instead of oneDNN's inside the block; the setting is restored after it.
+
+    Not `torch.backends.mkldnn.flags(enabled=False)`: that also sets oneDNN's TF32 and precision flags,
+    each set a deprecation warning, on every rollout."""
     enabled = torch.backends.mkldnn.enabled
     torch.backends.mkldnn.enabled = False
     try:
