@@ -24,8 +24,11 @@ def pytest_configure(config) -> None:
     tryfirst: before pytest-timeout's own `pytest_configure` reads `--timeout` (its global limit:
     the option, else PYTEST_TIMEOUT, else `timeout` in pyproject.toml), which it then takes as set
     here. The factor goes into the environment, so that the xdist workers, which start later from
-    this process, use it instead of measuring their own (each worker scales its own limit once).
+    this process, use it instead of measuring their own (each worker scales its own limit once); so
+    does the setting that starts Ray's workers unniced (`timescale.RAY_WORKER_NICENESS`), for every
+    Ray session a test or a subprocess starts.
     """
+    os.environ.update(timescale.RAY_WORKER_NICENESS)
     try:
         factor, _ = timescale.measure()
     except ValueError as error:
@@ -41,7 +44,11 @@ def pytest_configure(config) -> None:
 
 def pytest_report_header(config) -> str:
     factor, how = timescale.measure()
-    return f"rl-tp time scale: {factor:g} ({how}); each time limit of the suite is its idle-machine value times it"
+    ((name, value),) = timescale.RAY_WORKER_NICENESS.items()
+    return (
+        f"rl-tp time scale: {factor:g} ({how}); each time limit of the suite is its idle-machine value times it; "
+        f"Ray's workers at the suite's niceness ({name}={value})"
+    )
 
 
 def pytest_collection_modifyitems(config, items) -> None:

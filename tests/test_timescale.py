@@ -5,8 +5,10 @@ import subprocess
 import sys
 
 import pytest
+import ray
 
 from tests import timescale
+from tests.timescale import scaled
 from tests.waiting import Deadline, WaitTimeout, wait_for_exit
 
 
@@ -109,3 +111,14 @@ def test_no_timeout_in_the_suite_is_a_bare_number_outside_the_scaling_helpers():
                 if keyword.arg == "timeout" and isinstance(value, ast.Constant) and value.value:
                     bare.append(f"{path.relative_to(Path(__file__).parents[1])}:{node.lineno}: timeout={value.value}")
     assert not bare, "write scaled(SECONDS) (tests/timescale.py):\n" + "\n".join(bare)
+
+
+def test_ray_workers_run_at_the_suites_niceness(ray_session):
+    """Ray nices its workers by 15 unless told otherwise; the suite's factor measures unniced processes."""
+    assert os.environ.items() >= timescale.RAY_WORKER_NICENESS.items()
+
+    @ray.remote
+    def niceness() -> int:
+        return os.nice(0)
+
+    assert ray.get(niceness.remote(), timeout=scaled(120)) == os.nice(0)

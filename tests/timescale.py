@@ -13,6 +13,11 @@ each limit is scaled by one factor, and a slow machine makes the suite slower, n
   value is put in `RL_TP_TEST_TIME_SCALE`, so that the xdist workers (and any subprocess) use the
   same factor as the session's header shows.
 
+The factor is an unniced process's share of the cores, and the suite's work runs in Ray's worker
+processes, which Ray starts at niceness +15 (`RayConfig::worker_niceness`): beside two unniced busy
+loops they got a fifteenth of what the calibration did, and the suite stopped on its limits. So the
+suite starts them at its own niceness (`RAY_WORKER_NICENESS`, set by `tests/conftest.py`).
+
 `scaled(seconds)` is a limit; the helpers in `tests/waiting.py`, `tests/study_files.py` and
 `tests/benchmark_runs.py` scale the limits they are given, so a caller passes idle-machine seconds.
 """
@@ -25,6 +30,10 @@ import sys
 import time
 
 ENV = "RL_TP_TEST_TIME_SCALE"
+
+RAY_WORKER_NICENESS = {"RAY_worker_niceness": "0"}
+"""Ray's workers at the niceness of the process that starts Ray (Ray adds its `worker_niceness`, 15 by
+default, to it), so that the calibration's unniced processes and the suite's workers compete alike."""
 
 REFERENCE_S = 0.27
 """The workload's time on the idle reference machine (this project's 2-core machine, 2026-12-23): the

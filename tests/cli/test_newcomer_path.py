@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.timescale import scaled
+from tests.timescale import RAY_WORKER_NICENESS, scaled
 
 REPO = Path(__file__).resolve().parents[2]
 RL_TP = Path(sys.executable).parent / "rl-tp"
@@ -36,6 +36,7 @@ def fresh_shell(command: str, cwd: Path, timeout: int = 300) -> subprocess.Compl
     `timeout`: idle-machine seconds, scaled by the suite's time factor (`tests/timescale.py`).
     """
     env = {"PATH": "/usr/local/bin:/usr/bin:/bin", "HOME": os.environ.get("HOME", "/root"), "LANG": "C.UTF-8"}
+    env.update(RAY_WORKER_NICENESS)  # The suite's, not the newcomer's: its limits assume unniced workers.
     return subprocess.run(
         ["bash", "--noprofile", "--norc", "-c", command],
         cwd=cwd,
