@@ -34,7 +34,8 @@ from rl_tp.analysis.study import latest_checkpoint
 from tests.conftest import POMMERMAN_ENV_CONFIG as ENV_CONFIG
 from tests.study_files import trial_dirs
 
-GAMES = 10
+GAMES = 4
+"""Games per setting: enough for rates that are multiples of 1/4, few because a game runs up to 800 steps."""
 RATES = re.compile(r"^win rate: ([\d.]+), loss rate: ([\d.]+), tie rate: ([\d.]+)$", re.M)
 
 
@@ -155,16 +156,16 @@ def test_the_gif_shows_the_first_game_with_its_tp_prediction_as_the_bar(study, c
 
 
 def test_defaults_the_trained_opponent_200_games_greedy_and_the_json_beside_the_checkpoint(checkpoint, capsys):
-    # 200 games is the default on Mini Pommerman (5 episodes elsewhere); 20 are played here, the
+    # 200 games is the default on Mini Pommerman (5 episodes elsewhere); GAMES are played here, the
     # rest of the defaults as a user gets them (the opponent it trained against, greedy, the JSON path).
     assert default_episodes(restore(checkpoint)) == 200
     assert evaluate.build_parser().parse_args([str(checkpoint)]).episodes is None  # resolved per env
-    assert evaluate.main([str(checkpoint), "--episodes", "20"]) == 0
+    assert evaluate.main([str(checkpoint), "--episodes", str(GAMES)]) == 0
     out = capsys.readouterr().out
-    assert "A3C on rl_tp/MiniPommerman-v0 vs static (greedy), TP head: yes\nepisodes: 20\n" in out
+    assert f"A3C on rl_tp/MiniPommerman-v0 vs static (greedy), TP head: yes\nepisodes: {GAMES}\n" in out
     record = json.loads(default_record_path(checkpoint).read_text())
     assert default_record_path(checkpoint) == checkpoint.parent / "evaluation_checkpoint_000002.json"
-    assert [(s["opponent"], s["mode"], s["episodes"]) for s in record["settings"]] == [("static", "greedy", 20)]
+    assert [(s["opponent"], s["mode"], s["episodes"]) for s in record["settings"]] == [("static", "greedy", GAMES)]
     assert latest_checkpoint(checkpoint.parent) == checkpoint  # the record is not taken for a checkpoint
 
 

@@ -17,12 +17,9 @@ import pytest
 from rl_tp.analysis.study import load_results
 from rl_tp.analysis.summary import trial_scores
 from rl_tp.recording.tables import EPISODE_COLUMNS
-from tests.benchmarks.test_learning_study import RETURN_CURVES, refusal, write_return_study
+from tests.benchmarks.test_learning_study import RETURN_CURVES, learning, refusal, write_return_study
 
-BENCHMARKS = Path(__file__).resolve().parents[2] / "benchmarks"
-sys.path.insert(0, str(BENCHMARKS))  # learning.py imports its neighbours, as a script does.
-learning = importlib.import_module("learning")
-learning_games = importlib.import_module("learning_games")
+learning_games = importlib.import_module("learning_games")  # Beside learning.py, on the path it put there.
 
 ENV_ID = "rl_tp/MinAtar-v0"
 RETURNS = {  # game -> (baseline seeds' returns, TP seeds' returns); each trial's return is constant.

@@ -1,6 +1,14 @@
-"""`benchmarks/learning.py --study FILE --analyse-only`: a study's win rates per arm and per seed, as JSON."""
+"""`benchmarks/learning.py --study FILE --analyse-only`: a study's win rates per arm and per seed, as JSON.
 
+The reports of hand-made studies run `learning.main` in this process (a subprocess would spend its
+seconds importing Ray and torch); the refusals and the calibration on a real checkpoint run the
+script as a user does, so its exit status and stderr are what is checked.
+"""
+
+import contextlib
 import csv
+import importlib
+import io
 import json
 import subprocess
 import sys
@@ -14,6 +22,8 @@ from rl_tp.recording.tables import EPISODE_COLUMNS
 from tests.timescale import scaled
 
 SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "learning.py"
+sys.path.insert(0, str(SCRIPT.parent))  # learning.py imports its neighbours, as a script does.
+learning = importlib.import_module("learning")
 GAMES = {  # (tp_coeff, seed) -> the trial's games in order: Win, Loss, Tie.
     (0.0, 0): "LLLLWWWWWW",
     (0.0, 1): "LLLLLLLLWW",
@@ -59,12 +69,16 @@ def write_study(storage: Path, name: str, report: dict | None = None) -> Path:
 
 def analyse_only(study_file: Path, storage: Path, results_dir: Path, *options: str) -> tuple[str, list[dict]]:
     """`learning.py --study FILE --analyse-only` on a finished study: its stdout and its JSON lines (one per arm)."""
-    out = subprocess.run(
-        [sys.executable, str(SCRIPT), "--study", str(study_file), "--analyse-only", "--storage-path", str(storage),
-         "--results-dir", str(results_dir), *options],
-        capture_output=True, text=True, timeout=scaled(300), check=True,
-    ).stdout  # fmt: skip
-    return out, [json.loads(line) for line in out.splitlines() if line.startswith("{")]
+    argv = ["learning.py", "--study", str(study_file), "--analyse-only", "--storage-path", str(storage),
+            "--results-dir", str(results_dir), *options]  # fmt: skip
+    out, saved_argv = io.StringIO(), sys.argv
+    sys.argv = argv
+    try:
+        with contextlib.redirect_stdout(out):
+            learning.main()
+    finally:
+        sys.argv = saved_argv
+    return out.getvalue(), [json.loads(line) for line in out.getvalue().splitlines() if line.startswith("{")]
 
 
 def test_a_finished_study_is_reported_by_win_rate_per_arm_and_per_seed(tmp_path):
