@@ -19,8 +19,21 @@ from rl_tp import _quiet
 _quiet.install()  # Before Ray logs anything in this process (see rl_tp/_quiet.py).
 
 from rl_tp.envs import register_envs  # noqa: E402
-from rl_tp.tp import tp_targets, with_terminal_prediction  # noqa: E402
 
 register_envs()
 
 __all__ = ["register_envs", "tp_targets", "with_terminal_prediction"]
+
+
+def __getattr__(name: str):
+    """`tp_targets` and `with_terminal_prediction`, imported on first use (PEP 562).
+
+    Every Ray worker that unpickles one of rl_tp's classes imports this package first; the TP
+    tracker's actor and the commands' argument checks need no RLlib, which `rl_tp.tp` imports
+    (about 3 s of CPU and 300 MB a process).
+    """
+    if name in ("tp_targets", "with_terminal_prediction"):
+        from rl_tp import tp
+
+        return getattr(tp, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

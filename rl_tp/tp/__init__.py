@@ -13,8 +13,15 @@ analysis and commands use it, never the other way round.
 May import: the foundation modules only.
 """
 
-from rl_tp.tp.config import register_tp_algorithm, tp_options, with_terminal_prediction
-from rl_tp.tp.targets import AddTerminalPredictionTargets, tp_targets
+_EXPORTS = {
+    "register_tp_algorithm": "rl_tp.tp.config",
+    "tp_options": "rl_tp.tp.config",
+    "with_terminal_prediction": "rl_tp.tp.config",
+    "AddTerminalPredictionTargets": "rl_tp.tp.targets",
+    "tp_targets": "rl_tp.tp.targets",
+}
+"""Where each name below lives: imported on first use (PEP 562), so that a process that needs only the
+tracker (its Ray actor) or the estimators does not import RLlib with the package."""
 
 __all__ = [
     "AddTerminalPredictionTargets",
@@ -23,3 +30,11 @@ __all__ = [
     "tp_targets",
     "with_terminal_prediction",
 ]
+
+
+def __getattr__(name: str):
+    if name in _EXPORTS:
+        import importlib
+
+        return getattr(importlib.import_module(_EXPORTS[name]), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
