@@ -6,7 +6,7 @@ per task and TP coefficient, env steps to a return threshold and the area
 under the learning curve, each as mean over seeds with a 95% bootstrap
 interval, plus the TP-vs-baseline difference, its interval and a Welch p-value.
 It is not part of CI (it takes tens of minutes); `--quick` (CartPole, 2 seeds,
-a few thousand steps) is, to check the output.
+1,500 env steps per trial) is, to check the output.
 
     python benchmarks/learning.py [--seeds 5] [--storage-path DIR]
 
@@ -77,7 +77,7 @@ RESULTS_DIR = REPO / "benchmarks" / "results"
 
 
 def main() -> None:
-    parser = benchmark_parser(__doc__, "CartPole, 2 seeds, a few thousand steps")
+    parser = benchmark_parser(__doc__, "CartPole, 2 seeds, 1,500 env steps per trial")
     parser.add_argument("--tasks", nargs="+", default=list(TASKS), choices=list(TASKS))
     parser.add_argument("--seeds", type=int, default=5)
     parser.add_argument(

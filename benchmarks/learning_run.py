@@ -86,7 +86,7 @@ def small_tasks(args: argparse.Namespace) -> None:
     stamp = time.strftime("%Y%m%d-%H%M%S")
     rows = []
     for task in tasks:
-        env_steps = 4_000 if args.quick else TASKS[task].env_steps
+        env_steps = 1_500 if args.quick else TASKS[task].env_steps
         config_path = study_file(task, TASKS[task], seeds, env_steps, storage)
         name = f"learning-{task}-{stamp}"
         command = [sys.executable, "-m", "rl_tp.tune", str(config_path), "--storage-path", str(storage), "--name", name]

@@ -29,7 +29,7 @@ def test_quick_learning_benchmark_prints_one_record_per_tp_coefficient(tmp_path)
         assert set(record) == {"benchmark", "config", "figures", "machine", "versions", "commit"}
         assert re.match(r"^[0-9a-f]{40}(\+dirty)?$", record["commit"]), record["commit"]
         assert record["benchmark"] == "learning_efficiency"
-        assert record["config"]["seeds"] == 2 and record["config"]["env_steps_per_trial"] == 4_000
+        assert record["config"]["seeds"] == 2 and record["config"]["env_steps_per_trial"] == 1_500
         assert set(record["figures"]) == FIGURES
         f = record["figures"]
         # CartPole pays +1 per step, so every return and the area under the curve are positive.
