@@ -27,10 +27,13 @@ $(STAMP): pyproject.toml | $(PY)
 
 # One stamp per extra: `$(VENV)/.extra-analysis` installs '.[analysis]', and so on.
 # Box2D 2.3.10 builds from source with swig, which must be on PATH before pip builds it.
-$(VENV)/.extra-%: $(STAMP)
+# The package comes with its extras in one pip call (one resolution, not two: 76 s instead of 89 s
+# on a fresh venv beside a study), torch first as above; the base install's stamp is then up to date too.
+$(VENV)/.extra-%: pyproject.toml | $(PY)
+	$(PY) -m pip install --quiet torch==2.13.0
 	$(if $(filter all box2d,$*),$(PY) -m pip install --quiet swig)
 	$(PY) -m pip install --quiet -e '.[$*]'
-	touch $@
+	touch $(STAMP) $@
 
 install: $(STAMP)
 
