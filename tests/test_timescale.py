@@ -8,7 +8,6 @@ import pytest
 import ray
 
 from tests import timescale
-from tests.timescale import scaled
 from tests.waiting import Deadline, WaitTimeout, wait_for_exit
 
 
@@ -121,4 +120,4 @@ def test_ray_workers_run_at_the_suites_niceness(ray_session):
     def niceness() -> int:
         return os.nice(0)
 
-    assert ray.get(niceness.remote(), timeout=scaled(120)) == os.nice(0)
+    assert ray.get(niceness.remote(), timeout=timescale.scaled(120)) == os.nice(0)
