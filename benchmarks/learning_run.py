@@ -90,6 +90,7 @@ def small_tasks(args: argparse.Namespace) -> None:
         config_path = study_file(task, TASKS[task], seeds, env_steps, storage)
         name = f"learning-{task}-{stamp}"
         command = [sys.executable, "-m", "rl_tp.tune", str(config_path), "--storage-path", str(storage), "--name", name]
+        command.append("--no-dashboard")  # A study of minutes in a temp folder: nobody watches it.
         if subprocess.run(command, stdout=subprocess.DEVNULL).returncode != 0:
             sys.exit(f"learning.py: the {task} study failed; its trials' error.txt files are under {storage / name}")
         study = load_results(storage / name)

@@ -126,6 +126,7 @@ def quickstart_study(tmp_path_factory):
         "rllib.reporting.min_time_s_per_iteration=1",
         "--set",
         "checkpoint.frequency=1",
+        "--no-dashboard",  # The dashboard's own tests are test_study_run.py's; here it would cost CPU-seconds only.
         timeout=420,
     )
     return run, storage / "tiny"
@@ -164,5 +165,6 @@ def pommerman_study(tmp_path_factory):
         },
     }
     path = write_study(folder, yaml.safe_dump(settings, sort_keys=False))
-    run = run_cli(path, "--storage-path", folder / "results", timeout=540)  # under pytest-timeout's 600 s
+    # 540 s: under pytest-timeout's 600 s.
+    run = run_cli(path, "--storage-path", folder / "results", "--no-dashboard", timeout=540)
     return run, folder / "results" / "pommerman"

@@ -18,12 +18,18 @@ from rl_tp._seams.ray_core import token_auth_enabled
 LOOPBACK = "127.0.0.1"
 
 
-def start_local_ray(dashboard_host: str = LOOPBACK, num_cpus: int | None = None) -> str:
-    """Start a new local Ray with its dashboard and return the dashboard URL.
+def start_local_ray(dashboard_host: str = LOOPBACK, num_cpus: int | None = None, dashboard: bool = True) -> str | None:
+    """Start a new local Ray with its dashboard and return the dashboard URL (None: started without it).
 
     `address="local"`: never attach to some other Ray already running on this
-    machine (joining a cluster is what `--address` is for).
+    machine (joining a cluster is what `--address` is for). `dashboard=False`
+    (`rl-tp tune --no-dashboard`) leaves out the dashboard's six head processes,
+    which cost a few CPU-seconds at every start and keep polling while a study
+    runs: a CI machine or a shared one may rather spend them on the trials.
     """
+    if not dashboard:
+        ray.init(address="local", include_dashboard=False, num_cpus=num_cpus)
+        return None
     context = ray.init(address="local", include_dashboard=True, dashboard_host=dashboard_host, num_cpus=num_cpus)
     return _url(context.dashboard_url)
 
@@ -40,8 +46,10 @@ def _url(address: str | None) -> str:
     return address if "://" in address else f"http://{address}"
 
 
-def dashboard_instructions(url: str) -> list[str]:
-    """Lines that tell the user how to open the dashboard and call its HTTP API."""
+def dashboard_instructions(url: str | None) -> list[str]:
+    """Lines that tell the user how to open the dashboard and call its HTTP API (None: started without one)."""
+    if url is None:
+        return ["Ray dashboard: off (--no-dashboard)"]
     if not url:
         return [
             "Ray dashboard: not running on this cluster "

@@ -38,6 +38,8 @@ class RunOptions:
     storage_path: str | None = None
     name: str | None = None
     dashboard_host: str = "127.0.0.1"
+    dashboard: bool = True
+    """Whether a local Ray starts its dashboard (a joined cluster's is its head node's)."""
 
 
 RLLIB_VALIDATION_TAIL = " To suppress all validation errors"
@@ -270,8 +272,8 @@ def _run_config(study: Study, storage: str, swept: list[str]):
     )
 
 
-def _connect(study: Study, options: RunOptions, trial_cpus: float) -> str:
-    """Start or join Ray after checking one trial fits; return the dashboard URL."""
+def _connect(study: Study, options: RunOptions, trial_cpus: float) -> str | None:
+    """Start or join Ray after checking one trial fits; return the dashboard URL (None: a local Ray without one)."""
     import ray
 
     from rl_tp.cli.dashboard import join_cluster, start_local_ray
@@ -279,7 +281,7 @@ def _connect(study: Study, options: RunOptions, trial_cpus: float) -> str:
     address = options.address or os.environ.get("RAY_ADDRESS")
     if not address:
         check_fits_cluster(study, trial_cpus, float(os.cpu_count() or 1), "this machine")
-        return start_local_ray(options.dashboard_host)
+        return start_local_ray(options.dashboard_host, dashboard=options.dashboard)
     url = join_cluster(address)
     cpus = float(ray.cluster_resources().get("CPU", 0))
     try:

@@ -38,6 +38,12 @@ def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
     parser.add_argument(
         "--dashboard-host", default="127.0.0.1", help="interface for a local Ray's dashboard (default 127.0.0.1 only)"
     )
+    parser.add_argument(
+        "--no-dashboard",
+        dest="dashboard",
+        action="store_false",
+        help="start a local Ray without its dashboard (fewer processes: for CI and shared machines)",
+    )
     return parser
 
 
@@ -55,6 +61,7 @@ def main(argv: list[str] | None = None, prog: str = PROG) -> int:
             storage_path=args.storage_path,
             name=args.name,
             dashboard_host=args.dashboard_host,
+            dashboard=args.dashboard,
         )
         return main_with_options(args.config, options)
 

@@ -18,7 +18,8 @@ def runner_env() -> dict:
 
 
 def run_runner(*argv, timeout=300) -> subprocess.CompletedProcess:
-    return run_cli(*argv, timeout=timeout, module=LAUNCH, env=runner_env())
+    """The runner to the end, without the dashboard (not what these tests look at)."""
+    return run_cli(*argv, "--no-dashboard", timeout=timeout, module=LAUNCH, env=runner_env())
 
 
 def start_runner(*argv) -> CliProcess:

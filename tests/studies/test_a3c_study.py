@@ -47,3 +47,10 @@ def test_quickstart_summary_has_both_arms(quickstart):
         float(rows[1]["final_return_mean"]) - float(rows[0]["final_return_mean"])
     )
     assert rows[1]["verdict"].startswith("too few seeds to conclude anything")
+
+
+def test_a_run_without_the_dashboard_says_so(quickstart):
+    # The suite's quickstart study runs with --no-dashboard (tests/conftest.py); test_study_run.py's has it on.
+    run, _ = quickstart
+    dashboard_lines = [line for line in run.stdout.splitlines() if line.startswith("Ray dashboard:")]
+    assert dashboard_lines == ["Ray dashboard: off (--no-dashboard)"], run.stdout[-3000:]

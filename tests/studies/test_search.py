@@ -183,7 +183,7 @@ def test_a_tiny_asha_search_runs_the_dry_run_trials(tmp_path, capsys):
     text = search_study(coeff=0.5).replace("num_samples: 3", "num_samples: 2")
     path = write_study(tmp_path, text)
     planned = sorted(float(fields(line)["rllib.training.lr"]) for line in dry_run_lines(capsys, path)[:-1])
-    run = run_cli(path, "--storage-path", tmp_path / "results", timeout=400)
+    run = run_cli(path, "--storage-path", tmp_path / "results", "--no-dashboard", timeout=400)
     assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
     trials = trial_dirs(tmp_path / "results" / "search")
     assert len(trials) == 2

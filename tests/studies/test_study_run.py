@@ -115,7 +115,7 @@ def interrupt_a_resume_hard(argv: list, study_dir: Path) -> dict:
         return [name for name, rows in now.items() if name not in done and rows >= before.get(name, 0) + 2]
 
     facts = {}
-    with CliProcess(*argv, "--resume") as cli:
+    with CliProcess(*argv, "--resume", "--no-dashboard") as cli:
         # Not required: if this resume finishes first, the test below says what was missing.
         facts["part_way"] = wait_until(
             part_way,
@@ -192,7 +192,8 @@ def study(tmp_path_factory):
     facts["read_as_finished_at_interrupt"] = sorted(trials.loc[trials["finished"].map(bool), "trial"])
     facts["read_as_unfinished_at_interrupt"] = int(trials["finished"].map(lambda value: value is False).sum())
     facts.update(interrupt_a_resume_hard(argv, study_dir))
-    facts["resumed"] = run_cli(*argv, "--resume", timeout=400)
+    # The dashboard is looked at in the first run only; the resumes start Ray without it.
+    facts["resumed"] = run_cli(*argv, "--resume", "--no-dashboard", timeout=400)
     facts["trial_dirs"] = sorted(p.parent for p in study_dir.glob("*/params.json"))
     return facts
 
