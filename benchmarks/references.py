@@ -21,7 +21,7 @@ import tree
 from ray.rllib.core.columns import Columns
 
 T_MAX = 20
-REPEATS_S = 3.0  # Seconds each timed loop runs for.
+REPEATS_S = 3.0  # Seconds each timed loop runs for (a quick run that only checks the output may pass less).
 
 
 def _timed_rate(step, items_per_call: int, seconds: float = REPEATS_S) -> float:
@@ -35,8 +35,13 @@ def _timed_rate(step, items_per_call: int, seconds: float = REPEATS_S) -> float:
     return calls * items_per_call / (time.perf_counter() - start)
 
 
-def compute_ceiling(module, observation_space: gym.Space, num_envs: int, num_cores: int) -> dict[str, float]:
-    """Env steps/s an A3C worker could reach if acting and learning were all it did (plain PyTorch, 1 thread)."""
+def compute_ceiling(
+    module, observation_space: gym.Space, num_envs: int, num_cores: int, seconds: float = REPEATS_S
+) -> dict[str, float]:
+    """Env steps/s an A3C worker could reach if acting and learning were all it did (plain PyTorch, 1 thread).
+
+    Each of its two timed loops (acting, learning) runs for `seconds`.
+    """
     torch.set_num_threads(1)
     stateful = module.is_stateful()
 
@@ -69,8 +74,8 @@ def compute_ceiling(module, observation_space: gym.Space, num_envs: int, num_cor
         loss.backward()
         optimizer.step()
 
-    act_rate = _timed_rate(act, num_envs)
-    learn_rate = _timed_rate(learn, num_envs * T_MAX)
+    act_rate = _timed_rate(act, num_envs, seconds)
+    learn_rate = _timed_rate(learn, num_envs * T_MAX, seconds)
     per_core = 1.0 / (1.0 / act_rate + 1.0 / learn_rate)
     return {
         "inference_samples_per_s": act_rate,

@@ -70,6 +70,8 @@ VARIANTS = {
     "PPO": (PPOConfig, 8, 1),
 }
 SB3_PRESETS = ("default", "paper_pommerman")  # Networks SB3's A2C can express.
+QUICK_REFERENCE_S = 0.5
+"""Seconds of each yardstick's timed loop in `--quick`, which checks the output, not the figures (else 3; SB3 20)."""
 # environment -> (env id, env config, network preset)
 ENVIRONMENTS = {
     "cartpole": ("CartPole-v1", {}, "default"),
@@ -177,20 +179,20 @@ def measure_ceiling(environment: str, steps_per_runner: int) -> dict[str, float]
         algo.stop()
 
 
-def measure_compute_ceiling(environment: str, num_envs: int) -> dict[str, float]:
-    """The plain-PyTorch ceiling of the environment's network with `num_envs` envs per worker."""
+def measure_compute_ceiling(environment: str, num_envs: int, seconds: float) -> dict[str, float]:
+    """The plain-PyTorch ceiling of the environment's network with `num_envs` envs per worker, each loop `seconds`."""
     env_id, env_config, _ = ENVIRONMENTS[environment]
     env = gym.make(env_id, **env_config)
     spec = build_config("A3C", environment, tp_on=True, iteration_s=0).get_rl_module_spec(
         spaces={DEFAULT_MODULE_ID: (env.observation_space, env.action_space)}
     )
-    return references.compute_ceiling(spec.build(), env.observation_space, num_envs, NUM_ENV_RUNNERS)
+    return references.compute_ceiling(spec.build(), env.observation_space, num_envs, NUM_ENV_RUNNERS, seconds)
 
 
 def run_measurement(task: dict) -> dict[str, float]:
     """Body of a child process: start Ray, run one measurement, return its figures."""
     if task["kind"] == "compute_ceiling":
-        return measure_compute_ceiling(task["environment"], task["num_envs"])
+        return measure_compute_ceiling(task["environment"], task["num_envs"], task["seconds"])
     if task["kind"] == "sb3":
         env_id, env_config, preset = ENVIRONMENTS[task["environment"]]
         return references.sb3_a2c(env_id, env_config, preset, task["num_envs"], task["seconds"])
@@ -222,7 +224,10 @@ def in_fresh_process(task: dict, checkout: Path | None = None) -> dict[str, floa
 def reference_rates(environment: str, num_envs: int, quick: bool, package_versions: dict[str, str]) -> dict[str, float]:
     """The compute ceiling and (where SB3 can express the network) SB3's A2C with `num_envs` envs, each emitted."""
     rates = {}
-    ceiling = in_fresh_process({"kind": "compute_ceiling", "environment": environment, "num_envs": num_envs})
+    seconds = QUICK_REFERENCE_S if quick else references.REPEATS_S
+    ceiling = in_fresh_process(
+        {"kind": "compute_ceiling", "environment": environment, "num_envs": num_envs, "seconds": seconds}
+    )
     emit(
         "compute_ceiling",
         {"environment": environment, "envs_per_worker": num_envs, "workers": NUM_ENV_RUNNERS},
@@ -232,7 +237,7 @@ def reference_rates(environment: str, num_envs: int, quick: bool, package_versio
     rates["compute_ceiling"] = ceiling["env_steps_per_s"]
     if ENVIRONMENTS[environment][2] in SB3_PRESETS:
         sb3 = in_fresh_process(
-            {"kind": "sb3", "environment": environment, "num_envs": num_envs, "seconds": 3.0 if quick else 20.0}
+            {"kind": "sb3", "environment": environment, "num_envs": num_envs, "seconds": seconds if quick else 20.0}
         )
         emit("sb3_a2c", {"environment": environment, "envs": num_envs, "torch_threads": 1}, sb3, package_versions)
         rates["sb3"] = sb3["env_steps_per_s"]
