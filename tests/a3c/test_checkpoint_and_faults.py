@@ -26,7 +26,9 @@ def _weights(algo):
 
 @pytest.mark.parametrize("num_envs", [1, 4])
 def test_a3c_tp_checkpoint_restores_and_training_continues(ray_session, cartpole_config, tmp_path, num_envs):
-    config = cartpole_config(seconds_per_iteration=1.0).env_runners(num_envs_per_env_runner=num_envs)
+    # One worker: what is saved and restored (weights, their version, the tracker's window) is the
+    # central learner's, whatever the number of workers; each one more is a process start per build.
+    config = cartpole_config(seconds_per_iteration=1.0).env_runners(num_env_runners=1, num_envs_per_env_runner=num_envs)
     algo = rl_tp.with_terminal_prediction(config, tp_coeff=0.5).build_algo()
     try:
         # Save once the tracker holds completed episodes (its actor starts asynchronously) and an
@@ -94,8 +96,8 @@ def test_worker_crash_is_survived_and_the_restarted_worker_gets_current_weights(
 
 
 def test_a3c_trains_checkpoints_and_restores_under_tune(ray_session, cartpole_config, tmp_path):
-    # Tune reserves a CPU for the trial's driver (and central learner): half a CPU per worker fits 2 CPUs.
-    config = cartpole_config(seconds_per_iteration=1.0).env_runners(num_cpus_per_env_runner=0.5)
+    # Tune reserves a CPU for the trial's driver (and central learner); one worker on the other CPU.
+    config = cartpole_config(seconds_per_iteration=1.0).env_runners(num_env_runners=1)
     tuner = tune.Tuner(
         A3C,
         param_space=config,

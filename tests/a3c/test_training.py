@@ -73,7 +73,9 @@ def test_an_iteration_with_one_update_reports_a_list_of_one_record(ray_session, 
 
 
 def test_tp_metrics_appear_only_with_tp_on(ray_session, cartpole_config):
-    config = rl_tp.with_terminal_prediction(cartpole_config(seconds_per_iteration=1.0), tp_coeff=0.5)
+    # One worker: TP's metrics are the central learner's (the asynchronous updates of two: the module fixture).
+    config = cartpole_config(seconds_per_iteration=1.0).env_runners(num_env_runners=1)
+    config = rl_tp.with_terminal_prediction(config, tp_coeff=0.5)
     assert config.learner_class is TPA3CTorchLearner
     algo = config.build_algo()
     try:

@@ -72,7 +72,9 @@ def test_tp_trains_reports_metrics_and_n_matches_rllib(config_class):
 
 
 def test_zero_coeff_logs_no_tp_metrics():
-    algo = with_terminal_prediction(_config(PPOConfig), tp_coeff=0.0).build_algo()
+    # Sampling in the driver's own EnvRunner: whether TP's metrics appear does not depend on where it samples.
+    config = _config(PPOConfig).env_runners(num_env_runners=0)
+    algo = with_terminal_prediction(config, tp_coeff=0.0).build_algo()
     try:
         result = algo.train()
         assert not any(key.startswith("tp_") for key in result["learners"]["default_policy"])
