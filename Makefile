@@ -20,9 +20,16 @@ $(PY):
 
 # torch is installed first, on its own, so pip takes the local CPU build (torch==2.13.0)
 # instead of resolving a CUDA build from the index; pyproject.toml accepts a range.
+# pip would compile every installed module to bytecode one file after another (about 55 of the
+# install's 100 CPU-seconds here); --no-compile, then one compileall on every core, does the same
+# work in about half the wall time. Like pip, it skips the files it cannot compile (torch ships
+# one written for Python 3.12 only).
+PIP_INSTALL := $(PY) -m pip install --quiet --no-compile
+COMPILE := $(PY) -c "import compileall, sys; compileall.compile_dir(sys.argv[1], quiet=2, workers=0)" $(VENV)/lib
 $(STAMP): pyproject.toml | $(PY)
-	$(PY) -m pip install --quiet torch==2.13.0
-	$(PY) -m pip install --quiet -e .
+	$(PIP_INSTALL) torch==2.13.0
+	$(PIP_INSTALL) -e .
+	$(COMPILE)
 	touch $(STAMP)
 
 # One stamp per extra: `$(VENV)/.extra-analysis` installs '.[analysis]', and so on.
@@ -30,9 +37,10 @@ $(STAMP): pyproject.toml | $(PY)
 # The package comes with its extras in one pip call (one resolution, not two: 76 s instead of 89 s
 # on a fresh venv beside a study), torch first as above; the base install's stamp is then up to date too.
 $(VENV)/.extra-%: pyproject.toml | $(PY)
-	$(PY) -m pip install --quiet torch==2.13.0
-	$(if $(filter all box2d,$*),$(PY) -m pip install --quiet swig)
-	$(PY) -m pip install --quiet -e '.[$*]'
+	$(PIP_INSTALL) torch==2.13.0
+	$(if $(filter all box2d,$*),$(PIP_INSTALL) swig)
+	$(PIP_INSTALL) -e '.[$*]'
+	$(COMPILE)
 	touch $(STAMP) $@
 
 install: $(STAMP)
