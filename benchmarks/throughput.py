@@ -22,7 +22,7 @@ EnvRunners stepping the same wrapped environment with random actions and no
 learning.
 
     python benchmarks/throughput.py            # every variant x environment, 3 repeats
-    python benchmarks/throughput.py --quick    # A3C (K=1) on CartPole, one repeat (CI checks its JSON)
+    python benchmarks/throughput.py --quick    # A3C (K=1) on CartPole, one EnvRunner, one repeat (CI checks its JSON)
     python benchmarks/throughput.py --baseline ../base --algorithms A3C   # this code vs ../base's, TP on
 """
 
@@ -59,6 +59,9 @@ from rl_tp.algorithms import A3CConfig
 from rl_tp.models import apply_network_preset
 
 NUM_ENV_RUNNERS = 2
+QUICK_ENV_RUNNERS = 1
+"""EnvRunners of `--quick`'s measurements (CI checks their output; each one more is a process start). A
+`--quick --baseline` against a checkout older than this setting runs its side with NUM_ENV_RUNNERS."""
 # variant -> (config class, envs per EnvRunner, requests in flight per EnvRunner)
 VARIANTS = {
     "A3C": (A3CConfig, 1, 1),
@@ -90,7 +93,7 @@ TP_OPTIONS = {"bipedal": {"head": "linear", "clip": False}}
 PPO_ON_CONV_NETWORKS = {"train_batch_size_per_learner": 1024, "minibatch_size": 256, "num_epochs": 4}
 
 
-def build_config(algorithm: str, environment: str, tp_on: bool, iteration_s: float):
+def build_config(algorithm: str, environment: str, tp_on: bool, iteration_s: float, env_runners: int = NUM_ENV_RUNNERS):
     """The variant's RLlib defaults and envs per runner, the environment's network preset, TP on (0.5) or off (0)."""
     env_id, env_config, preset = ENVIRONMENTS[environment]
     config_class, num_envs, requests_in_flight = VARIANTS[algorithm]
@@ -98,7 +101,7 @@ def build_config(algorithm: str, environment: str, tp_on: bool, iteration_s: flo
         config_class()
         .environment(env_id, env_config=env_config)
         .env_runners(
-            num_env_runners=NUM_ENV_RUNNERS,
+            num_env_runners=env_runners,
             num_envs_per_env_runner=num_envs,
             max_requests_in_flight_per_env_runner=requests_in_flight,
         )
@@ -129,9 +132,9 @@ def cpu_seconds() -> float:
 
 
 def measure_training(
-    algorithm: str, environment: str, tp_on: bool, iterations: int, iteration_s: float
+    algorithm: str, environment: str, tp_on: bool, iterations: int, iteration_s: float, env_runners: int
 ) -> dict[str, float]:
-    algo = build_config(algorithm, environment, tp_on, iteration_s).build_algo()
+    algo = build_config(algorithm, environment, tp_on, iteration_s, env_runners).build_algo()
     runners = algo.env_runner_group
     try:
         result = algo.train()  # Warm-up: actors started, first weights synced.
@@ -164,9 +167,9 @@ def measure_training(
         algo.stop()
 
 
-def measure_ceiling(environment: str, steps_per_runner: int) -> dict[str, float]:
+def measure_ceiling(environment: str, steps_per_runner: int, env_runners: int) -> dict[str, float]:
     """Env steps/s of the same EnvRunners with random actions: the most training could reach here."""
-    algo = build_config("PPO", environment, tp_on=False, iteration_s=0).build_algo()
+    algo = build_config("PPO", environment, tp_on=False, iteration_s=0, env_runners=env_runners).build_algo()
     try:
         group = algo.env_runner_group
         group.foreach_env_runner(lambda er: er.sample(num_timesteps=100, random_actions=True), local_env_runner=False)
@@ -174,7 +177,7 @@ def measure_ceiling(environment: str, steps_per_runner: int) -> dict[str, float]
         group.foreach_env_runner(
             lambda er: er.sample(num_timesteps=steps_per_runner, random_actions=True), local_env_runner=False
         )
-        return {"env_steps_per_s": NUM_ENV_RUNNERS * steps_per_runner / (time.perf_counter() - start)}
+        return {"env_steps_per_s": env_runners * steps_per_runner / (time.perf_counter() - start)}
     finally:
         algo.stop()
 
@@ -197,11 +200,12 @@ def run_measurement(task: dict) -> dict[str, float]:
         env_id, env_config, preset = ENVIRONMENTS[task["environment"]]
         return references.sb3_a2c(env_id, env_config, preset, task["num_envs"], task["seconds"])
     ray.init(address="local", num_cpus=NUM_ENV_RUNNERS, include_dashboard=False, log_to_driver=False)
+    env_runners = task.get("env_runners", NUM_ENV_RUNNERS)
     try:
         if task["kind"] == "ceiling":
-            return measure_ceiling(task["environment"], task["steps_per_runner"])
+            return measure_ceiling(task["environment"], task["steps_per_runner"], env_runners)
         return measure_training(
-            task["algorithm"], task["environment"], task["tp_on"], task["iterations"], task["iteration_s"]
+            task["algorithm"], task["environment"], task["tp_on"], task["iterations"], task["iteration_s"], env_runners
         )
     finally:
         ray.shutdown()
@@ -306,22 +310,27 @@ def main() -> None:
     algorithms = ["A3C"] if args.quick else args.algorithms
     repeats, iterations, iteration_s = (1, 1, 1.0) if args.quick else (args.repeats, args.iterations, args.iteration_s)
     ceiling_steps = 2_000 if args.quick else 20_000
+    env_runners = QUICK_ENV_RUNNERS if args.quick else NUM_ENV_RUNNERS
     package_versions = versions(["ray", "torch", "gymnasium", "ale-py", "numba", "stable_baselines3"])
     if args.baseline is not None:
         if not (args.baseline / "benchmarks" / "throughput.py").is_file():
             sys.exit(f"throughput.py: --baseline {args.baseline}: not an rl-tp checkout (no benchmarks/throughput.py)")
-        settings = {"iterations": iterations, "iteration_s": iteration_s}
+        settings = {"iterations": iterations, "iteration_s": iteration_s, "env_runners": env_runners}
         compare_with_baseline(args.baseline.resolve(), algorithms, environments, settings, repeats, package_versions)
         return
 
     rows: list[tuple] = []
     for environment in environments:
-        ceiling = in_fresh_process({"kind": "ceiling", "environment": environment, "steps_per_runner": ceiling_steps})[
-            "env_steps_per_s"
-        ]
+        task = {
+            "kind": "ceiling",
+            "environment": environment,
+            "steps_per_runner": ceiling_steps,
+            "env_runners": env_runners,
+        }
+        ceiling = in_fresh_process(task)["env_steps_per_s"]
         emit(
             "ceiling",
-            {"environment": environment, "env_runners": NUM_ENV_RUNNERS, "steps_per_runner": ceiling_steps},
+            {"environment": environment, "env_runners": env_runners, "steps_per_runner": ceiling_steps},
             {"env_steps_per_s": ceiling},
             package_versions,
         )
@@ -337,6 +346,7 @@ def main() -> None:
                 "environment": environment,
                 "iterations": iterations,
                 "iteration_s": iteration_s,
+                "env_runners": env_runners,
             }
             medians = interleaved_medians(
                 ["off", "on"], lambda variant, task=task: in_fresh_process({**task, "tp_on": variant == "on"}), repeats
@@ -345,7 +355,7 @@ def main() -> None:
             config = {
                 "algorithm": algorithm,
                 "environment": environment,
-                "env_runners": NUM_ENV_RUNNERS,
+                "env_runners": env_runners,
                 "envs_per_env_runner": num_envs,
                 "repeats": repeats,
                 "iterations": iterations,

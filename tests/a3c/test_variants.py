@@ -35,7 +35,7 @@ def test_lstm_variant_trains(ray_session, cartpole_config, num_envs):
     config = (
         cartpole_config(seconds_per_iteration=1.0)
         .rl_module(model_config={"fcnet_hiddens": [16], "use_lstm": True, "lstm_cell_size": 16, "max_seq_len": 20})
-        .env_runners(num_envs_per_env_runner=num_envs)
+        .env_runners(num_env_runners=1, num_envs_per_env_runner=num_envs)  # The state is read on worker 1.
     )
 
     def _start_states_of_continued_chunks(env_runner):
@@ -70,7 +70,7 @@ def test_continuous_actions_use_a_gaussian_policy(ray_session):
     config = (
         A3CConfig()
         .environment("Pendulum-v1")
-        .env_runners(num_env_runners=2)
+        .env_runners(num_env_runners=1)
         .rl_module(model_config={"fcnet_hiddens": [32, 32]})
         .reporting(min_time_s_per_iteration=1.0)
         .debugging(seed=0)
