@@ -11,6 +11,8 @@
 # It passes when the baseline's 100-episode mean return (the env's own, unclipped) reaches 200 within
 # the budget. If it does not, change K, the worker count or lr here, on the baseline and these seeds
 # only, say what and why, and run this check again; then freeze the setting in the evaluation's file.
+# Ran 2026-12-23/24 (benchmarks/RESULTS.md, sessions 18-20): did not pass (+202 at best on seed 101,
+# +190 on seed 100); lr 3e-4, chosen on seed 100, is frozen in tune_configs/bipedalwalker_eval.yaml.
 # Run and report (benchmarks/RESULTS.md):
 #   .venv/bin/rl-tp tune tune_configs/bipedalwalker_check.yaml        (--resume continues it)
 #   python benchmarks/learning.py --study tune_configs/bipedalwalker_check.yaml --analyse-only --calibration-episodes 0
