@@ -15,6 +15,7 @@ EXPECTED_TRIALS = {
     "atari_lambda_sensitivity.yaml": 2 * 4 * 3,  # 2 games x 4 coefficients x 3 seeds
     "bipedalwalker.yaml": 2 * 3,
     "bipedalwalker_check.yaml": 2,  # issue 35: the A3C baseline in the authors' setting x 2 tuning seeds
+    "bipedalwalker_eval.yaml": 2 * 5,  # issue 35: A3C vs A3C-TP on the frozen setting, 5 evaluation seeds
     "pommerman_static.yaml": 2 * 3,
     "pommerman_static_6x6.yaml": 2 * 5,  # the workstation study: 2 coefficients x 5 evaluation seeds
     "minatar_breakout.yaml": 2 * 5,  # the second domain: 2 coefficients x 5 evaluation seeds

@@ -27,6 +27,9 @@ FROZEN = [
             "resources.cpus_for_main_process": (0.5, 1.0),
         },
     ),
+    # The check did not pass at the authors' lr; 3e-4 was chosen on its baseline and tuning seed 100
+    # (benchmarks/RESULTS.md session 20), the one change the issue allows (K, workers or lr).
+    ("bipedalwalker_check.yaml", "bipedalwalker_eval.yaml", {"rllib.training.lr": (1e-4, 3e-4)}),
 ]
 
 
