@@ -23,9 +23,9 @@ $(PY):
 # pip would compile every installed module to bytecode one file after another (about 55 of the
 # install's 100 CPU-seconds here); --no-compile, then one compileall on every core, does the same
 # work in about half the wall time. Like pip, it skips the files it cannot compile (torch ships
-# one written for Python 3.12 only).
+# one written for Python 3.12 only) and keeps quiet about the warnings of old example files.
 PIP_INSTALL := $(PY) -m pip install --quiet --no-compile
-COMPILE := $(PY) -c "import compileall, sys; compileall.compile_dir(sys.argv[1], quiet=2, workers=0)" $(VENV)/lib
+COMPILE := $(PY) -W ignore::SyntaxWarning -c "import compileall, sys; compileall.compile_dir(sys.argv[1], quiet=2, workers=0)" $(VENV)/lib
 $(STAMP): pyproject.toml | $(PY)
 	$(PIP_INSTALL) torch==2.13.0
 	$(PIP_INSTALL) -e .
