@@ -20,9 +20,6 @@ import torch
 
 from rl_tp.analysis.rollout import Agent, EpisodeRollout, make_env, one_torch_thread, play_episode
 
-CALIBRATION_EPISODES = 5
-"""Episodes each TP seed's final checkpoint plays for the calibration plot."""
-
 CALIBRATION_STEPS = 20_000
 """At most this many env steps per checkpoint: no episode starts once they are reached.
 

@@ -20,8 +20,6 @@ from rl_tp.analysis.stats import moving_average
 
 Axis = Literal["env_steps", "episode"]
 GRID_POINTS = 200
-DEFAULT_WINDOW = 50
-"""The paper's window for Atari and BipedalWalker (100 for the lambda study, 5,000 for Pommerman)."""
 
 
 @dataclass(frozen=True)

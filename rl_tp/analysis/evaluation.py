@@ -23,14 +23,12 @@ from typing import Any
 
 import numpy as np
 
+from rl_tp.analysis.defaults import GREEDY, MODES, SAMPLED
 from rl_tp.analysis.errors import AnalysisError
 from rl_tp.analysis.rollout import Agent, EpisodeRollout, make_env, play
 from rl_tp.envs import POMMERMAN_ENV_ID
 from rl_tp.recording.outcomes import OUTCOMES, pommerman_outcome
 
-GREEDY, SAMPLED = "greedy", "sampled"
-MODES = (GREEDY, SAMPLED)
-"""`greedy`: the policy's most likely action; `sampled`: an action drawn from it (how it acts in training)."""
 DEFAULT_GAMES = 200
 """Episodes per setting on Mini Pommerman: a rate from 200 games has a standard error of at most 3.5 points."""
 DEFAULT_EPISODES = 5

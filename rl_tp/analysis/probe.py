@@ -33,9 +33,10 @@ import numpy as np
 import torch
 
 from rl_tp.analysis.calibration import Calibration, calibrate
+from rl_tp.analysis.defaults import FIT_STEPS, HELD_OUT_FRACTION, MIN_EPISODES, PROBE_RESAMPLES
 from rl_tp.analysis.probe_fit import NetworkFit, fit_network, fit_ridge, predict_network
 from rl_tp.analysis.probe_record import ProbeEpisode
-from rl_tp.analysis.probe_score import CONFIDENCE, RESAMPLES, Score, bootstrap_counts, episode_sums, score
+from rl_tp.analysis.probe_score import CONFIDENCE, Score, bootstrap_counts, episode_sums, score
 from rl_tp.analysis.progress_bar import ProgressBar
 from rl_tp.analysis.rollout import one_torch_thread
 from rl_tp.tp.targets import tp_targets
@@ -59,10 +60,6 @@ LABELS = {
 CLIPPED, UNCLIPPED = "clipped", "unclipped"
 TARGET = "target"
 """`ProbeResult.calibration`'s entry for the fitted target itself (its binned mean: i/N is not i/T)."""
-HELD_OUT_FRACTION = 0.3
-FIT_STEPS = 2000
-MIN_EPISODES = 4
-"""Two fit episodes (the ridge's cross-validation needs two) and two held out, at the very least."""
 
 
 @dataclass(frozen=True)
@@ -161,7 +158,7 @@ def probe(
     clip: bool = True,
     held_out_fraction: float = HELD_OUT_FRACTION,
     fit_steps: int = FIT_STEPS,
-    resamples: int = RESAMPLES,
+    resamples: int = PROBE_RESAMPLES,
     seed: int = 0,
 ) -> ProbeResult:
     """Fit (b) and (c) on the fit episodes, score (a)-(d) on the held-out ones, against targets i/N.

@@ -24,7 +24,6 @@ from dataclasses import dataclass
 import numpy as np
 
 CONFIDENCE = 0.95
-RESAMPLES = 2000
 DEGENERATE = 1e-12
 """A variance per step below this is taken as none (a constant prediction has no correlation)."""
 

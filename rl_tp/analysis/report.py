@@ -18,8 +18,8 @@ import pandas as pd
 
 from rl_tp.analysis import figures, stats
 from rl_tp.analysis.aggregate import MIN_ENVIRONMENTS, aggregate_figure, normalised_scores
-from rl_tp.analysis.calibration import CALIBRATION_EPISODES, Calibration, calibration_rollouts, pooled_calibration
-from rl_tp.analysis.curves import DEFAULT_WINDOW
+from rl_tp.analysis.calibration import Calibration, calibration_rollouts, pooled_calibration
+from rl_tp.analysis.defaults import CALIBRATION_EPISODES, DEFAULT_WINDOW
 from rl_tp.analysis.errors import AnalysisError
 from rl_tp.analysis.outcomes import has_outcomes, study_win_rates
 from rl_tp.analysis.rollout import restore

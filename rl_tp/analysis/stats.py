@@ -17,7 +17,8 @@ import numpy as np
 import pandas as pd
 from scipy import stats as scipy_stats
 
-BOOTSTRAP_RESAMPLES = 10_000
+from rl_tp.analysis.defaults import BOOTSTRAP_RESAMPLES
+
 CONFIDENCE = 0.95
 MIN_SEEDS = 3
 """Fewer seeds per arm than this: intervals and p-values are reported but called inconclusive."""

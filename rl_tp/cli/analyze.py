@@ -45,9 +45,7 @@ def _win_rate(text: str) -> float:
 
 
 def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
-    from rl_tp.analysis.calibration import CALIBRATION_EPISODES
-    from rl_tp.analysis.curves import DEFAULT_WINDOW
-    from rl_tp.analysis.stats import BOOTSTRAP_RESAMPLES
+    from rl_tp.analysis.defaults import BOOTSTRAP_RESAMPLES, CALIBRATION_EPISODES, DEFAULT_WINDOW
 
     parser = OneLineParser(prog=prog, description="Figures and summary statistics of a TP study folder.")
     parser.add_argument("study_dir", type=Path, help="the study folder, <storage>/<name>/ (as printed by `rl-tp tune`)")
@@ -108,14 +106,17 @@ def main(argv: list[str] | None = None, prog: str = PROG) -> int:
         from rl_tp._extras import require
 
         require("analysis")
-        from rl_tp.analysis.curves import DEFAULT_WINDOW
-        from rl_tp.analysis.report import write_report
+        from rl_tp.analysis.defaults import DEFAULT_WINDOW
         from rl_tp.analysis.study import finished_only, load_results
-        from rl_tp.analysis.summary import SUMMARY_MD
 
         study_dir = absolute(args.study_dir)
         out = absolute(args.out) if args.out else study_dir / "analysis"
         study = finished_only(load_results(study_dir))  # a trial still running has no final result yet
+        # The figures and the calibration's roll-outs import matplotlib, torch and RLlib: only once
+        # there is a study to report, so that a wrong path is answered at once.
+        from rl_tp.analysis.report import write_report
+        from rl_tp.analysis.summary import SUMMARY_MD
+
         window = args.window or study.reporting.window or DEFAULT_WINDOW
         reports = []
 

@@ -77,6 +77,8 @@ def resolve_checkpoint(path: Path) -> Path:
     from rl_tp.analysis.errors import AnalysisError
     from rl_tp.analysis.study import PARAMS_FILE, latest_checkpoint
 
+    if not path.exists():
+        raise AnalysisError(path, "does not exist")  # Here, not in restore(): before torch and RLlib are imported.
     if not path.is_dir() or (path / CHECKPOINT_MARKER).exists():
         return path  # restore() names what is wrong with a path that is not a folder.
     if (path / PARAMS_FILE).exists():
@@ -108,6 +110,9 @@ def main(argv: list[str] | None = None, prog: str = PROG) -> int:
         return BAD_INPUT
 
     def run() -> int:
+        given = absolute(args.checkpoint)
+        checkpoint = resolve_checkpoint(given)
+        # Playing imports torch and RLlib: only once the path is a checkpoint's (a wrong one is answered at once).
         from rl_tp.analysis.evaluation import (
             default_record_path,
             evaluate,
@@ -117,8 +122,6 @@ def main(argv: list[str] | None = None, prog: str = PROG) -> int:
         )
         from rl_tp.analysis.rollout import restore
 
-        given = absolute(args.checkpoint)
-        checkpoint = resolve_checkpoint(given)
         if args.gif is not None:
             from rl_tp._extras import require
 

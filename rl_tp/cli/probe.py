@@ -41,9 +41,7 @@ def _fraction(text: str) -> float:
 
 
 def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
-    from rl_tp.analysis.evaluation import MODES, SAMPLED
-    from rl_tp.analysis.probe import FIT_STEPS, HELD_OUT_FRACTION, MIN_EPISODES
-    from rl_tp.analysis.probe_score import RESAMPLES
+    from rl_tp.analysis.defaults import FIT_STEPS, HELD_OUT_FRACTION, MIN_EPISODES, MODES, PROBE_RESAMPLES, SAMPLED
 
     parser = OneLineParser(prog=prog, description="Is the TP target readable under a checkpoint's policy, and by what?")
     parser.add_argument(
@@ -79,7 +77,7 @@ def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
         help="sampled: actions drawn from the policy, as in training (default); greedy: the most likely action",
     )
     add_resamples_and_seed(
-        parser, RESAMPLES, "bootstrap resamples over episodes", "seed of the episodes, the split and the fits"
+        parser, PROBE_RESAMPLES, "bootstrap resamples over episodes", "seed of the episodes, the split and the fits"
     )
     parser.add_argument(
         "--out",
@@ -145,7 +143,7 @@ def _write_json(path: Path, record: dict[str, Any]) -> None:
 
 
 def main(argv: list[str] | None = None, prog: str = PROG) -> int:
-    from rl_tp.analysis.probe import MIN_EPISODES
+    from rl_tp.analysis.defaults import MIN_EPISODES
 
     args = build_parser(prog).parse_args(argv)
     if args.episodes < MIN_EPISODES:
@@ -159,17 +157,19 @@ def main(argv: list[str] | None = None, prog: str = PROG) -> int:
         from rl_tp._extras import require
 
         require("analysis")
+        from rl_tp.analysis.defaults import SAMPLED
         from rl_tp.analysis.errors import AnalysisError
-        from rl_tp.analysis.evaluation import SAMPLED
+        from rl_tp.cli.evaluate import resolve_checkpoint
+
+        given = absolute(args.checkpoint)
+        checkpoint = resolve_checkpoint(given)
+        # The probe imports torch and RLlib: only once the path is a checkpoint's (a wrong one is answered at once).
         from rl_tp.analysis.probe import probe
         from rl_tp.analysis.probe_figure import write_probe_figure
         from rl_tp.analysis.probe_fit import ModuleTPOutput, fresh_copy
         from rl_tp.analysis.probe_record import record_episodes, tracker_length
         from rl_tp.analysis.rollout import restore
-        from rl_tp.cli.evaluate import resolve_checkpoint
 
-        given = absolute(args.checkpoint)
-        checkpoint = resolve_checkpoint(given)
         agent = restore(checkpoint)
         if checkpoint != given:
             print(f"checkpoint: {checkpoint}")

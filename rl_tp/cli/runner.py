@@ -138,7 +138,7 @@ def _next_commands(study_path: str) -> list[str]:
 
 def _print_summary(study_path: str) -> None:
     """The study's summary (the same definitions as `rl-tp analyze`), written to STUDY/analysis/ and printed."""
-    from rl_tp.analysis.curves import DEFAULT_WINDOW
+    from rl_tp.analysis.defaults import DEFAULT_WINDOW
     from rl_tp.analysis.errors import AnalysisError
     from rl_tp.analysis.study import finished_only, load_results
     from rl_tp.analysis.summary import CONSOLE_HEADER, SUMMARY_CSV, console_table, write_study_summary
