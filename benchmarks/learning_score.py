@@ -19,9 +19,7 @@ import pandas as pd
 from benchlib import emit, versions
 
 from rl_tp.analysis import outcomes, stats
-from rl_tp.analysis.calibration import CALIBRATION_STEPS, calibrate, calibration_rollouts, fraction_and_prediction
 from rl_tp.analysis.curves import smoothed
-from rl_tp.analysis.rollout import restore
 from rl_tp.analysis.study import Study
 from rl_tp.analysis.summary import summarize
 
@@ -80,6 +78,10 @@ def tp_head_calibration(checkpoint: Path, episodes: int, seed: int = 0) -> dict:
     `corr_with_fraction_elapsed` is the Pearson correlation over all steps: 0 for a head that predicts
     one value whatever the state.
     """
+    # Playing a checkpoint imports torch and RLlib: here, so that a report without one (or a refusal) does not.
+    from rl_tp.analysis.calibration import CALIBRATION_STEPS, calibrate, calibration_rollouts, fraction_and_prediction
+    from rl_tp.analysis.rollout import restore
+
     rollouts = calibration_rollouts(restore(checkpoint), episodes, CALIBRATION_STEPS, explore=True, seed=seed)
     calibration = calibrate(rollouts)
     fraction, prediction = fraction_and_prediction(rollouts)
