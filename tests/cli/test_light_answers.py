@@ -11,7 +11,7 @@ import sys
 
 import pytest
 
-from tests.study_files import REPO
+from tests.study_files import with_repo_on_path
 from tests.timescale import scaled
 
 HEAVY = ("torch", "ray.rllib", "matplotlib")
@@ -32,7 +32,7 @@ def answer(module: str, argv: list[str], cwd) -> dict:
     run = subprocess.run(
         [sys.executable, "-c", SCRIPT.format(module=module, argv=argv, heavy=HEAVY)],
         cwd=cwd,
-        env={"PYTHONPATH": str(REPO), "PATH": "/usr/bin:/bin"},
+        env=with_repo_on_path(),
         capture_output=True,
         text=True,
         timeout=scaled(60),
