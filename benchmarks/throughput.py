@@ -200,7 +200,7 @@ def run_measurement(task: dict) -> dict[str, float]:
         env_id, env_config, preset = ENVIRONMENTS[task["environment"]]
         return references.sb3_a2c(env_id, env_config, preset, task["num_envs"], task["seconds"])
     ray.init(address="local", num_cpus=NUM_ENV_RUNNERS, include_dashboard=False, log_to_driver=False)
-    env_runners = task.get("env_runners", NUM_ENV_RUNNERS)
+    env_runners = task["env_runners"]
     try:
         if task["kind"] == "ceiling":
             return measure_ceiling(task["environment"], task["steps_per_runner"], env_runners)
@@ -228,7 +228,7 @@ def in_fresh_process(task: dict, checkout: Path | None = None) -> dict[str, floa
 def reference_rates(environment: str, num_envs: int, quick: bool, package_versions: dict[str, str]) -> dict[str, float]:
     """The compute ceiling and (where SB3 can express the network) SB3's A2C with `num_envs` envs, each emitted."""
     rates = {}
-    seconds = QUICK_REFERENCE_S if quick else references.REPEATS_S
+    seconds, sb3_seconds = (QUICK_REFERENCE_S, QUICK_REFERENCE_S) if quick else (references.REPEATS_S, 20.0)
     ceiling = in_fresh_process(
         {"kind": "compute_ceiling", "environment": environment, "num_envs": num_envs, "seconds": seconds}
     )
@@ -241,7 +241,7 @@ def reference_rates(environment: str, num_envs: int, quick: bool, package_versio
     rates["compute_ceiling"] = ceiling["env_steps_per_s"]
     if ENVIRONMENTS[environment][2] in SB3_PRESETS:
         sb3 = in_fresh_process(
-            {"kind": "sb3", "environment": environment, "num_envs": num_envs, "seconds": seconds if quick else 20.0}
+            {"kind": "sb3", "environment": environment, "num_envs": num_envs, "seconds": sb3_seconds}
         )
         emit("sb3_a2c", {"environment": environment, "envs": num_envs, "torch_threads": 1}, sb3, package_versions)
         rates["sb3"] = sb3["env_steps_per_s"]
