@@ -36,6 +36,7 @@ from ray.rllib.core.rl_module.rl_module import RLModule
 
 from rl_tp.analysis.errors import AnalysisError
 from rl_tp.analysis.study import PARAMS_FILE
+from rl_tp.recording.episodes import ENV_RETURN_INFO_KEY
 from rl_tp.tp.columns import TP_PREDICTIONS
 
 CHECKPOINT_MARKER = "rllib_checkpoint.json"
@@ -62,6 +63,8 @@ class EpisodeRollout:
 
     `frames`, when recorded, holds `length + 1` images: the one each step acts
     on and the final one (the game's end: who was blown up, where the pole fell).
+    `episode_return` is the env's own where its final info reports one (`env_episode_return`:
+    PaperBipedalWalker's unclipped return, not the clipped rewards it trains on), as in `episodes.csv`.
     """
 
     episode_return: float
@@ -231,7 +234,9 @@ def play_episode(
         done = terminated or truncated
     if record and (frame := _frame(env, observation)) is not None:
         frames.append(frame)
-    return EpisodeRollout(total, steps, np.asarray(predictions), dict(info), frames)
+    # The env's own return where it reports one (PaperBipedalWalker: the unclipped rewards), as episodes.csv has it.
+    episode_return = float(info.get(ENV_RETURN_INFO_KEY, total))
+    return EpisodeRollout(episode_return, steps, np.asarray(predictions), dict(info), frames)
 
 
 @contextmanager

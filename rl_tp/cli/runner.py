@@ -14,6 +14,7 @@ import os
 import shlex
 import signal
 import sys
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -111,11 +112,16 @@ def _study_exists(study_path: str) -> bool:
     return Tuner.can_restore(study_path) if "://" in study_path else Path(study_path).exists()
 
 
-def _resume_command(study: Study, options: RunOptions) -> str:
-    """The exact command that resumes this study, runnable as printed in a fresh shell here (no activated venv)."""
+def resume_command(study: Study, options: RunOptions) -> str:
+    """The exact command that resumes this study, runnable as printed in a fresh shell here (no activated venv).
+
+    It repeats the run's `--set` overrides: Tune restores the trials from its saved state, but the
+    checks before Ray starts read the study file, and must read it as the run did.
+    """
     from rl_tp.cli.common import command_prefix, shell_path
 
     command = f"{command_prefix()} tune {shell_path(study.file)} --resume"
+    command += "".join(f" --set {shlex.quote(override)}" for override in options.overrides)
     if options.storage_path:
         command += f" --storage-path {shell_path(_storage(options))}"
     if options.name:
@@ -136,33 +142,44 @@ def _next_commands(study_path: str) -> list[str]:
     return lines
 
 
-def _print_summary(study_path: str) -> None:
-    """The study's summary (the same definitions as `rl-tp analyze`), written to STUDY/analysis/ and printed."""
+def summary_printer() -> Callable[[str], None]:
+    """The end-of-run summary, with every module it needs imported now, before the study runs.
+
+    A study runs for hours and its summary comes at the end. Imported then, the summary would be
+    whatever the checkout holds by that time: an edit made meanwhile (a name moved from one module
+    to another) ended a finished study with an ImportError traceback instead of its summary. Bound
+    here, the summary is the code that started the run. (Ray workers started later still import
+    the files as they are then: a long study is best run from a checkout nobody edits, docs/studies.md.)
+    """
     from rl_tp.analysis.defaults import DEFAULT_WINDOW
     from rl_tp.analysis.errors import AnalysisError
     from rl_tp.analysis.study import finished_only, load_results
     from rl_tp.analysis.summary import CONSOLE_HEADER, SUMMARY_CSV, console_table, write_study_summary
 
-    if "://" in study_path:
-        print(f"summary: not made for a study on {study_path.split('://')[0]}:// storage; `analyze` a local copy")
-        return
-    try:
-        read = load_results(Path(study_path))
-        study = finished_only(read)  # an interrupted run's unfinished trials have no final result yet
-        left_out = len(read.trials) - len(study.trials)
-        if left_out:
-            print(f"summary: {left_out} unfinished trial(s) left out until the study is resumed")
-        if study.episodes.empty:
-            print("summary: no finished trial has reported an episode yet")
+    def print_summary(study_path: str) -> None:
+        """The study's summary (the same definitions as `rl-tp analyze`), written to STUDY/analysis/ and printed."""
+        if "://" in study_path:
+            print(f"summary: not made for a study on {study_path.split('://')[0]}:// storage; `analyze` a local copy")
             return
-        out = Path(study_path) / "analysis"
-        table = write_study_summary(study, out, study.reporting.window or DEFAULT_WINDOW)
-    except AnalysisError as error:
-        print(f"summary: not made ({error})")
-        return
-    print(f"\n{CONSOLE_HEADER}")
-    print(console_table(table))
-    print(f"summary: {out / SUMMARY_CSV}")
+        try:
+            read = load_results(Path(study_path))
+            study = finished_only(read)  # an interrupted run's unfinished trials have no final result yet
+            left_out = len(read.trials) - len(study.trials)
+            if left_out:
+                print(f"summary: {left_out} unfinished trial(s) left out until the study is resumed")
+            if study.episodes.empty:
+                print("summary: no finished trial has reported an episode yet")
+                return
+            out = Path(study_path) / "analysis"
+            table = write_study_summary(study, out, study.reporting.window or DEFAULT_WINDOW)
+        except AnalysisError as error:
+            print(f"summary: not made ({error})")
+            return
+        print(f"\n{CONSOLE_HEADER}")
+        print(console_table(table))
+        print(f"summary: {out / SUMMARY_CSV}")
+
+    return print_summary
 
 
 MOVED_MODULES = {
@@ -176,7 +193,7 @@ MOVED_MODULES = {
 each, and the last commit that had it (the code that can resume such a study)."""
 
 
-def check_resumable(study: Study, study_path: str, resume_command: str) -> None:
+def check_resumable(study: Study, study_path: str, how_to_resume: str) -> None:
     """Refuse, before Ray starts, a study whose saved Tune state names rl_tp modules that no longer exist.
 
     Tune pickled the study's callbacks, trainable and trial-name functions into `tuner.pkl` under
@@ -210,7 +227,7 @@ def check_resumable(study: Study, study_path: str, resume_command: str) -> None:
             f"{study_path} cannot be resumed by this rl-tp: it was started by an older one, and Tune's saved "
             f"state (tuner.pkl) names {fate}",
             f"resume it with the rl-tp that started it ({checkout}, then PYTHONPATH=../rl-tp-old "
-            f"{resume_command}), or start it again here with --name NEW_NAME; its finished trials stay "
+            f"{how_to_resume}), or start it again here with --name NEW_NAME; its finished trials stay "
             f"readable: {command_prefix()} analyze {shell_path(study_path)}",
         ) from None
 
@@ -228,7 +245,7 @@ def check_study_folder(study: Study, options: RunOptions) -> str:
                 f"{study_path} holds no study to resume",
                 "a folder an earlier run of this study wrote (check --storage-path and --name)",
             )
-        check_resumable(study, study_path, _resume_command(study, options))
+        check_resumable(study, study_path, resume_command(study, options))
     elif _study_exists(study_path):
         raise StudyError(
             study.file,
@@ -397,9 +414,10 @@ def run_study(study: Study, options: RunOptions) -> int:
             )
         if "://" not in study_path:
             record_code(Path(study_path), study.algorithm, _loss_reduction(study), resumed=options.resume)
+        print_summary = summary_printer()
         with InterruptRecord() as interrupt:
             results = tuner.fit()
-            _print_summary(study_path)
+            print_summary(study_path)
             print(f"results: {study_path}")
             for line in _next_commands(study_path):
                 print(line)
@@ -410,11 +428,11 @@ def run_study(study: Study, options: RunOptions) -> int:
                     if result.error is not None:
                         print(f"failed: {result.path}/error.txt", file=sys.stderr)
                 print(
-                    f"{len(results.errors)} trial(s) failed; retry them with `{_resume_command(study, options)}`",
+                    f"{len(results.errors)} trial(s) failed; retry them with `{resume_command(study, options)}`",
                     file=sys.stderr,
                 )
             elif status:
-                print(f"study interrupted: continue it with `{_resume_command(study, options)}`", file=sys.stderr)
+                print(f"study interrupted: continue it with `{resume_command(study, options)}`", file=sys.stderr)
             return status
     finally:
         ray.shutdown()

@@ -1,7 +1,9 @@
 """`python -m rl_tp.evaluate` and the roll-outs behind the calibration plot, on a real PPO + TP checkpoint."""
 
+import dataclasses
 import re
 
+import gymnasium as gym
 import numpy as np
 import pytest
 from PIL import Image
@@ -11,6 +13,24 @@ from rl_tp.analysis import AnalysisError
 from rl_tp.analysis.calibration import calibrate
 from rl_tp.analysis.gif import END_MS, FRAME_MS
 from rl_tp.analysis.rollout import play, restore
+from rl_tp.recording.episodes import ENV_RETURN_INFO_KEY
+
+HALF_REWARD_ENV_ID = "tests/HalfRewardCartPole-v1"
+
+
+class HalfRewardCartPole(gym.Wrapper):
+    """CartPole trained on half its reward, reporting its own return in the final info, as PaperBipedalWalker does."""
+
+    def reset(self, **kwargs):
+        self._own_return = 0.0
+        return self.env.reset(**kwargs)
+
+    def step(self, action):
+        observation, reward, terminated, truncated, info = self.env.step(action)
+        self._own_return += float(reward)
+        if terminated or truncated:
+            info = {**info, ENV_RETURN_INFO_KEY: self._own_return}
+        return observation, 0.5 * reward, terminated, truncated, info
 
 
 @pytest.fixture(scope="module")
@@ -32,6 +52,15 @@ def test_rollouts_record_one_tp_prediction_per_step(checkpoint):
         assert np.all((0 <= rollout.tp_predictions) & (rollout.tp_predictions <= 1))
     calibration = calibrate(rollouts)
     assert calibration.counts.sum() == sum(r.length for r in rollouts) and calibration.episodes == 3
+
+
+def test_rollouts_report_the_envs_own_return_where_it_gives_one(checkpoint):
+    """A clipped-reward env's episode is reported at its own (unclipped) return, as `episodes.csv` records it."""
+    if HALF_REWARD_ENV_ID not in gym.registry:
+        gym.register(HALF_REWARD_ENV_ID, entry_point=lambda: HalfRewardCartPole(gym.make("CartPole-v1")))
+    agent = dataclasses.replace(restore(checkpoint), env_id=HALF_REWARD_ENV_ID)
+    rollouts = play(agent, episodes=3, seed=5)
+    assert [r.episode_return for r in rollouts] == [float(r.length) for r in rollouts]  # not half of it
 
 
 def test_greedy_rollouts_are_reproducible_and_exploration_differs(checkpoint):

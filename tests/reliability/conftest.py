@@ -2,9 +2,9 @@
 
 import subprocess
 
-from tests.study_files import REPO, CliProcess, run_cli, with_repo_on_path
+from tests.study_files import REPO, run_cli, with_repo_on_path
 
-__all__ = ["REPO", "run_runner", "start_runner"]
+__all__ = ["REPO", "run_runner"]
 
 LAUNCH = "tests.reliability.launch"
 """`python -m rl_tp.tune` with the test envs registered (see launch.py)."""
@@ -20,8 +20,3 @@ def runner_env() -> dict:
 def run_runner(*argv, timeout=300) -> subprocess.CompletedProcess:
     """The runner to the end, without the dashboard (not what these tests look at)."""
     return run_cli(*argv, "--no-dashboard", timeout=timeout, module=LAUNCH, env=runner_env())
-
-
-def start_runner(*argv) -> CliProcess:
-    """The runner in the background (a context manager that kills it if it is still running)."""
-    return CliProcess(*argv, module=LAUNCH, env=runner_env())
