@@ -35,11 +35,10 @@ from ray.rllib.core.columns import Columns
 from ray.rllib.core.rl_module.rl_module import RLModule
 
 from rl_tp.analysis.errors import AnalysisError
-from rl_tp.analysis.study import PARAMS_FILE
+from rl_tp.analysis.study import CHECKPOINT_MARKER, PARAMS_FILE
 from rl_tp.recording.episodes import ENV_RETURN_INFO_KEY
 from rl_tp.tp.columns import TP_PREDICTIONS
 
-CHECKPOINT_MARKER = "rllib_checkpoint.json"
 MODULES_DIR = Path("learner_group", "learner", "rl_module")
 DEFAULT_MODULE = "default_policy"
 

@@ -43,6 +43,8 @@ from rl_tp.recording.tables import EPISODE_COLUMNS as WRITTEN_EPISODE_COLUMNS
 from rl_tp.recording.tables import EPISODES_FILE, OUTCOME, PROGRESS_FILE
 
 PARAMS_FILE = "params.json"
+CHECKPOINT_MARKER = "rllib_checkpoint.json"
+"""The file that makes a folder an RLlib algorithm checkpoint (`checkpoint_NNNNNN/`): evaluate, probe, restore."""
 RESULT_FILE = "result.json"
 
 IDENTITY_COLUMNS = ["trial", "algorithm", "environment", "setting", "tp_coeff", "seed"]
@@ -364,7 +366,7 @@ def latest_checkpoint(trial_dir: Path) -> Path | None:
     numbered = []
     for path in trial_dir.glob("checkpoint_*"):
         suffix = path.name.split("_", 1)[1]
-        if suffix.isdigit() and (path / "rllib_checkpoint.json").exists():
+        if suffix.isdigit() and (path / CHECKPOINT_MARKER).exists():
             numbered.append((int(suffix), path))
     return max(numbered)[1] if numbered else None
 

@@ -24,7 +24,6 @@ from pathlib import Path
 from rl_tp.cli.common import BAD_INPUT, OK, OneLineParser, absolute, guarded
 
 PROG = "rl-tp evaluate"
-CHECKPOINT_MARKER = "rllib_checkpoint.json"
 
 
 def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
@@ -75,7 +74,7 @@ def resolve_checkpoint(path: Path) -> Path:
     """A checkpoint folder as is; a trial folder -> its latest checkpoint; a study folder -> the newest of
     its trials'."""
     from rl_tp.analysis.errors import AnalysisError
-    from rl_tp.analysis.study import PARAMS_FILE, latest_checkpoint
+    from rl_tp.analysis.study import CHECKPOINT_MARKER, PARAMS_FILE, latest_checkpoint
 
     if not path.exists():
         raise AnalysisError(path, "does not exist")  # Here, not in restore(): before torch and RLlib are imported.
