@@ -36,7 +36,7 @@ from ray.rllib.core.rl_module.rl_module import RLModule
 
 from rl_tp.analysis.errors import AnalysisError
 from rl_tp.analysis.study import CHECKPOINT_MARKER, PARAMS_FILE
-from rl_tp.recording.episodes import ENV_RETURN_INFO_KEY
+from rl_tp.recording.episodes import reported_return
 from rl_tp.tp.columns import TP_PREDICTIONS
 
 MODULES_DIR = Path("learner_group", "learner", "rl_module")
@@ -233,9 +233,7 @@ def play_episode(
         done = terminated or truncated
     if record and (frame := _frame(env, observation)) is not None:
         frames.append(frame)
-    # The env's own return where it reports one (PaperBipedalWalker: the unclipped rewards), as episodes.csv has it.
-    episode_return = float(info.get(ENV_RETURN_INFO_KEY, total))
-    return EpisodeRollout(episode_return, steps, np.asarray(predictions), dict(info), frames)
+    return EpisodeRollout(reported_return(info, total), steps, np.asarray(predictions), dict(info), frames)
 
 
 @contextmanager

@@ -52,6 +52,13 @@ MAX_BUFFERED = 100_000
 DRAIN_TIMEOUT_S = 60.0
 
 
+def reported_return(final_info: dict[str, Any], summed_return: float) -> float:
+    """An episode's return as rl-tp reports it: the env's own where its final info gives one
+    (`ENV_RETURN_INFO_KEY`: PaperBipedalWalker's unclipped return), else the sum of the rewards it trained on."""
+    env_return = final_info.get(ENV_RETURN_INFO_KEY)
+    return float(summed_return if env_return is None else env_return)
+
+
 class EpisodeRecord(NamedTuple):
     """What `episodes.csv` keeps of one completed episode besides its trial, iteration, steps and time."""
 
@@ -79,8 +86,7 @@ class EpisodeRecorder(RLlibCallback):
         chunks = list(prev_episode_chunks or []) + [episode]
         # Only the last step's info is read: it is the one that says who won, and the env's own return.
         final_info = episode.get_infos(-1) or {}
-        env_return = final_info.get(ENV_RETURN_INFO_KEY)
-        episode_return = float(sum(chunk.get_return() for chunk in chunks) if env_return is None else env_return)
+        episode_return = reported_return(final_info, sum(chunk.get_return() for chunk in chunks))
         length = episode_length(episode)
         outcome = episode_outcome(final_info)
         buffer = getattr(env_runner, BUFFER_ATTR, None)

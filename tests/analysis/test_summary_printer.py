@@ -15,11 +15,15 @@ from rl_tp.analysis.summary import CONSOLE_HEADER, SUMMARY_CSV
 from rl_tp.cli.runner import summary_printer
 
 
+def is_analysis_module(name: str) -> bool:
+    return name == "rl_tp.analysis" or name.startswith("rl_tp.analysis.")
+
+
 class RefuseAnalysisImports(MetaPathFinder):
     """A finder that makes `rl_tp.analysis` and its modules unimportable."""
 
     def find_spec(self, fullname, path=None, target=None):
-        if fullname == "rl_tp.analysis" or fullname.startswith("rl_tp.analysis."):
+        if is_analysis_module(fullname):
             raise ImportError(f"{fullname} was edited away while the study ran")
         return None
 
@@ -28,7 +32,7 @@ def test_the_summary_prints_though_the_analysis_modules_became_unimportable(make
     study_dir = make_study({(0.0, 1): range(20), (0.5, 1): range(5, 25)}, done=True)
     print_summary = summary_printer()
 
-    for name in [name for name in sys.modules if name == "rl_tp.analysis" or name.startswith("rl_tp.analysis.")]:
+    for name in [name for name in sys.modules if is_analysis_module(name)]:
         monkeypatch.delitem(sys.modules, name)  # restored when the test ends
     monkeypatch.setattr(sys, "meta_path", [RefuseAnalysisImports(), *sys.meta_path])
     with pytest.raises(ImportError, match="edited away"):
