@@ -180,10 +180,14 @@ class A3CEnvRunner(SingleAgentEnvRunner):
             if rollout is not None:
                 return rollout
 
+    def restart_episodes(self) -> None:
+        """Drop the episodes under way: the next rollout resets every env and starts each episode afresh."""
+        self._observations = None
+
     @override(SingleAgentEnvRunner)
     def sample(self, **kwargs) -> list[SingleAgentEpisode]:
         """RLlib's sampler (evaluation, or a caller that wants episodes); the next rollout then starts afresh."""
-        self._observations = None  # RLlib's sampler moved the envs on under its own episodes.
+        self.restart_episodes()  # RLlib's sampler moved the envs on under its own episodes.
         return super().sample(**kwargs)
 
     def _reset_all_envs(self) -> None:
