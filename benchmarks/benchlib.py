@@ -28,10 +28,8 @@ from collections.abc import Callable, Iterable, Sequence
 from importlib import metadata
 from pathlib import Path
 
+from rl_tp.recording.code_record import RESULTS_FOLDER
 from rl_tp.recording.code_record import checkout_commit as rl_tp_checkout_commit
-
-RESULTS_FOLDER = "benchmarks/results"
-"""Where the rows are saved: a new results file there does not make the measured code dirty."""
 
 
 def machine() -> dict[str, object]:

@@ -27,6 +27,7 @@ from rl_tp.analysis.defaults import GREEDY, MODES, SAMPLED
 from rl_tp.analysis.errors import AnalysisError
 from rl_tp.analysis.rollout import Agent, EpisodeRollout, make_env, play
 from rl_tp.envs import POMMERMAN_ENV_ID
+from rl_tp.recording.code_record import rl_tp_commit
 from rl_tp.recording.outcomes import OUTCOMES, pommerman_outcome
 
 DEFAULT_GAMES = 200
@@ -159,9 +160,11 @@ def default_record_path(checkpoint: Path) -> Path:
 
 
 def write_record(path: Path, checkpoint: Path, agent: Agent, evaluations: Sequence[Evaluation], seed: int) -> Path:
-    """The evaluation as JSON: the checkpoint, what it was trained on, and one entry of `statistics` per setting."""
+    """The evaluation as JSON: the checkpoint, the code that played it, what it was trained on, and one entry of
+    `statistics` per setting."""
     record = {
         "checkpoint": str(checkpoint),
+        "commit": rl_tp_commit(),
         "algorithm": agent.algorithm,
         "env": agent.env_id,
         "env_config": agent.env_config,

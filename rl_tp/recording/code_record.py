@@ -46,9 +46,16 @@ def checkout_commit(path: Path, exclude: tuple[str, ...] = ()) -> str:
     return f"{head}+dirty" if changes else head
 
 
+RESULTS_FOLDER = "benchmarks/results"
+"""Where measured results are saved: a new file there does not make the code that measured it dirty."""
+
+
 def rl_tp_commit() -> str:
-    """The commit of the `rl_tp` package this process imported (its checkout, which `PYTHONPATH` may name)."""
-    return checkout_commit(Path(__file__).resolve().parents[1])
+    """The commit of the `rl_tp` package this process imported (its checkout, which `PYTHONPATH` may name).
+
+    Results being written under `benchmarks/results/` (an evaluation's or a probe's JSON) do not count as a change.
+    """
+    return checkout_commit(Path(__file__).resolve().parents[1], exclude=(RESULTS_FOLDER,))
 
 
 def record_code(study_dir: Path, algorithm: str, loss_reduction: Any, resumed: bool) -> dict[str, Any]:

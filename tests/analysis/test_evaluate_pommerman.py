@@ -31,6 +31,7 @@ from rl_tp.analysis.gif import (
 )
 from rl_tp.analysis.rollout import Agent, EpisodeRollout, play, restore
 from rl_tp.analysis.study import latest_checkpoint
+from rl_tp.recording.code_record import rl_tp_commit
 from tests.conftest import POMMERMAN_ENV_CONFIG as ENV_CONFIG
 from tests.study_files import trial_dirs
 
@@ -106,6 +107,7 @@ def test_evaluate_against_both_opponents_greedy_and_sampled(study, checkpoint, m
 
     record = json.loads((study.parent / "eval" / "pommerman.json").read_text())
     assert record["checkpoint"] == str(checkpoint) and record["algorithm"] == "A3C" and record["tp_head"] is True
+    assert record["commit"] == rl_tp_commit()  # the code that played the games
     assert record["env"] == "rl_tp/MiniPommerman-v0" and record["env_config"] == ENV_CONFIG  # what it trained on
     assert record["seed"] == 0 and [(s["opponent"], s["mode"]) for s in record["settings"]] == settings
     for setting, rates in zip(record["settings"], printed, strict=True):

@@ -10,6 +10,7 @@ import subprocess
 
 from rl_tp.recording.code_record import (
     CODE_FILE,
+    RESULTS_FOLDER,
     TP_COEFF_UNITS,
     checkout_commit,
     read_code_record,
@@ -65,3 +66,18 @@ def test_a_checkouts_commit_is_dirty_only_outside_the_excluded_folders(tmp_path)
     (repo / "code.py").write_text("x = 2\n")
     assert checkout_commit(repo, exclude=("results",)) == f"{head}+dirty"
     assert checkout_commit(tmp_path).startswith("unknown (not in a git checkout")
+
+
+def test_results_written_under_benchmarks_results_leave_the_code_clean(tmp_path):
+    # The folder rl_tp_commit() excludes: an evaluation's or a probe's JSON saved there is not a change of the code.
+    repo = tmp_path / "repo"
+    (repo / RESULTS_FOLDER).mkdir(parents=True)
+    git(tmp_path, "init", "-q", str(repo))
+    (repo / "code.py").write_text("x = 1\n")
+    git(repo, "add", "code.py")
+    git(repo, "-c", "user.name=t", "-c", "user.email=t@t", "commit", "-q", "-m", "one")
+    head = git(repo, "rev-parse", "HEAD")
+    (repo / RESULTS_FOLDER / "evaluate_x.json").write_text("{}\n")
+    assert checkout_commit(repo, exclude=(RESULTS_FOLDER,)) == head
+    (repo / "benchmarks" / "notes.md").write_text("not a result\n")
+    assert checkout_commit(repo, exclude=(RESULTS_FOLDER,)) == f"{head}+dirty"
