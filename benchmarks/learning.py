@@ -24,7 +24,11 @@ with them, both tools give the same steps to the same threshold. Per arm a
 JSON line, and per seed the curve, final figure, AUC,
 env steps to the target and, for TP seeds, the TP head's calibration on its
 final checkpoint (`--calibration-episodes` sampled games) in
-`benchmarks/results/learning_<study>.json`.
+`benchmarks/results/learning_<study>.json`. `--frozen-episodes N` adds, on a
+return report, every seed's final checkpoint played with its weights held, N
+games greedy and N sampled, and per arm their mean with its interval, TP's
+difference and P(improvement) (`learning_frozen.py`; the paper's BipedalWalker
+measure, taken once at the end).
 
 A study whose trials differ by a setting besides lambda_TP and the seed (the
 game of tune_configs/minatar_games.yaml) is reported per setting and over the
@@ -71,7 +75,7 @@ from learning_score import (  # noqa: F401 - CALIBRATION_FILE and tp_head_calibr
 )
 
 from rl_tp.analysis.errors import AnalysisError
-from rl_tp.cli.common import add_calibration_episodes
+from rl_tp.cli.common import add_calibration_episodes, non_negative_int
 
 RESULTS_DIR = REPO / "benchmarks" / "results"
 
@@ -144,6 +148,13 @@ def main() -> None:
     )
     add_calibration_episodes(
         parser, CALIBRATION_EPISODES, "with --study: games per TP seed for its TP head's calibration"
+    )
+    parser.add_argument(
+        "--frozen-episodes",
+        type=non_negative_int,
+        default=0,
+        help="with --study on an env without a winner: games per mode (greedy, sampled) each seed's final checkpoint "
+        "plays with its weights held (default 0: none; a trial's stored frozen_play.json is read regardless)",
     )
     parser.add_argument(
         "--rescore",

@@ -3,7 +3,8 @@
 A setting (one environment and algorithm) is reported by win rate when its games have a winner
 (Mini Pommerman, `rl_tp.analysis.outcomes`), else by episode return (`rl_tp.analysis.summary`):
 per arm the summary's figures, per seed its curve thinned to about `CURVE_POINTS` points and, for
-a TP seed, its TP head's calibration on the final checkpoint. The aggregate over several
+a TP seed, its TP head's calibration on the final checkpoint (and, asked for, every seed's final
+checkpoint played frozen: `learning_frozen`). The aggregate over several
 settings is `learning_games`, which builds on the per-seed records made here.
 """
 
@@ -17,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 from benchlib import emit, versions
+from learning_frozen import FROZEN_PLAY_SEED, frozen_figures, frozen_text, with_frozen_play
 
 from rl_tp.analysis import outcomes, stats
 from rl_tp.analysis.curves import smoothed
@@ -125,8 +127,11 @@ def _with_calibration(record: dict, study: Study, trial: str, episodes: int) -> 
     return record | {"tp_calibration": tp_head_calibration(Path(checkpoint), episodes)}
 
 
-def return_seed(study: Study, score: pd.Series, window: int, calibration_episodes: int) -> dict:
-    """One seed's figures and its return curve, thinned to about CURVE_POINTS points (and its TP head's calibration)."""
+def return_seed(
+    study: Study, score: pd.Series, window: int, calibration_episodes: int, frozen_episodes: int = 0
+) -> dict:
+    """One seed's figures and its return curve, thinned to about CURVE_POINTS points (and its TP head's calibration,
+    and its final checkpoint's frozen play where stored or asked for)."""
     episodes = study.episodes[study.episodes["trial"] == score["trial"]]
     curve, points = _curve(episodes, window, "episode_return")
     record = {
@@ -137,6 +142,7 @@ def return_seed(study: Study, score: pd.Series, window: int, calibration_episode
         "curve": {"env_steps": points["env_steps"].tolist(), "episode": points["episode"].tolist(),
                   "return": [round(float(v), 3) for v in points["smoothed"]]},
     }  # fmt: skip
+    record = with_frozen_play(record, study, score["trial"], frozen_episodes)
     return _with_calibration(record, study, score["trial"], calibration_episodes)
 
 
@@ -180,25 +186,31 @@ def return_report(
 ) -> None:
     """Report a study of one setting by episode return: per arm the summary's figures, per seed its return curve."""
     package_versions = versions(["ray", "torch"])
-    seeds = [return_seed(study, score, window, args.calibration_episodes) for _, score in scores.iterrows()]
+    seeds = [
+        return_seed(study, score, window, args.calibration_episodes, args.frozen_episodes)
+        for _, score in scores.iterrows()
+    ]
     baseline = [s for s in seeds if s["tp_coeff"] == 0]
     arms = []
-    rng = np.random.default_rng(IMPROVEMENT_SEED)
+    rng, frozen_rng = np.random.default_rng(IMPROVEMENT_SEED), np.random.default_rng(FROZEN_PLAY_SEED)
     for _, row in summarize(scores).iterrows():
         mine = [s for s in seeds if s["tp_coeff"] == float(row["tp_coeff"])]
         config = arm_config(row, name, study_file, len(mine), window)
         figures = return_figures(row, mine, baseline)
         if row["tp_coeff"] != 0:
             figures = with_improvement_intervals(figures, mine, baseline, rng)
+        frozen = frozen_figures(mine, baseline if row["tp_coeff"] != 0 else [], frozen_rng)
+        figures |= {key: value if isinstance(value, int) else number(value) for key, value in frozen.items()}
         arms.append(emit("learning_return", config, figures, package_versions))
     out = write_results(args, name, study, window_episodes=window, arms=arms, seeds=seeds)
     print(f"\n{'tp':>4} {'seed':>4} {'episodes':>8} {'final return':>12} {'max return':>10} {'steps to thr.':>13} "
-          f"{'AUC':>8} {'TP head: mean, std, corr(fraction elapsed)':>44}")  # fmt: skip
+          f"{'AUC':>8} {'frozen: greedy / sampled':>24} "
+          f"{'TP head: mean, std, corr(fraction elapsed)':>44}")  # fmt: skip
     for s in seeds:
         print(
             f"{s['tp_coeff']:>4} {s['seed']:>4} {s['episodes']:>8} {s['final_return']:>12.2f} "
             f"{s['max_return'] or 0:>10.2f} {fmt(s['steps_to_threshold'], '{:,.0f}'):>13} {s['auc']:>8.2f} "
-            f"{_calibration_text(s.get('tp_calibration'))}"
+            f"{frozen_text(s):>24} {_calibration_text(s.get('tp_calibration'))}"
         )
     print(f"per-seed curves and figures: {out}")
 

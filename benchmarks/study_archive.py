@@ -7,9 +7,11 @@ one `<run>.tar.gz` per run folder (a run: one `rl-tp tune` of the study file, or
 it chosen with `--set`). A trial is kept with its `params.json` and `episodes.csv` as the
 runner wrote them, its `progress.csv` cut to the columns `rl_tp.analysis.study` reads, and,
 for a TP trial, its TP head's calibration on its final checkpoint (`tp_calibration.json`,
-as `benchmarks/learning.py` computes it); the checkpoints themselves are left behind.
+as `benchmarks/learning.py` computes it) and, asked for with `--frozen-episodes N`, every
+trial's final checkpoint played with its weights held (`frozen_play.json`, N games greedy and N
+sampled, as `learning.py --frozen-episodes` plays them); the checkpoints themselves are left behind.
 
-    python benchmarks/study_archive.py pack STUDY.yaml results/RUN [results/RUN ...]
+    python benchmarks/study_archive.py pack STUDY.yaml results/RUN [results/RUN ...] [--frozen-episodes 20]
     python benchmarks/study_archive.py missing STUDY.yaml | bash   # run what the archive lacks
     python benchmarks/study_archive.py unpack STUDY.yaml --into results
     python benchmarks/learning.py --study STUDY.yaml --analyse-only --storage-path results
@@ -39,10 +41,11 @@ from pathlib import Path
 from typing import Any
 
 from learning import CALIBRATION_EPISODES, CALIBRATION_FILE, tp_head_calibration  # The report's own.
+from learning_frozen import FROZEN_PLAY_FILE, frozen_play
 
 from rl_tp.analysis.errors import AnalysisError
 from rl_tp.analysis.study import PARAMS_FILE, RESULT_KEYS, TP_METRIC_PATTERN, finished_only, load_results
-from rl_tp.cli.common import add_calibration_episodes
+from rl_tp.cli.common import add_calibration_episodes, non_negative_int
 from rl_tp.recording.code_record import CODE_FILE
 from rl_tp.recording.tables import EPISODES_FILE, PROGRESS_FILE
 from rl_tp.study.errors import StudyError
@@ -161,10 +164,12 @@ def archived_cells(archive_dir: Path, study_file: Path) -> dict[str, tuple[str, 
     return held
 
 
-def pack(study_file: Path, run_dir: Path, archive_dir: Path, calibration_episodes: int) -> list[str]:
+def pack(
+    study_file: Path, run_dir: Path, archive_dir: Path, calibration_episodes: int, frozen_episodes: int = 0
+) -> list[str]:
     """Write `<archive_dir>/<run>.tar.gz` from the run's finished trials (replacing that run's earlier tarball).
 
-    Returns one line per trial left out (unfinished) or kept without calibration (no checkpoint).
+    Returns one line per trial left out (unfinished) or kept without what its checkpoint would have given.
     """
 
     _, cells = study_cells(study_file)
@@ -190,12 +195,19 @@ def pack(study_file: Path, run_dir: Path, archive_dir: Path, calibration_episode
             _tar_add(tar, f"{trial['trial']}/{PARAMS_FILE}", (folder / PARAMS_FILE).read_bytes())
             _tar_add(tar, f"{trial['trial']}/{EPISODES_FILE}", (folder / EPISODES_FILE).read_bytes())
             _tar_add(tar, f"{trial['trial']}/{PROGRESS_FILE}", _trimmed_progress(folder / PROGRESS_FILE))
-            if float(trial["tp_coeff"]) != 0 and calibration_episodes > 0:
-                if trial["checkpoint"] is None:
-                    notes.append(f"{run}/{trial['trial']}: no checkpoint, kept without its TP head's calibration")
-                    continue
-                calibration = tp_head_calibration(Path(trial["checkpoint"]), calibration_episodes)
+            calibrate = float(trial["tp_coeff"]) != 0 and calibration_episodes > 0
+            if not (calibrate or frozen_episodes > 0):
+                continue
+            if trial["checkpoint"] is None:
+                notes.append(f"{run}/{trial['trial']}: no checkpoint, kept without its calibration or frozen play")
+                continue
+            checkpoint = Path(trial["checkpoint"])
+            if calibrate:
+                calibration = tp_head_calibration(checkpoint, calibration_episodes)
                 _tar_add(tar, f"{trial['trial']}/{CALIBRATION_FILE}", json.dumps(calibration, indent=1).encode())
+            if frozen_episodes > 0:
+                played = frozen_play(checkpoint, frozen_episodes)
+                _tar_add(tar, f"{trial['trial']}/{FROZEN_PLAY_FILE}", json.dumps(played, indent=1).encode())
     archive_dir.mkdir(parents=True, exist_ok=True)
     temporary = archive_dir / f".{run}.tar.gz.partial"
     temporary.write_bytes(buffer.getvalue())
@@ -317,6 +329,12 @@ def build_parser() -> argparse.ArgumentParser:
         if command == "pack":
             sub.add_argument("runs", type=Path, nargs="+", help="run folders (<storage>/<run name>)")
             add_calibration_episodes(sub, CALIBRATION_EPISODES, "games per TP trial")
+            sub.add_argument(
+                "--frozen-episodes",
+                type=non_negative_int,
+                default=0,
+                help="games per mode (greedy, sampled) every trial's final checkpoint plays frozen (default 0: none)",
+            )
         if command == "missing":
             sub.add_argument("--storage-path", default="results", help="where the printed runs write")
         if command == "unpack":
@@ -333,7 +351,7 @@ def main(argv: list[str] | None = None) -> int:
             for run_dir in args.runs:
                 if not run_dir.is_dir():
                     raise ArchiveError(f"study_archive.py: {run_dir}: no such run folder; allowed: <storage>/<run>")
-                for note in pack(args.study, run_dir, archive_dir, args.calibration_episodes):
+                for note in pack(args.study, run_dir, archive_dir, args.calibration_episodes, args.frozen_episodes):
                     print(f"study_archive.py: note: {note}", file=sys.stderr)
             held = archived_cells(archive_dir, args.study)
             print(f"{archive_dir}: {len(held)} of {len(cells)} cells archived")

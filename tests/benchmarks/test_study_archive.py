@@ -20,6 +20,7 @@ import yaml
 from rl_tp.analysis.study import finished_only, load_results
 from rl_tp.analysis.summary import trial_scores
 from rl_tp.cli import tune
+from rl_tp.recording.code_record import rl_tp_commit
 from tests.conftest import QUICKSTART_ENV_STEPS
 from tests.timescale import scaled
 
@@ -115,6 +116,53 @@ def test_an_unpacked_study_is_reported_as_the_study_tune_wrote(finished, tmp_pat
             )
             assert seed["tp_calibration"] == json.loads((trial / "tp_calibration.json").read_text())
             assert seed["tp_calibration"]["episodes"] == 2
+
+
+def test_frozen_play_of_every_final_checkpoint_travels_into_the_report(finished, tmp_path, capsys):
+    # Both arms: each trial's final checkpoint played with its weights held, 2 games greedy and 2 sampled.
+    study_dir, study_file = finished
+    argv = ["--archive-dir", tmp_path / "archive", "--calibration-episodes", 0, "--frozen-episodes", 2]
+    assert archive(capsys, "pack", study_file, study_dir, *argv)[0] == 0
+    with tarfile.open(tmp_path / "archive" / "tiny.tar.gz") as tar:
+        played = {n.split("/")[0]: json.loads(tar.extractfile(n).read()) for n in tar.getnames() if "frozen" in n}
+    newest = load_results(study_dir).trials.set_index("trial")["checkpoint"]
+    assert sorted(played) == sorted(newest.index) and len(played) == 4
+    for trial, record in played.items():
+        assert record["checkpoint"] == Path(newest[trial]).name and record["episodes"] == 2
+        assert record["commit"] == rl_tp_commit() and list(record["modes"]) == ["greedy", "sampled"]
+        for mode in record["modes"].values():  # CartPole: +1 a step, so a return is the game's length.
+            assert len(mode["returns"]) == 2 and mode["return_mean"] == pytest.approx(sum(mode["returns"]) / 2)
+            assert mode["length_mean"] == pytest.approx(mode["return_mean"]) and min(mode["returns"]) >= 8
+
+    archive(capsys, "unpack", study_file, "--archive-dir", tmp_path / "archive", "--into", tmp_path)
+    subprocess.run(
+        [sys.executable, str(BENCHMARKS / "learning.py"), "--study", str(study_file), "--analyse-only",
+         "--storage-path", str(tmp_path), "--results-dir", str(tmp_path / "json"), "--window", "5",
+         "--calibration-episodes", "0"],
+        capture_output=True, text=True, timeout=scaled(300), check=True,
+    )  # fmt: skip
+    report = json.loads((tmp_path / "json" / "learning_tiny.json").read_text())
+    greedy = {}
+    for seed in report["seeds"]:  # The stored play, read without --frozen-episodes: no checkpoint travelled.
+        trial = next(t for t in played if t.endswith(f"seed={seed['seed']},coeff={seed['tp_coeff']:.4f}"))
+        assert seed["frozen_play"] == played[trial]
+        greedy.setdefault(seed["tp_coeff"], []).append(played[trial]["modes"]["greedy"]["return_mean"])
+    baseline, tp = (next(a["figures"] for a in report["arms"] if a["config"]["tp_coeff"] == c) for c in (0.0, 0.5))
+    assert baseline["frozen_greedy_seeds"] == tp["frozen_greedy_seeds"] == 2
+    assert baseline["frozen_greedy_return"] == pytest.approx(sum(greedy[0.0]) / 2)
+    assert tp["frozen_greedy_difference"] == pytest.approx(sum(greedy[0.5]) / 2 - sum(greedy[0.0]) / 2)
+    assert "frozen_greedy_difference" not in baseline and 0.0 <= tp["frozen_sampled_p_improvement"] <= 1.0
+
+
+def test_a_study_folder_with_checkpoints_plays_its_trials_only_when_asked(finished):
+    study_dir, _ = finished
+    study = load_results(study_dir)
+    trial, checkpoint = study.trials[["trial", "checkpoint"]].iloc[0]
+    learning_frozen = importlib.import_module("learning_frozen")
+    assert learning_frozen.with_frozen_play({"seed": 0}, study, trial, 0) == {"seed": 0}  # Nothing stored, none asked.
+    played = learning_frozen.with_frozen_play({"seed": 0}, study, trial, 1)["frozen_play"]
+    assert played["checkpoint"] == Path(checkpoint).name and played["episodes"] == 1
+    assert [len(mode["returns"]) for mode in played["modes"].values()] == [1, 1]
 
 
 def test_missing_prints_the_runs_that_complete_the_study_and_pack_refuses_a_cell_held_twice(finished, tmp_path, capsys):
