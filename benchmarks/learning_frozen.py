@@ -14,6 +14,8 @@ TP arm, its difference from the baseline and P(improvement), each with its inter
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -48,18 +50,25 @@ def frozen_play(checkpoint: Path, episodes: int) -> dict:
     return {"checkpoint": checkpoint.name, "commit": rl_tp_commit(), "episodes": episodes, "modes": modes}
 
 
+def stored_or_played(study: Study, trial: str, stored_file: str, play: Callable[[Path], dict] | None) -> dict | None:
+    """A figure of the trial's final checkpoint: the one stored in the trial folder as `stored_file` (an archived
+    trial has no checkpoint, only what was computed on it before it was packed), else `play(checkpoint)` where
+    `play` is given and the trial has a checkpoint, else None. The TP head's calibration uses it too."""
+    stored = Path(study.path) / trial / stored_file
+    if stored.exists():
+        return json.loads(stored.read_text())
+    checkpoint = study.trials.loc[study.trials["trial"] == trial, "checkpoint"].iloc[0]
+    if play is None or checkpoint is None:
+        return None
+    return play(Path(checkpoint))
+
+
 def with_frozen_play(record: dict, study: Study, trial: str, episodes: int) -> dict:
     """`record` with the trial's frozen play: the stored one if the trial has it, else played from its final
     checkpoint when `episodes` > 0 and it has one, else `record` unchanged."""
-    stored = Path(study.path) / trial / FROZEN_PLAY_FILE
-    if stored.exists():
-        return record | {"frozen_play": json.loads(stored.read_text())}
-    if episodes <= 0:
-        return record
-    checkpoint = study.trials.loc[study.trials["trial"] == trial, "checkpoint"].iloc[0]
-    if checkpoint is None:
-        return record
-    return record | {"frozen_play": frozen_play(Path(checkpoint), episodes)}
+    play = partial(frozen_play, episodes=episodes) if episodes > 0 else None
+    found = stored_or_played(study, trial, FROZEN_PLAY_FILE, play)
+    return record if found is None else record | {"frozen_play": found}
 
 
 def _mode_means(seeds: list[dict], mode: str) -> list[float]:

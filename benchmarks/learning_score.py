@@ -13,12 +13,13 @@ from __future__ import annotations
 import argparse
 import json
 import math
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 from benchlib import emit, versions
-from learning_frozen import FROZEN_PLAY_SEED, frozen_figures, frozen_text, with_frozen_play
+from learning_frozen import FROZEN_PLAY_SEED, frozen_figures, frozen_text, stored_or_played, with_frozen_play
 
 from rl_tp.analysis import outcomes, stats
 from rl_tp.analysis.curves import smoothed
@@ -118,13 +119,8 @@ def _with_calibration(record: dict, study: Study, trial: str, episodes: int) -> 
     """
     if record["tp_coeff"] == 0 or episodes <= 0:
         return record
-    stored = Path(study.path) / trial / CALIBRATION_FILE
-    if stored.exists():
-        return record | {"tp_calibration": json.loads(stored.read_text())}
-    checkpoint = study.trials.loc[study.trials["trial"] == trial, "checkpoint"].iloc[0]
-    if checkpoint is None:
-        return record
-    return record | {"tp_calibration": tp_head_calibration(Path(checkpoint), episodes)}
+    found = stored_or_played(study, trial, CALIBRATION_FILE, partial(tp_head_calibration, episodes=episodes))
+    return record if found is None else record | {"tp_calibration": found}
 
 
 def return_seed(

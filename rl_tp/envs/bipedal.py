@@ -30,7 +30,6 @@ require("box2d")
 import gymnasium as gym  # noqa: E402
 import numpy as np  # noqa: E402
 
-PAPER_BIPEDAL_ENV_ID = "rl_tp/PaperBipedalWalker-v0"
 OBSERVATION_CLIP = 3.15
 OBSERVATION_RANGE = 10.0
 REWARD_CLIP = 1.0

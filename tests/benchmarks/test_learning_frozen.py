@@ -45,3 +45,31 @@ def test_seeds_without_frozen_play_are_left_out_and_one_seed_has_no_interval():
     assert math.isnan(figures["frozen_greedy_return_ci_low"]) and math.isnan(figures["frozen_greedy_return_ci_high"])
     assert learning_frozen.frozen_figures([{}], [{}], np.random.default_rng(0)) == {}
     assert learning_frozen.frozen_text(seed(1.5, -2.25)) == "1.50 / -2.25" and learning_frozen.frozen_text({}) == ""
+
+
+def test_a_stored_figure_is_read_in_place_of_the_checkpoint_and_none_without_either(tmp_path):
+    """`stored_or_played`'s order: the trial folder's stored file, else the play on its checkpoint, else None."""
+    import pandas as pd
+
+    from rl_tp.analysis.study import Study
+
+    checkpoint = tmp_path / "played" / "checkpoint_000003"
+    trials = pd.DataFrame(
+        {"trial": ["stored", "played", "untrained"], "checkpoint": [str(checkpoint), str(checkpoint), None]}
+    )
+    study = Study(path=tmp_path, trials=trials, episodes=pd.DataFrame(), iterations=pd.DataFrame())
+    (tmp_path / "stored").mkdir()
+    (tmp_path / "stored" / "figure.json").write_text('{"return_mean": 12.5}')
+    played = []
+
+    def play(path: Path) -> dict:
+        played.append(path)
+        return {"checkpoint": path.name}
+
+    assert learning_frozen.stored_or_played(study, "stored", "figure.json", play) == {"return_mean": 12.5}
+    assert played == []  # A stored figure is never played again.
+    assert learning_frozen.stored_or_played(study, "played", "figure.json", play) == {"checkpoint": "checkpoint_000003"}
+    assert played == [checkpoint]
+    assert learning_frozen.stored_or_played(study, "played", "figure.json", None) is None  # Not asked for.
+    assert learning_frozen.stored_or_played(study, "untrained", "figure.json", play) is None  # No checkpoint.
+    assert played == [checkpoint]

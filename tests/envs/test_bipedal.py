@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from rl_tp.envs.bipedal import ENV_RETURN_INFO_KEY, clip_and_rescale, clip_reward
+from rl_tp.recording.episodes import reported_return
 
 
 def test_observations_are_clipped_to_3_15_and_mapped_onto_10():
@@ -46,6 +47,8 @@ def test_the_env_trains_on_clipped_rewards_and_reports_its_own_return():
     np.testing.assert_allclose(rewards, np.clip(raw_rewards, -1, 1))
     assert info[ENV_RETURN_INFO_KEY] == pytest.approx(sum(raw_rewards))
     assert sum(rewards) > info[ENV_RETURN_INFO_KEY] + 90  # the fall cost 1, not 100
+    # The recorder reports what the env wrote: both sides spell the key alike (the layering keeps two constants).
+    assert reported_return(info, sum(rewards)) == pytest.approx(sum(raw_rewards))
     env.close()
     raw_env.close()
 
