@@ -76,6 +76,7 @@ from learning_score import (  # noqa: F401 - CALIBRATION_FILE and tp_head_calibr
 
 from rl_tp.analysis.errors import AnalysisError
 from rl_tp.cli.common import add_calibration_episodes, non_negative_int
+from rl_tp.study.errors import StudyError
 
 RESULTS_DIR = REPO / "benchmarks" / "results"
 
@@ -172,6 +173,8 @@ def main() -> None:
         return small_tasks(args)
     except AnalysisError as error:  # A study the analysis cannot use (no study there, no episode to score).
         sys.exit(f"learning.py: {error}")
+    except StudyError as error:  # A --study file that is missing or not a YAML mapping.
+        sys.exit(f"learning.py: {error.one_line()}")
 
 
 if __name__ == "__main__":

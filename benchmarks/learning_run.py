@@ -23,6 +23,7 @@ from learning_score import REPO, fmt, number, return_report, win_rate_report
 from rl_tp.analysis import outcomes
 from rl_tp.analysis.study import finished_only, load_results
 from rl_tp.analysis.summary import summarize, trial_scores
+from rl_tp.study.source import read_study_yaml
 
 
 class Task(NamedTuple):
@@ -117,7 +118,8 @@ def small_tasks(args: argparse.Namespace) -> None:
 def frozen_study(args: argparse.Namespace) -> None:
     """Run (or resume, or only re-read) a frozen study file and report it by win rate or by return."""
     path = args.study.resolve()
-    name = args.name or yaml.safe_load(path.read_text()).get("name") or path.stem
+    data, _ = read_study_yaml(path)  # A missing file or one that is not a YAML mapping: StudyError, in one line.
+    name = args.name or data.get("name") or path.stem
     storage = (args.storage_path or REPO / "results").resolve()
     if not args.analyse_only:
         command = [sys.executable, "-m", "rl_tp.tune", str(path), "--storage-path", str(storage)]

@@ -154,6 +154,18 @@ def test_a_folder_without_a_study_is_refused_in_one_line(tmp_path):
     assert line.startswith(f"learning.py: {tmp_path / 'results' / 'absent'}: holds no study: ")
 
 
+def test_a_missing_or_malformed_study_file_is_refused_in_one_line_naming_it(tmp_path):
+    missing = tmp_path / "absent.yaml"
+    assert refusal(missing, tmp_path / "results", tmp_path / "json") == [
+        f"learning.py: error: {missing}: no such file; allowed: a path to an existing .yaml study file"
+    ]
+    listed = tmp_path / "listed.yaml"
+    listed.write_text("- name: listed\n")  # YAML, but a list where the study's keys belong.
+    assert refusal(listed, tmp_path / "results", tmp_path / "json") == [
+        f"learning.py: error: {listed}: the top level is list, not a mapping; allowed: a YAML mapping of study keys"
+    ]
+
+
 def test_each_tp_seed_reports_its_tp_heads_calibration_on_its_final_checkpoint(pommerman_study, tmp_path):
     run, study_dir = pommerman_study  # One real A3C-TP trial with checkpoints (tests/conftest.py).
     assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
