@@ -8,6 +8,7 @@ import pytest
 import torch
 from ray.rllib.core import DEFAULT_MODULE_ID
 from ray.rllib.core.columns import Columns
+from ray.rllib.core.learner.torch.torch_learner import TorchLearner
 from ray.rllib.env.single_agent_episode import SingleAgentEpisode
 
 from rl_tp.algorithms import A3CConfig
@@ -168,6 +169,29 @@ def test_central_adam_steps_as_torchs_default_adam_bit_for_bit():
         adam.step()
     for name, param in central.named_parameters():
         assert torch.equal(param.detach(), reference[name].detach()), name
+
+
+@pytest.mark.parametrize("optimizer", ["adam", "adam_amsgrad"])
+@pytest.mark.parametrize("bad_value", [None, float("nan"), float("inf")])
+def test_central_step_is_rllibs_own_with_finite_and_non_finite_gradients(optimizer, bad_value):
+    # A3C's step checks finiteness once for all gradients; the parameters must come out as
+    # RLlib's `TorchLearner.apply_gradients` leaves them (nan/inf: set to finite values, then stepped).
+    ours, rllibs = _learner(optimizer=optimizer), _learner(optimizer=optimizer)
+    rllibs.module.set_state(ours.module.get_state())
+    rng = np.random.default_rng(1)
+    for update in range(3):
+        gradients = {name: rng.normal(size=p.shape).astype(np.float32) for name, p in ours.named_parameters()}
+        if bad_value is not None and update == 1:
+            next(iter(gradients.values())).flat[0] = bad_value
+        ours.apply_named_gradients(gradients, env_steps_sampled_lifetime=20 * (update + 1))
+        by_param = {}
+        for name, param in rllibs.named_parameters():
+            param.grad = None
+            by_param[param] = torch.from_numpy(gradients[name].copy())
+        TorchLearner.apply_gradients(rllibs, by_param)
+    for (name, param), (_, reference) in zip(ours.named_parameters(), rllibs.named_parameters(), strict=True):
+        assert torch.isfinite(param).all(), name
+        assert torch.equal(param.detach(), reference.detach()), name
 
 
 LR_SCHEDULE = [[0, 1e-3], [100, 1e-4]]

@@ -183,6 +183,36 @@ class A3CTorchLearner(TorchLearner):
         set_weights_seq_no(self, version)  # RLlib's own count of updates, checkpointed with the learner.
         return version
 
+    @override(TorchLearner)
+    def apply_gradients(self, gradients_dict: dict[Any, torch.Tensor]) -> None:
+        """RLlib's optimizer step, with its nan/inf handling run only where some gradient is not finite.
+
+        RLlib's `TorchLearner.apply_gradients` checks every gradient for nan/inf twice, one
+        `isfinite(...).all()` per parameter tensor each time (as it sets the gradients, and again
+        before each optimizer steps): 3.5 of the central learner's 6.4 ms of CPU per update on
+        `paper_bipedal`'s 18 tensors (benchmarks/RESULTS.md, session 25), for a case a healthy run
+        never meets. Here the gradients are set, one fused norm over every gradient the optimizers
+        hold (0.2 ms) says whether all their elements are finite, and if so each optimizer steps:
+        what RLlib's method does with finite gradients. A nan or inf (or a norm that overflows on
+        huge finite values), AMP's grad scalers or torch lr schedulers: RLlib's own method, unchanged.
+        """
+        if self._grad_scalers is not None or self._lr_scheduler_classes is not None:
+            super().apply_gradients(gradients_dict)
+            return
+        for param_ref, grad in gradients_dict.items():
+            self._params[param_ref].grad = grad
+        optimizers = [
+            self.get_optimizer(module_id, optimizer_name)
+            for module_id, optimizer_names in self._module_optimizers.items()
+            for optimizer_name in optimizer_names
+        ]
+        grads = [p.grad for o in optimizers for group in o.param_groups for p in group["params"] if p.grad is not None]
+        if grads and not torch.isfinite(torch.nn.utils.get_total_norm(grads)):
+            super().apply_gradients(gradients_dict)
+            return
+        for optimizer in optimizers:
+            optimizer.step()
+
     @override(Learner)
     def after_gradient_based_update(self, *, timesteps: dict[str, Any]) -> None:
         """RLlib's part (step the lr schedules, log `<optimizer>_learning_rate`) only where an optimizer steps.
