@@ -59,6 +59,8 @@ class DriftError(Exception):
 
 def trial_settings(checkpoint: Path) -> tuple[dict[str, Any], int]:
     """The study runner's `params.json` of the checkpoint's trial and the checkpoint's training iteration."""
+    if not checkpoint.is_dir():
+        raise DriftError(f"{checkpoint}: no such folder; pass a study trial's checkpoint_NNNNNN")
     params_file = checkpoint.parent / "params.json"
     try:
         params = json.loads(params_file.read_text())

@@ -76,6 +76,19 @@ def test_a_folder_that_is_no_study_checkpoint_gets_one_line_naming_the_file(tmp_
     assert line.startswith("policy_drift.py: ") and str(tmp_path / "trial" / "params.json") in line
 
 
+def test_a_path_that_does_not_exist_gets_one_line_naming_it(tmp_path):
+    missing = tmp_path / "no_such_checkpoint"
+    run = subprocess.run(
+        [sys.executable, str(BENCHMARKS / "policy_drift.py"), "--quick", str(missing)],
+        capture_output=True,
+        text=True,
+        timeout=scaled(120),
+    )
+    assert run.returncode != 0
+    (line,) = run.stderr.strip().splitlines()
+    assert line == f"policy_drift.py: {missing}: no such folder; pass a study trial's checkpoint_NNNNNN"
+
+
 def real_episode(rewards: list[float]) -> SingleAgentEpisode:
     """A real RLlib episode of len(rewards) steps, ended (the last chunk an `on_episode_end` receives)."""
     steps = len(rewards)
