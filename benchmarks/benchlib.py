@@ -132,6 +132,32 @@ def interleaved_medians(
     }
 
 
+def cpu_ticks() -> tuple[int, int] | None:
+    """Clock ticks of all CPUs since boot, from /proc/stat: (stolen, total); None where there is none.
+
+    On a virtual machine the hypervisor may run other guests on this machine's cores ("steal"
+    time): a throughput measured while it took a third of the CPU is about a third low, for
+    reasons that have nothing to do with the code measured (seen here: 22-33% in session 25).
+    """
+    try:
+        with open("/proc/stat") as stat:
+            fields = stat.readline().split()
+    except OSError:
+        return None
+    if len(fields) < 9 or fields[0] != "cpu":
+        return None
+    # user nice system idle iowait irq softirq steal (guest time is already inside user and nice).
+    ticks = [int(value) for value in fields[1:9]]
+    return ticks[7], sum(ticks)
+
+
+def steal_share(before: tuple[int, int] | None, after: tuple[int, int] | None) -> float | None:
+    """The share of all CPU time between two `cpu_ticks()` readings that the hypervisor took."""
+    if before is None or after is None or after[1] <= before[1]:
+        return None
+    return (after[0] - before[0]) / (after[1] - before[1])
+
+
 def figures_in_fresh_process(
     script: str, task: dict, cwd: str | None = None, env: dict[str, str] | None = None, timeout_s: float = 3600
 ) -> dict[str, float]:
@@ -139,9 +165,12 @@ def figures_in_fresh_process(
 
     A fresh process per measurement gives each run its own Ray and its own peak memory, and no run
     inherits another's warm caches. A failure or a run past `timeout_s` ends the benchmark with one line.
+    The figures gain `cpu_steal_share`, the share of the machine's CPU time the hypervisor took
+    while the measurement ran (`cpu_ticks`), where the machine reports it.
     """
     name = Path(script).name
     command = [sys.executable, script, "--measurement", json.dumps(task)]
+    before = cpu_ticks()
     try:
         child = subprocess.run(command, capture_output=True, text=True, timeout=timeout_s, cwd=cwd, env=env)
     except subprocess.TimeoutExpired:
@@ -151,4 +180,8 @@ def figures_in_fresh_process(
             f"{name}: measurement {json.dumps(task)} failed (exit {child.returncode}): "
             f"{child.stderr.strip().splitlines()[-1:]}"
         )
-    return json.loads(child.stdout.strip().splitlines()[-1])
+    figures = json.loads(child.stdout.strip().splitlines()[-1])
+    share = steal_share(before, cpu_ticks())
+    if share is not None:
+        figures["cpu_steal_share"] = share
+    return figures

@@ -225,6 +225,11 @@ def in_fresh_process(task: dict, checkout: Path | None = None) -> dict[str, floa
     return figures_in_fresh_process(script, task, cwd=cwd, env=env)
 
 
+def steal_figures(measured: dict[str, dict[str, float]]) -> dict[str, float]:
+    """`cpu_steal_share_<side>` of each side that has one: how much of the CPU the hypervisor took meanwhile."""
+    return {f"cpu_steal_share_{side}": f["cpu_steal_share"] for side, f in measured.items() if "cpu_steal_share" in f}
+
+
 def reference_rates(environment: str, num_envs: int, quick: bool, package_versions: dict[str, str]) -> dict[str, float]:
     """The compute ceiling and (where SB3 can express the network) SB3's A2C with `num_envs` envs, each emitted."""
     rates = {}
@@ -273,6 +278,7 @@ def compare_with_baseline(
             }
             config.update(task_settings)
             figures = {"env_steps_per_s_here": here, "env_steps_per_s_baseline": base, "ratio_to_baseline": here / base}
+            figures.update(steal_figures(medians))
             emit("throughput_vs_baseline", config, figures, versions_)
             rows.append((algorithm, environment, figures))
     print()
@@ -377,6 +383,7 @@ def main() -> None:
             }
             if "sb3" in yardsticks:
                 figures["ratio_to_sb3_a2c_tp_on"] = on["env_steps_per_s"] / yardsticks["sb3"]
+            figures.update(steal_figures({"tp_off": off, "tp_on": on}))
             breakdown = ("learner_process_cpu_cores", "env_runners_cpu_cores", "idle_or_other_cores")
             figures.update(
                 {f"time_{key}_tp_on": value for key, value in on.items() if key in breakdown or key.startswith("a3c_")}

@@ -78,3 +78,27 @@ def test_a_row_measured_with_another_checkouts_rl_tp_names_both_commits(tmp_path
     assert set(row) == {"benchmark", "config", "figures", "machine", "versions", "commit", "benchmark_commit"} | (
         {"label"} if label else set()
     )
+
+
+def test_the_share_of_cpu_time_the_hypervisor_took_between_two_readings():
+    assert benchlib.steal_share((100, 1_000), (400, 2_000)) == pytest.approx(0.3)
+    assert benchlib.steal_share((100, 1_000), (100, 3_000)) == 0.0
+    # No reading, or no time between two: no share.
+    assert benchlib.steal_share(None, (400, 2_000)) is None
+    assert benchlib.steal_share((100, 1_000), (100, 1_000)) is None
+
+
+@pytest.mark.skipif(not Path("/proc/stat").is_file(), reason="the CPU's tick counts come from Linux's /proc/stat")
+def test_a_measurement_in_a_fresh_process_says_how_much_cpu_was_stolen_meanwhile(tmp_path):
+    stolen, total = benchlib.cpu_ticks()
+    assert 0 <= stolen <= total and total > 0
+    script = tmp_path / "measure.py"
+    script.write_text(
+        "import json, sys, time\n"
+        "time.sleep(0.1)\n"
+        "print('warming up')\n"
+        "print(json.dumps({'x': json.loads(sys.argv[2])['n']}))\n"
+    )
+    figures = benchlib.figures_in_fresh_process(str(script), {"n": 3.0}, timeout_s=60)
+    assert figures["x"] == 3.0 and set(figures) == {"x", "cpu_steal_share"}
+    assert 0 <= figures["cpu_steal_share"] <= 1

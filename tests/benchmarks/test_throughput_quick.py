@@ -42,8 +42,8 @@ def test_quick_throughput_benchmark_prints_complete_json():
         assert COMMIT.match(record["commit"]), record["commit"]
         assert record["machine"]["cores"] > 0 and record["machine"]["cpu"]
         assert {"python", "ray", "torch"} <= set(record["versions"])
-        # Every figure is positive, except the cores left idle, which can be none.
-        assert all(value > 0 for key, value in record["figures"].items() if "idle" not in key), record
+        # Every figure is positive, except the cores left idle and the CPU share stolen, which can be none.
+        assert all(value > 0 for key, value in record["figures"].items() if not re.search("idle|steal", key)), record
         assert all(value >= 0 for value in record["figures"].values()), record
         by_name.setdefault(record["benchmark"], []).append(record)
     assert [r["config"]["environment"] for r in by_name["ceiling"]] == ["cartpole"]
@@ -66,6 +66,10 @@ def test_quick_throughput_benchmark_prints_complete_json():
     }
     assert {f"time_{key}_tp_on" for key in breakdown} <= set(training["figures"])
     assert training["figures"]["time_idle_or_other_cores_tp_on"] <= training["machine"]["cores"]
+    if Path("/proc/stat").is_file():  # What the hypervisor took while each side ran, a share of all CPU time.
+        steal = {key: training["figures"][key] for key in ("cpu_steal_share_tp_off", "cpu_steal_share_tp_on")}
+        assert all(0 <= value <= 1 for value in steal.values()), steal
+        assert 0 <= compute["figures"]["cpu_steal_share"] <= 1
     assert "on/off" in out  # The human-readable table follows the JSON.
 
 
