@@ -22,6 +22,7 @@ from ray.rllib.algorithms.algorithm import Algorithm
 from ray.rllib.algorithms.ppo import PPOConfig
 from ray.rllib.core import COMPONENT_METRICS_LOGGER, COMPONENT_OPTIMIZER, COMPONENT_RL_MODULE, DEFAULT_MODULE_ID
 from ray.rllib.core.columns import Columns
+from ray.rllib.core.learner.torch.torch_learner import TorchLearner
 from ray.rllib.core.rl_module.rl_module import RLModule
 from ray.rllib.env.env_runner import ENV_STEP_FAILURE
 from ray.rllib.env.single_agent_env_runner import SingleAgentEnvRunner
@@ -135,6 +136,26 @@ def test_learner_weights_seq_no_is_the_checkpointed_version(learner):
         "Learner._weights_seq_no",
         rllib.set_weights_seq_no,
     )
+
+
+def test_a_learner_with_a_torch_lr_scheduler_does_not_step_plainly(learner):
+    seam = rllib.steps_without_scaler_or_scheduler
+    source = inspect.getsource(TorchLearner.apply_gradients)
+    for name in ("_grad_scalers", "_lr_scheduler_classes"):
+        require(learner, name, seam)
+        check(name in source, f"TorchLearner.apply_gradients reading {name}", seam)
+    check(seam(learner), "a default learner's _grad_scalers and _lr_scheduler_classes (None)", seam)
+    config = A3CConfig().environment(observation_space=OBS_SPACE, action_space=ACT_SPACE)
+    config = config.rl_module(model_config={"fcnet_hiddens": [8]}).experimental(
+        _torch_lr_scheduler_classes=[lambda optimizer: torch.optim.lr_scheduler.ConstantLR(optimizer, factor=1.0)]
+    )
+    spec = config.get_multi_rl_module_spec(spaces={DEFAULT_MODULE_ID: (OBS_SPACE, ACT_SPACE)})
+    scheduled = A3CTorchLearner(config=config, module_spec=spec)
+    scheduled.build()
+    check(not seam(scheduled), "TorchLearner._lr_scheduler_classes (set from the config)", seam)
+    # A3C's step sets each gradient on the key it is given: a torch learner's parameter reference.
+    param = next(iter(learner.module[DEFAULT_MODULE_ID].parameters()))
+    assert learner.get_param_ref(param) is param
 
 
 # ---- RLlib: EnvRunner and RLModule -----------------------------------------------------------

@@ -20,6 +20,7 @@ if TYPE_CHECKING:
     from ray.rllib.algorithms.algorithm import Algorithm
     from ray.rllib.algorithms.algorithm_config import AlgorithmConfig
     from ray.rllib.core.learner.learner import Learner
+    from ray.rllib.core.learner.torch.torch_learner import TorchLearner
     from ray.rllib.core.rl_module.rl_module import RLModule
     from ray.rllib.env.env_runner_group import EnvRunnerGroup
     from ray.rllib.env.single_agent_env_runner import SingleAgentEnvRunner
@@ -107,6 +108,17 @@ def set_weights_seq_no(owner: Any, version: int) -> None:
     the driver sends after restoring a checkpoint.
     """
     owner._weights_seq_no = version
+
+
+def steps_without_scaler_or_scheduler(learner: TorchLearner) -> bool:
+    """Whether a `TorchLearner` steps its optimizers with no AMP grad scaler and no torch lr scheduler.
+
+    Public API: none. `AlgorithmConfig.experimental(_torch_grad_scaler_class=...,
+    _torch_lr_scheduler_classes=...)` asks for them, and the learner keeps what it built from them
+    in `_grad_scalers` and `_lr_scheduler_classes`, which its `apply_gradients` reads. A3C's central
+    step (`A3CTorchLearner.apply_gradients`) steps the optimizers itself only where both are off.
+    """
+    return learner._grad_scalers is None and learner._lr_scheduler_classes is None
 
 
 def env_step_function(env_runner: SingleAgentEnvRunner) -> Callable[[Any], Any]:

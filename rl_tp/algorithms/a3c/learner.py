@@ -22,7 +22,12 @@ from ray.rllib.utils.annotations import override
 from ray.rllib.utils.metrics import NUM_ENV_STEPS_SAMPLED_LIFETIME
 from ray.rllib.utils.typing import EpisodeType, ModuleID
 
-from rl_tp._seams.rllib import learner_connector, set_weights_seq_no, weights_seq_no
+from rl_tp._seams.rllib import (
+    learner_connector,
+    set_weights_seq_no,
+    steps_without_scaler_or_scheduler,
+    weights_seq_no,
+)
 from rl_tp.algorithms.a3c.returns import value_targets
 from rl_tp.tp.learner import TerminalPredictionLearnerMixin
 
@@ -191,20 +196,19 @@ class A3CTorchLearner(TorchLearner):
         `isfinite(...).all()` per parameter tensor each time (as it sets the gradients, and again
         before each optimizer steps): 3.5 of the central learner's 6.4 ms of CPU per update on
         `paper_bipedal`'s 18 tensors (benchmarks/RESULTS.md, session 25), for a case a healthy run
-        never meets. Here the gradients are set, one fused norm over every gradient the optimizers
-        hold (0.2 ms) says whether all their elements are finite, and if so each optimizer steps:
-        what RLlib's method does with finite gradients. A nan or inf (or a norm that overflows on
-        huge finite values), AMP's grad scalers or torch lr schedulers: RLlib's own method, unchanged.
+        never meets. Here the gradients are set (a torch learner's parameter references are the
+        parameters, `get_param_ref`), one fused norm over every gradient the optimizers hold (0.2 ms)
+        says whether all their elements are finite, and if so each optimizer steps: what RLlib's
+        method does with finite gradients. A nan or inf (or a norm that overflows on huge finite
+        values), AMP's grad scalers or torch lr schedulers: RLlib's own method, unchanged.
         """
-        if self._grad_scalers is not None or self._lr_scheduler_classes is not None:
+        if not steps_without_scaler_or_scheduler(self):
             super().apply_gradients(gradients_dict)
             return
-        for param_ref, grad in gradients_dict.items():
-            self._params[param_ref].grad = grad
+        for param, grad in gradients_dict.items():
+            param.grad = grad
         optimizers = [
-            self.get_optimizer(module_id, optimizer_name)
-            for module_id, optimizer_names in self._module_optimizers.items()
-            for optimizer_name in optimizer_names
+            optimizer for module_id in self.module.keys() for _, optimizer in self.get_optimizers_for_module(module_id)
         ]
         grads = [p.grad for o in optimizers for group in o.param_groups for p in group["params"] if p.grad is not None]
         if grads and not torch.isfinite(torch.nn.utils.get_total_norm(grads)):
