@@ -112,14 +112,19 @@ def test_rllib_builds_the_module_from_the_public_model_config():
 # ---- RLlib: Learner --------------------------------------------------------------------------
 
 
-@pytest.fixture(scope="module")
-def learner():
+def build_learner(**experimental: Any) -> A3CTorchLearner:
+    """A small A3C learner on a 3-feature Box, with `AlgorithmConfig.experimental(**experimental)`."""
     config = A3CConfig().environment(observation_space=OBS_SPACE, action_space=ACT_SPACE)
-    config = config.rl_module(model_config={"fcnet_hiddens": [8]})
+    config = config.rl_module(model_config={"fcnet_hiddens": [8]}).experimental(**experimental)
     spec = config.get_multi_rl_module_spec(spaces={DEFAULT_MODULE_ID: (OBS_SPACE, ACT_SPACE)})
     learner = A3CTorchLearner(config=config, module_spec=spec)
     learner.build()
     return learner
+
+
+@pytest.fixture(scope="module")
+def learner():
+    return build_learner()
 
 
 def test_learner_connector_is_the_built_pipeline(learner):
@@ -145,13 +150,9 @@ def test_a_learner_with_a_torch_lr_scheduler_does_not_step_plainly(learner):
         require(learner, name, seam)
         check(name in source, f"TorchLearner.apply_gradients reading {name}", seam)
     check(seam(learner), "a default learner's _grad_scalers and _lr_scheduler_classes (None)", seam)
-    config = A3CConfig().environment(observation_space=OBS_SPACE, action_space=ACT_SPACE)
-    config = config.rl_module(model_config={"fcnet_hiddens": [8]}).experimental(
+    scheduled = build_learner(
         _torch_lr_scheduler_classes=[lambda optimizer: torch.optim.lr_scheduler.ConstantLR(optimizer, factor=1.0)]
     )
-    spec = config.get_multi_rl_module_spec(spaces={DEFAULT_MODULE_ID: (OBS_SPACE, ACT_SPACE)})
-    scheduled = A3CTorchLearner(config=config, module_spec=spec)
-    scheduled.build()
     check(not seam(scheduled), "TorchLearner._lr_scheduler_classes (set from the config)", seam)
     # A3C's step sets each gradient on the key it is given: a torch learner's parameter reference.
     param = next(iter(learner.module[DEFAULT_MODULE_ID].parameters()))

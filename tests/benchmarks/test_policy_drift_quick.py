@@ -62,31 +62,29 @@ def test_quick_drift_plays_the_checkpoint_frozen_then_training_then_frozen(tp_ch
     assert "training_observer" in out
 
 
-def test_a_folder_that_is_no_study_checkpoint_gets_one_line_naming_the_file(tmp_path):
-    checkpoint = tmp_path / "trial" / "checkpoint_000001"
-    checkpoint.mkdir(parents=True)
+def refusal(path) -> str:
+    """The one line `policy_drift.py --quick PATH` refuses PATH with (it must exit non-zero)."""
     run = subprocess.run(
-        [sys.executable, str(BENCHMARKS / "policy_drift.py"), "--quick", str(checkpoint)],
+        [sys.executable, str(BENCHMARKS / "policy_drift.py"), "--quick", str(path)],
         capture_output=True,
         text=True,
         timeout=scaled(120),
     )
     assert run.returncode != 0
     (line,) = run.stderr.strip().splitlines()
+    return line
+
+
+def test_a_folder_that_is_no_study_checkpoint_gets_one_line_naming_the_file(tmp_path):
+    checkpoint = tmp_path / "trial" / "checkpoint_000001"
+    checkpoint.mkdir(parents=True)
+    line = refusal(checkpoint)
     assert line.startswith("policy_drift.py: ") and str(tmp_path / "trial" / "params.json") in line
 
 
 def test_a_path_that_does_not_exist_gets_one_line_naming_it(tmp_path):
     missing = tmp_path / "no_such_checkpoint"
-    run = subprocess.run(
-        [sys.executable, str(BENCHMARKS / "policy_drift.py"), "--quick", str(missing)],
-        capture_output=True,
-        text=True,
-        timeout=scaled(120),
-    )
-    assert run.returncode != 0
-    (line,) = run.stderr.strip().splitlines()
-    assert line == f"policy_drift.py: {missing}: no such folder; pass a study trial's checkpoint_NNNNNN"
+    assert refusal(missing) == f"policy_drift.py: {missing}: no such folder; pass a study trial's checkpoint_NNNNNN"
 
 
 def real_episode(rewards: list[float]) -> SingleAgentEpisode:
