@@ -115,14 +115,23 @@ def parse_and_begin(parser: argparse.ArgumentParser) -> argparse.Namespace:
     return args
 
 
-def interleaved_medians(
+def interleaved_runs(
     variants: Sequence[str], measure: Callable[[str], dict[str, float]], repeats: int
-) -> dict[str, dict[str, float]]:
-    """Run `measure(variant)` for each variant in turn, `repeats` times; median of each figure."""
+) -> dict[str, list[dict[str, float]]]:
+    """Run `measure(variant)` for each variant in turn, `repeats` times: each variant's figures, repeat by repeat.
+
+    The i-th run of every variant belongs to the same round, so a ratio of two variants can be
+    taken round by round, between runs that met the machine in the same state.
+    """
     samples: dict[str, list[dict[str, float]]] = {v: [] for v in variants}
     for _ in range(repeats):
         for variant in variants:
             samples[variant].append(measure(variant))
+    return samples
+
+
+def medians_of(samples: dict[str, list[dict[str, float]]]) -> dict[str, dict[str, float]]:
+    """Each variant's median of each figure over its runs."""
     # A figure some repeat did not report (an optional timer) is left out rather than guessed.
     return {
         variant: {
@@ -130,6 +139,13 @@ def interleaved_medians(
         }
         for variant, runs in samples.items()
     }
+
+
+def interleaved_medians(
+    variants: Sequence[str], measure: Callable[[str], dict[str, float]], repeats: int
+) -> dict[str, dict[str, float]]:
+    """Run `measure(variant)` for each variant in turn, `repeats` times; median of each figure."""
+    return medians_of(interleaved_runs(variants, measure, repeats))
 
 
 def cpu_ticks() -> tuple[int, int] | None:

@@ -3,8 +3,15 @@
 - `compute_ceiling`: the same network in plain PyTorch on one thread, no env,
   no RLlib: one batched forward pass per lockstep of K envs and one Adam step
   per K x t_max steps, the work an A3C actor-learner must do per env step.
-  Times the number of CPU cores, it is the most env steps/s any A3C-style
-  trainer of this network could reach on this machine.
+  Each of the two loops runs on oneDNN's kernels and on PyTorch's own and
+  keeps the faster (A3C's sampler acts without oneDNN where that is faster,
+  so a ceiling on the default kernels alone would not be one). Times the
+  number of CPU cores, it is the most env steps/s any A3C-style trainer of
+  this network could reach on this machine if stepping the env cost nothing.
+  Given the env, it also times the plain loop: that work and the env's steps
+  interleaved as a worker must do them, still without RLlib (and the env
+  alone: `env_step_rate`, K copies in gymnasium's `SyncVectorEnv`, random
+  actions), the most a trainer that steps this env could reach.
 - `sb3_a2c`: Stable-Baselines3's A2C (an external, widely used implementation)
   with K envs, `n_steps = t_max` and one torch thread, on the same environment
   and, where SB3 can express it, the same network. It needs the `bench` extra.
@@ -12,7 +19,10 @@
 
 from __future__ import annotations
 
+import contextlib
+import itertools
 import time
+from collections.abc import Callable, Iterator
 
 import gymnasium as gym
 import numpy as np
@@ -35,12 +45,39 @@ def _timed_rate(step, items_per_call: int, seconds: float = REPEATS_S) -> float:
     return calls * items_per_call / (time.perf_counter() - start)
 
 
+KERNELS = ("onednn", "pytorch_kernels")
+"""The two sets of CPU kernels the ceiling's loops run on: oneDNN's (PyTorch's default) and PyTorch's own."""
+
+
+@contextlib.contextmanager
+def cpu_kernels(kernels: str) -> Iterator[None]:
+    """Torch's CPU ops run on `kernels` (one of `KERNELS`) inside the block; the setting is restored after it."""
+    if kernels not in KERNELS:
+        raise ValueError(f"kernels {kernels!r}: one of {', '.join(KERNELS)}")
+    enabled = torch.backends.mkldnn.enabled
+    torch.backends.mkldnn.enabled = kernels == "onednn"
+    try:
+        yield
+    finally:
+        torch.backends.mkldnn.enabled = enabled
+
+
 def compute_ceiling(
-    module, observation_space: gym.Space, num_envs: int, num_cores: int, seconds: float = REPEATS_S
+    module,
+    observation_space: gym.Space,
+    num_envs: int,
+    num_cores: int,
+    seconds: float = REPEATS_S,
+    make_env: Callable[[], gym.Env] | None = None,
 ) -> dict[str, float]:
     """Env steps/s an A3C worker could reach if acting and learning were all it did (plain PyTorch, 1 thread).
 
-    Each of its two timed loops (acting, learning) runs for `seconds`.
+    Each of its two loops (acting, learning) runs for `seconds` on each of `KERNELS`; the figures
+    of all four come back, the ceiling takes each loop's faster. With `make_env` two more figures
+    come back, each times `num_cores`: the env's own rate (`env_step_rate`) and the plain loop,
+    the same work as an A3C worker's in one loop (`t_max` locksteps, each a forward pass and a
+    step of the K envs, then one learning step), which shows what interleaving the env with the
+    network costs: the two evict each other's data from the caches (RESULTS.md, session 27).
     """
     torch.set_num_threads(1)
     stateful = module.is_stateful()
@@ -74,14 +111,74 @@ def compute_ceiling(
         loss.backward()
         optimizer.step()
 
-    act_rate = _timed_rate(act, num_envs, seconds)
-    learn_rate = _timed_rate(learn, num_envs * T_MAX, seconds)
+    figures = {}
+    for kernels in KERNELS:
+        with cpu_kernels(kernels):
+            figures[f"inference_samples_per_s_{kernels}"] = _timed_rate(act, num_envs, seconds)
+            figures[f"learn_samples_per_s_{kernels}"] = _timed_rate(learn, num_envs * T_MAX, seconds)
+    act_rate = max(figures[f"inference_samples_per_s_{kernels}"] for kernels in KERNELS)
+    learn_rate = max(figures[f"learn_samples_per_s_{kernels}"] for kernels in KERNELS)
     per_core = 1.0 / (1.0 / act_rate + 1.0 / learn_rate)
-    return {
-        "inference_samples_per_s": act_rate,
-        "learn_samples_per_s": learn_rate,
-        "env_steps_per_s": per_core * num_cores,
-    }
+    figures.update(
+        inference_samples_per_s=act_rate, learn_samples_per_s=learn_rate, env_steps_per_s=per_core * num_cores
+    )
+    if make_env is None:
+        return figures
+    act_kernels = max(KERNELS, key=lambda kernels: figures[f"inference_samples_per_s_{kernels}"])
+    learn_kernels = max(KERNELS, key=lambda kernels: figures[f"learn_samples_per_s_{kernels}"])
+    envs = gym.vector.SyncVectorEnv([make_env] * num_envs)
+    locksteps = random_locksteps(envs)
+
+    def rollout() -> int:
+        steps = 0
+        with cpu_kernels(act_kernels):
+            for _ in range(T_MAX):
+                act()
+                steps += next(locksteps)
+        with cpu_kernels(learn_kernels):
+            learn()
+        return steps
+
+    for _ in range(3):
+        rollout()
+    steps, start = 0, time.perf_counter()
+    while time.perf_counter() - start < seconds:
+        steps += rollout()
+    figures["plain_loop_steps_per_s"] = steps / (time.perf_counter() - start) * num_cores
+    envs.close()
+    figures["env_only_steps_per_s"] = env_step_rate(make_env, num_envs, seconds) * num_cores
+    return figures
+
+
+def random_locksteps(envs: gym.vector.VectorEnv) -> Iterator[int]:
+    """Steps all of `envs` together with random actions, forever; yields the env steps each lockstep took.
+
+    A step that only resets an env whose episode ended (gymnasium's autoreset) is not an env
+    step, as in training.
+    """
+    envs.reset(seed=0)
+    envs.action_space.seed(0)
+    actions = [envs.action_space.sample() for _ in range(64)]
+    resetting = np.zeros(envs.num_envs, dtype=bool)  # True: this env's next step only resets it
+    for lockstep in itertools.count():
+        _, _, terminated, truncated, _ = envs.step(actions[lockstep % len(actions)])
+        yield int((~resetting).sum())
+        resetting = terminated | truncated
+
+
+def env_step_rate(make_env: Callable[[], gym.Env], num_envs: int, seconds: float = REPEATS_S) -> float:
+    """Env steps/s of `num_envs` envs from `make_env` in gymnasium's `SyncVectorEnv`, random actions, one thread.
+
+    Nothing but the env and gymnasium's vector loop: what stepping the env costs a worker.
+    """
+    envs = gym.vector.SyncVectorEnv([make_env] * num_envs)
+    locksteps = random_locksteps(envs)
+    steps, start = 0, time.perf_counter()
+    while time.perf_counter() - start < seconds:
+        steps += next(locksteps)
+    rate = steps / (time.perf_counter() - start)
+    envs.close()
+    return rate
 
 
 def sb3_a2c(env_id: str, env_config: dict, preset: str, num_envs: int, seconds: float) -> dict[str, float]:

@@ -9,7 +9,11 @@ one iteration, then measures env steps per second of wall time over the next
 iterations, TP off and on interleaved (off, on, off, on, ...), median of the
 repeats. In the same run it measures the two yardsticks of `references.py`:
 the plain-PyTorch compute ceiling of the same network (act + learn every
-step, one thread per core, K envs per worker) and SB3's A2C with K envs on
+step, one thread per core, K envs per worker, each loop on the faster of
+oneDNN's and PyTorch's own kernels) and the plain loop (that work with the
+env's steps interleaved, as a worker does it, still without RLlib), measured
+in every round beside the training runs so that each fraction of them compares
+runs that met the machine in the same state; and SB3's A2C with K envs on
 one thread (CartPole and Mini Pommerman; SB3's A2C has no recurrent policy
 for Pong's LSTM network). Every measurement runs in a fresh Python process (with its own Ray),
 so the learner's peak resident memory is that run's alone and no run inherits
@@ -32,6 +36,7 @@ import argparse
 import json
 import os
 import resource
+import statistics
 import sys
 import time
 from pathlib import Path
@@ -47,6 +52,8 @@ from benchlib import (
     emit,
     figures_in_fresh_process,
     interleaved_medians,
+    interleaved_runs,
+    medians_of,
     versions,
 )
 from ray.rllib.algorithms.appo import APPOConfig
@@ -183,13 +190,24 @@ def measure_ceiling(environment: str, steps_per_runner: int, env_runners: int) -
 
 
 def measure_compute_ceiling(environment: str, num_envs: int, seconds: float) -> dict[str, float]:
-    """The plain-PyTorch ceiling of the environment's network with `num_envs` envs per worker, each loop `seconds`."""
+    """The plain-PyTorch ceiling of the environment's network with `num_envs` envs per worker, each loop `seconds`.
+
+    With it, the plain loop that also steps the env and the env's own rate (`references.compute_ceiling`):
+    where the env is slow (BipedalWalker) the network-only ceiling leaves it no room.
+    """
     env_id, env_config, _ = ENVIRONMENTS[environment]
     env = gym.make(env_id, **env_config)
     spec = build_config("A3C", environment, tp_on=True, iteration_s=0).get_rl_module_spec(
         spaces={DEFAULT_MODULE_ID: (env.observation_space, env.action_space)}
     )
-    return references.compute_ceiling(spec.build(), env.observation_space, num_envs, NUM_ENV_RUNNERS, seconds)
+    return references.compute_ceiling(
+        spec.build(),
+        env.observation_space,
+        num_envs,
+        NUM_ENV_RUNNERS,
+        seconds,
+        make_env=lambda: gym.make(env_id, **env_config),
+    )
 
 
 def run_measurement(task: dict) -> dict[str, float]:
@@ -230,27 +248,21 @@ def steal_figures(measured: dict[str, dict[str, float]]) -> dict[str, float]:
     return {f"cpu_steal_share_{side}": f["cpu_steal_share"] for side, f in measured.items() if "cpu_steal_share" in f}
 
 
-def reference_rates(environment: str, num_envs: int, quick: bool, package_versions: dict[str, str]) -> dict[str, float]:
-    """The compute ceiling and (where SB3 can express the network) SB3's A2C with `num_envs` envs, each emitted."""
-    rates = {}
-    seconds, sb3_seconds = (QUICK_REFERENCE_S, QUICK_REFERENCE_S) if quick else (references.REPEATS_S, 20.0)
-    ceiling = in_fresh_process(
-        {"kind": "compute_ceiling", "environment": environment, "num_envs": num_envs, "seconds": seconds}
+def sb3_rate(environment: str, num_envs: int, quick: bool, package_versions: dict[str, str]) -> float | None:
+    """SB3's A2C with `num_envs` envs, emitted; None where SB3 cannot express the environment's network."""
+    if ENVIRONMENTS[environment][2] not in SB3_PRESETS:
+        return None
+    seconds = QUICK_REFERENCE_S if quick else 20.0
+    sb3 = in_fresh_process({"kind": "sb3", "environment": environment, "num_envs": num_envs, "seconds": seconds})
+    emit("sb3_a2c", {"environment": environment, "envs": num_envs, "torch_threads": 1}, sb3, package_versions)
+    return sb3["env_steps_per_s"]
+
+
+def fraction_of(runs: list[dict[str, float]], ceilings: list[dict[str, float]], ceiling_key: str) -> float:
+    """Median over rounds of a run's env steps/s over the ceiling measured in the same round."""
+    return statistics.median(
+        run["env_steps_per_s"] / ceiling[ceiling_key] for run, ceiling in zip(runs, ceilings, strict=True)
     )
-    emit(
-        "compute_ceiling",
-        {"environment": environment, "envs_per_worker": num_envs, "workers": NUM_ENV_RUNNERS},
-        ceiling,
-        package_versions,
-    )
-    rates["compute_ceiling"] = ceiling["env_steps_per_s"]
-    if ENVIRONMENTS[environment][2] in SB3_PRESETS:
-        sb3 = in_fresh_process(
-            {"kind": "sb3", "environment": environment, "num_envs": num_envs, "seconds": sb3_seconds}
-        )
-        emit("sb3_a2c", {"environment": environment, "envs": num_envs, "torch_threads": 1}, sb3, package_versions)
-        rates["sb3"] = sb3["env_steps_per_s"]
-    return rates
 
 
 def compare_with_baseline(
@@ -340,12 +352,11 @@ def main() -> None:
             {"env_steps_per_s": ceiling},
             package_versions,
         )
-        references_by_k: dict[int, dict[str, float]] = {}
+        sb3_by_k: dict[int, float | None] = {}
         for algorithm in algorithms:
             num_envs = VARIANTS[algorithm][1]
-            if num_envs not in references_by_k:
-                references_by_k[num_envs] = reference_rates(environment, num_envs, args.quick, package_versions)
-            yardsticks = references_by_k[num_envs]
+            if num_envs not in sb3_by_k:
+                sb3_by_k[num_envs] = sb3_rate(environment, num_envs, args.quick, package_versions)
             task = {
                 "kind": "training",
                 "algorithm": algorithm,
@@ -354,10 +365,36 @@ def main() -> None:
                 "iteration_s": iteration_s,
                 "env_runners": env_runners,
             }
-            medians = interleaved_medians(
-                ["off", "on"], lambda variant, task=task: in_fresh_process({**task, "tp_on": variant == "on"}), repeats
+            ceiling_task = {
+                "kind": "compute_ceiling",
+                "environment": environment,
+                "num_envs": num_envs,
+                "seconds": QUICK_REFERENCE_S if args.quick else references.REPEATS_S,
+            }
+            # The compute ceiling is measured in every round beside the training runs: this machine's
+            # speed drifts by up to 2x within minutes (RESULTS.md, session 27), so a fraction is taken
+            # round by round, each run against the ceiling measured next to it.
+            runs = interleaved_runs(
+                ["ceiling", "off", "on"],
+                lambda variant, task=task, ceiling_task=ceiling_task: in_fresh_process(
+                    ceiling_task if variant == "ceiling" else {**task, "tp_on": variant == "on"}
+                ),
+                repeats,
             )
+            medians = medians_of(runs)
             off, on = medians["off"], medians["on"]
+            emit(
+                "compute_ceiling",
+                {
+                    "environment": environment,
+                    "envs_per_worker": num_envs,
+                    "workers": NUM_ENV_RUNNERS,
+                    "beside": algorithm,
+                    "repeats": repeats,
+                },
+                medians["ceiling"],
+                package_versions,
+            )
             config = {
                 "algorithm": algorithm,
                 "environment": environment,
@@ -373,7 +410,10 @@ def main() -> None:
                 "tp_overhead_ratio": on["env_steps_per_s"] / off["env_steps_per_s"],
                 "fraction_of_ceiling_tp_off": off["env_steps_per_s"] / ceiling,
                 "fraction_of_ceiling_tp_on": on["env_steps_per_s"] / ceiling,
-                "fraction_of_compute_ceiling_tp_on": on["env_steps_per_s"] / yardsticks["compute_ceiling"],
+                "fraction_of_compute_ceiling_tp_off": fraction_of(runs["off"], runs["ceiling"], "env_steps_per_s"),
+                "fraction_of_compute_ceiling_tp_on": fraction_of(runs["on"], runs["ceiling"], "env_steps_per_s"),
+                "fraction_of_plain_loop_tp_off": fraction_of(runs["off"], runs["ceiling"], "plain_loop_steps_per_s"),
+                "fraction_of_plain_loop_tp_on": fraction_of(runs["on"], runs["ceiling"], "plain_loop_steps_per_s"),
                 "learner_peak_rss_mb_tp_off": off["learner_peak_rss_mb"],
                 "learner_peak_rss_mb_tp_on": on["learner_peak_rss_mb"],
                 "env_runner_peak_rss_mb_tp_off": off["env_runner_peak_rss_mb"],
@@ -381,8 +421,8 @@ def main() -> None:
                 "learner_memory_ratio": on["learner_peak_rss_mb"] / off["learner_peak_rss_mb"],
                 "env_runner_memory_ratio": on["env_runner_peak_rss_mb"] / off["env_runner_peak_rss_mb"],
             }
-            if "sb3" in yardsticks:
-                figures["ratio_to_sb3_a2c_tp_on"] = on["env_steps_per_s"] / yardsticks["sb3"]
+            if sb3_by_k[num_envs] is not None:
+                figures["ratio_to_sb3_a2c_tp_on"] = on["env_steps_per_s"] / sb3_by_k[num_envs]
             figures.update(steal_figures({"tp_off": off, "tp_on": on}))
             breakdown = ("learner_process_cpu_cores", "env_runners_cpu_cores", "idle_or_other_cores")
             figures.update(
@@ -394,7 +434,7 @@ def main() -> None:
     print()
     print(
         f"{'variant':<8} {'environment':<22} {'TP off/s':>10} {'TP on/s':>10} {'on/off':>7} "
-        f"{'of compute':>10} {'vs SB3':>7} "
+        f"{'of compute':>10} {'of plain loop':>13} {'vs SB3':>7} "
         f"{'of env':>7} {'mem on/off':>10} {'cores: learner':>14} {'runners':>7} {'idle':>5}"
     )
     for algorithm, environment, f in rows:
@@ -402,7 +442,8 @@ def main() -> None:
         print(
             f"{algorithm:<8} {environment:<22} "
             f"{f['env_steps_per_s_tp_off']:>10,.0f} {f['env_steps_per_s_tp_on']:>10,.0f} "
-            f"{f['tp_overhead_ratio']:>7.3f} {f['fraction_of_compute_ceiling_tp_on']:>10.2f} {sb3} "
+            f"{f['tp_overhead_ratio']:>7.3f} {f['fraction_of_compute_ceiling_tp_on']:>10.2f} "
+            f"{f['fraction_of_plain_loop_tp_on']:>13.2f} {sb3} "
             f"{f['fraction_of_ceiling_tp_on']:>7.2f} "
             f"{f['learner_memory_ratio']:>10.3f} {f['time_learner_process_cpu_cores_tp_on']:>14.2f} "
             f"{f['time_env_runners_cpu_cores_tp_on']:>7.2f} {f['time_idle_or_other_cores_tp_on']:>5.2f}"

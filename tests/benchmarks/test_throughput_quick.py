@@ -6,6 +6,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from tests.timescale import scaled
 
 SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "throughput.py"
@@ -26,7 +28,10 @@ TRAINING_FIGURES = {
     "env_runner_peak_rss_mb_tp_on",
     "learner_memory_ratio",
     "env_runner_memory_ratio",
+    "fraction_of_compute_ceiling_tp_off",
     "fraction_of_compute_ceiling_tp_on",
+    "fraction_of_plain_loop_tp_off",
+    "fraction_of_plain_loop_tp_on",
     "ratio_to_sb3_a2c_tp_on",
 }
 
@@ -49,13 +54,25 @@ def test_quick_throughput_benchmark_prints_complete_json():
     assert [r["config"]["environment"] for r in by_name["ceiling"]] == ["cartpole"]
     # The yardsticks measured in the same run: the network's plain-PyTorch ceiling and SB3's A2C, K = 1.
     (compute,) = by_name["compute_ceiling"]
-    assert compute["config"]["envs_per_worker"] == 1
-    assert {"inference_samples_per_s", "learn_samples_per_s", "env_steps_per_s"} <= set(compute["figures"])
+    assert {key: compute["config"][key] for key in ("environment", "envs_per_worker", "beside", "repeats")} == {
+        "environment": "cartpole",
+        "envs_per_worker": 1,
+        "beside": "A3C",
+        "repeats": 1,
+    }
+    ceiling_figures = {"inference_samples_per_s", "learn_samples_per_s", "env_steps_per_s"}
+    assert ceiling_figures | {"env_only_steps_per_s", "plain_loop_steps_per_s"} <= set(compute["figures"])
     (sb3,) = by_name["sb3_a2c"]
     assert sb3["config"] == {"environment": "cartpole", "envs": 1, "torch_threads": 1}
     (training,) = by_name["training_throughput"]
     assert training["config"]["algorithm"] == "A3C"
     assert TRAINING_FIGURES <= set(training["figures"])
+    # One round: each fraction is that round's training run over the ceiling measured beside it.
+    figures, ceiling = training["figures"], compute["figures"]
+    for side in ("tp_off", "tp_on"):
+        rate = figures[f"env_steps_per_s_{side}"]
+        assert figures[f"fraction_of_compute_ceiling_{side}"] == pytest.approx(rate / ceiling["env_steps_per_s"])
+        assert figures[f"fraction_of_plain_loop_{side}"] == pytest.approx(rate / ceiling["plain_loop_steps_per_s"])
     # Where the time goes: cores busy in the learner's process and the EnvRunners, and A3C's own split.
     breakdown = {
         "learner_process_cpu_cores",
