@@ -62,6 +62,80 @@ def cpu_kernels(kernels: str) -> Iterator[None]:
         torch.backends.mkldnn.enabled = enabled
 
 
+class PlainA3CWork:
+    """The network's share of an A3C worker's work, in plain PyTorch: no RLlib, no env.
+
+    `act` is one batched forward pass over K observations (one lockstep of K envs), `learn` one
+    forward and backward pass and Adam step over a rollout of K x t_max steps: for a recurrent
+    network K sequences of t_max steps, for a feed-forward one K * t_max rows.
+    """
+
+    def __init__(self, module, observation_space: gym.Space, num_envs: int) -> None:
+        self.module = module
+        self.num_envs = num_envs
+        self._stateful = module.is_stateful()
+        self._act_batch = self._batch_of(observation_space, num_envs, 1)
+        self._learn_batch = (
+            self._batch_of(observation_space, num_envs, T_MAX)
+            if self._stateful
+            else self._batch_of(observation_space, num_envs * T_MAX, 1)
+        )
+        self._optimizer = torch.optim.Adam(module.parameters(), lr=1e-4)
+
+    def _batch_of(self, observation_space: gym.Space, rows: int, time_steps: int) -> dict:
+        obs = torch.as_tensor(np.stack([observation_space.sample() for _ in range(rows * time_steps)])).float()
+        batch = {Columns.OBS: obs}
+        if self._stateful:
+            batch[Columns.OBS] = obs.reshape((rows, time_steps) + obs.shape[1:])
+            batch[Columns.STATE_IN] = tree.map_structure(
+                lambda s: s.unsqueeze(0).repeat_interleave(rows, 0), self.module.get_initial_state()
+            )
+        return batch
+
+    def act(self) -> None:
+        with torch.no_grad():
+            self.module.forward_train(self._act_batch)
+
+    def learn(self) -> None:
+        out = self.module.forward_train(self._learn_batch)
+        loss = (
+            out[Columns.ACTION_DIST_INPUTS].mean()
+            + self.module.compute_values(self._learn_batch, embeddings=out[Columns.EMBEDDINGS]).mean()
+        )
+        self._optimizer.zero_grad()
+        loss.backward()
+        self._optimizer.step()
+
+
+def fastest_kernels(figures: dict[str, float], loop: str) -> str:
+    """Of `KERNELS`, those on which `loop` ("inference" or "learn") ran fastest in `compute_ceiling`'s figures."""
+    return max(KERNELS, key=lambda kernels: figures[f"{loop}_samples_per_s_{kernels}"])
+
+
+def plain_rollout(
+    work: PlainA3CWork, envs: gym.vector.VectorEnv, act_kernels: str, learn_kernels: str
+) -> Callable[[], int]:
+    """A call per rollout of the plain loop: `t_max` locksteps (a forward pass, a step of `envs`), then learning.
+
+    The same work as an A3C worker's, in the same order, without RLlib; each call returns the
+    env steps it took. Acting on the env's own observations would change nothing it times, so
+    the forward pass reads fixed ones and the env takes random actions.
+    """
+    locksteps = random_locksteps(envs)
+
+    def rollout() -> int:
+        steps = 0
+        with cpu_kernels(act_kernels):
+            for _ in range(T_MAX):
+                work.act()
+                steps += next(locksteps)
+        with cpu_kernels(learn_kernels):
+            work.learn()
+        return steps
+
+    return rollout
+
+
 def compute_ceiling(
     module,
     observation_space: gym.Space,
@@ -74,71 +148,27 @@ def compute_ceiling(
 
     Each of its two loops (acting, learning) runs for `seconds` on each of `KERNELS`; the figures
     of all four come back, the ceiling takes each loop's faster. With `make_env` two more figures
-    come back, each times `num_cores`: the env's own rate (`env_step_rate`) and the plain loop,
-    the same work as an A3C worker's in one loop (`t_max` locksteps, each a forward pass and a
-    step of the K envs, then one learning step), which shows what interleaving the env with the
-    network costs: the two evict each other's data from the caches (RESULTS.md, session 27).
+    come back, each times `num_cores`: the env's own rate (`env_step_rate`) and the plain loop
+    (`plain_rollout`), which shows what interleaving the env with the network costs: the two
+    evict each other's data from the caches (RESULTS.md, session 27).
     """
     torch.set_num_threads(1)
-    stateful = module.is_stateful()
-
-    def batch_of(rows: int, time_steps: int) -> dict:
-        obs = torch.as_tensor(np.stack([observation_space.sample() for _ in range(rows * time_steps)])).float()
-        batch = {Columns.OBS: obs}
-        if stateful:
-            batch[Columns.OBS] = obs.reshape((rows, time_steps) + obs.shape[1:])
-            batch[Columns.STATE_IN] = tree.map_structure(
-                lambda s: s.unsqueeze(0).repeat_interleave(rows, 0), module.get_initial_state()
-            )
-        return batch
-
-    act_batch = batch_of(num_envs, 1)
-    # A recurrent network learns on K sequences of t_max steps; a feed-forward one on K * t_max rows.
-    learn_batch = batch_of(num_envs, T_MAX) if stateful else batch_of(num_envs * T_MAX, 1)
-    optimizer = torch.optim.Adam(module.parameters(), lr=1e-4)
-
-    def act():
-        with torch.no_grad():
-            module.forward_train(act_batch)
-
-    def learn():
-        out = module.forward_train(learn_batch)
-        loss = (
-            out[Columns.ACTION_DIST_INPUTS].mean()
-            + module.compute_values(learn_batch, embeddings=out[Columns.EMBEDDINGS]).mean()
-        )
-        optimizer.zero_grad()
-        loss.backward()
-        optimizer.step()
-
+    work = PlainA3CWork(module, observation_space, num_envs)
     figures = {}
     for kernels in KERNELS:
         with cpu_kernels(kernels):
-            figures[f"inference_samples_per_s_{kernels}"] = _timed_rate(act, num_envs, seconds)
-            figures[f"learn_samples_per_s_{kernels}"] = _timed_rate(learn, num_envs * T_MAX, seconds)
-    act_rate = max(figures[f"inference_samples_per_s_{kernels}"] for kernels in KERNELS)
-    learn_rate = max(figures[f"learn_samples_per_s_{kernels}"] for kernels in KERNELS)
+            figures[f"inference_samples_per_s_{kernels}"] = _timed_rate(work.act, num_envs, seconds)
+            figures[f"learn_samples_per_s_{kernels}"] = _timed_rate(work.learn, num_envs * T_MAX, seconds)
+    act_rate = figures[f"inference_samples_per_s_{fastest_kernels(figures, 'inference')}"]
+    learn_rate = figures[f"learn_samples_per_s_{fastest_kernels(figures, 'learn')}"]
     per_core = 1.0 / (1.0 / act_rate + 1.0 / learn_rate)
     figures.update(
         inference_samples_per_s=act_rate, learn_samples_per_s=learn_rate, env_steps_per_s=per_core * num_cores
     )
     if make_env is None:
         return figures
-    act_kernels = max(KERNELS, key=lambda kernels: figures[f"inference_samples_per_s_{kernels}"])
-    learn_kernels = max(KERNELS, key=lambda kernels: figures[f"learn_samples_per_s_{kernels}"])
     envs = gym.vector.SyncVectorEnv([make_env] * num_envs)
-    locksteps = random_locksteps(envs)
-
-    def rollout() -> int:
-        steps = 0
-        with cpu_kernels(act_kernels):
-            for _ in range(T_MAX):
-                act()
-                steps += next(locksteps)
-        with cpu_kernels(learn_kernels):
-            learn()
-        return steps
-
+    rollout = plain_rollout(work, envs, fastest_kernels(figures, "inference"), fastest_kernels(figures, "learn"))
     for _ in range(3):
         rollout()
     steps, start = 0, time.perf_counter()

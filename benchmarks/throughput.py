@@ -375,9 +375,9 @@ def main() -> None:
             # speed drifts by up to 2x within minutes (RESULTS.md, session 27), so a fraction is taken
             # round by round, each run against the ceiling measured next to it.
             runs = interleaved_runs(
-                ["ceiling", "off", "on"],
+                ["compute", "off", "on"],
                 lambda variant, task=task, ceiling_task=ceiling_task: in_fresh_process(
-                    ceiling_task if variant == "ceiling" else {**task, "tp_on": variant == "on"}
+                    ceiling_task if variant == "compute" else {**task, "tp_on": variant == "on"}
                 ),
                 repeats,
             )
@@ -392,7 +392,7 @@ def main() -> None:
                     "beside": algorithm,
                     "repeats": repeats,
                 },
-                medians["ceiling"],
+                medians["compute"],
                 package_versions,
             )
             config = {
@@ -410,10 +410,10 @@ def main() -> None:
                 "tp_overhead_ratio": on["env_steps_per_s"] / off["env_steps_per_s"],
                 "fraction_of_ceiling_tp_off": off["env_steps_per_s"] / ceiling,
                 "fraction_of_ceiling_tp_on": on["env_steps_per_s"] / ceiling,
-                "fraction_of_compute_ceiling_tp_off": fraction_of(runs["off"], runs["ceiling"], "env_steps_per_s"),
-                "fraction_of_compute_ceiling_tp_on": fraction_of(runs["on"], runs["ceiling"], "env_steps_per_s"),
-                "fraction_of_plain_loop_tp_off": fraction_of(runs["off"], runs["ceiling"], "plain_loop_steps_per_s"),
-                "fraction_of_plain_loop_tp_on": fraction_of(runs["on"], runs["ceiling"], "plain_loop_steps_per_s"),
+                "fraction_of_compute_ceiling_tp_off": fraction_of(runs["off"], runs["compute"], "env_steps_per_s"),
+                "fraction_of_compute_ceiling_tp_on": fraction_of(runs["on"], runs["compute"], "env_steps_per_s"),
+                "fraction_of_plain_loop_tp_off": fraction_of(runs["off"], runs["compute"], "plain_loop_steps_per_s"),
+                "fraction_of_plain_loop_tp_on": fraction_of(runs["on"], runs["compute"], "plain_loop_steps_per_s"),
                 "learner_peak_rss_mb_tp_off": off["learner_peak_rss_mb"],
                 "learner_peak_rss_mb_tp_on": on["learner_peak_rss_mb"],
                 "env_runner_peak_rss_mb_tp_off": off["env_runner_peak_rss_mb"],

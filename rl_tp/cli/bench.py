@@ -16,7 +16,7 @@ from pathlib import Path
 from rl_tp.cli.common import BAD_INPUT, FAILED, OK, OneLineParser, guarded
 
 PROG = "rl-tp bench"
-BENCHMARKS = ("pommerman_speed", "a3c_scaling", "tp_overhead", "throughput", "learning")
+BENCHMARKS = ("pommerman_speed", "a3c_scaling", "tp_overhead", "worker_vs_plain", "throughput", "learning")
 """In the order `make bench` runs them (the cheap ones first)."""
 
 
