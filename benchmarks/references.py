@@ -72,7 +72,6 @@ class PlainA3CWork:
 
     def __init__(self, module, observation_space: gym.Space, num_envs: int) -> None:
         self.module = module
-        self.num_envs = num_envs
         self._stateful = module.is_stateful()
         self._act_batch = self._batch_of(observation_space, num_envs, 1)
         self._learn_batch = (
