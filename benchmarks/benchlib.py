@@ -24,10 +24,14 @@ import platform
 import statistics
 import subprocess
 import sys
+import time
 from collections.abc import Callable, Iterable, Sequence
 from importlib import metadata
 from pathlib import Path
 
+import numpy as np
+
+from rl_tp.analysis.stats import bootstrap_interval
 from rl_tp.recording.code_record import RESULTS_FOLDER
 from rl_tp.recording.code_record import checkout_commit as rl_tp_checkout_commit
 
@@ -146,6 +150,39 @@ def interleaved_medians(
 ) -> dict[str, dict[str, float]]:
     """Run `measure(variant)` for each variant in turn, `repeats` times; median of each figure."""
     return medians_of(interleaved_runs(variants, measure, repeats))
+
+
+def alternating_blocks(
+    sides: dict, blocks: int, block_s: float, clock: Callable[[], float]
+) -> dict[object, list[float]]:
+    """Each side's `clock` seconds per unit of its work, block by block, the sides taking turns call by call.
+
+    `sides` maps a name to a call that does some work and returns how many units it did (env
+    steps). Each block runs for about `block_s` of wall time; which side goes first alternates
+    from block to block, so neither always runs on the other's warm caches. In-process A/B
+    comparisons use it (`tp_overhead.py`, `worker_vs_plain.py`): whatever else the machine does
+    falls on both sides alike.
+    """
+    per_unit: dict[object, list[float]] = {side: [] for side in sides}
+    for block in range(blocks):
+        order = list(sides) if block % 2 == 0 else list(reversed(sides))
+        units, busy = dict.fromkeys(order, 0), dict.fromkeys(order, 0.0)
+        start = time.perf_counter()
+        while time.perf_counter() - start < block_s:
+            for side in order:
+                begun = clock()
+                units[side] += sides[side]()
+                busy[side] += clock() - begun
+        for side in order:
+            per_unit[side].append(busy[side] / units[side])
+    return per_unit
+
+
+def median_ratio_with_interval(numerators: Sequence[float], denominators: Sequence[float]) -> dict[str, float]:
+    """The median of the blocks' ratios and its bootstrap 95% interval (`ratio`, `ci_low`, `ci_high`)."""
+    ratios = np.asarray(numerators) / np.asarray(denominators)
+    low, high = bootstrap_interval(ratios, rng=np.random.default_rng(0), statistic=np.median)
+    return {"ratio": float(np.median(ratios)), "ci_low": low, "ci_high": high}
 
 
 def cpu_ticks() -> tuple[int, int] | None:

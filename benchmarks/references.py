@@ -34,15 +34,24 @@ T_MAX = 20
 REPEATS_S = 3.0  # Seconds each timed loop runs for (a quick run that only checks the output may pass less).
 
 
-def _timed_rate(step, items_per_call: int, seconds: float = REPEATS_S) -> float:
-    """Items per second of `step()`, after warm-up, over at least `seconds`."""
+def _rate_of(step: Callable[[], int], seconds: float) -> float:
+    """Items per second of `step()`, which returns the items it did, after 3 warm-up calls, over at least `seconds`."""
     for _ in range(3):
         step()
-    calls, start = 0, time.perf_counter()
+    items, start = 0, time.perf_counter()
     while time.perf_counter() - start < seconds:
+        items += step()
+    return items / (time.perf_counter() - start)
+
+
+def _timed_rate(step: Callable[[], None], items_per_call: int, seconds: float = REPEATS_S) -> float:
+    """Items per second of `step()`, which does `items_per_call` items each call (`_rate_of`)."""
+
+    def counted() -> int:
         step()
-        calls += 1
-    return calls * items_per_call / (time.perf_counter() - start)
+        return items_per_call
+
+    return _rate_of(counted, seconds)
 
 
 KERNELS = ("onednn", "pytorch_kernels")
@@ -158,8 +167,9 @@ def compute_ceiling(
         with cpu_kernels(kernels):
             figures[f"inference_samples_per_s_{kernels}"] = _timed_rate(work.act, num_envs, seconds)
             figures[f"learn_samples_per_s_{kernels}"] = _timed_rate(work.learn, num_envs * T_MAX, seconds)
-    act_rate = figures[f"inference_samples_per_s_{fastest_kernels(figures, 'inference')}"]
-    learn_rate = figures[f"learn_samples_per_s_{fastest_kernels(figures, 'learn')}"]
+    act_kernels, learn_kernels = fastest_kernels(figures, "inference"), fastest_kernels(figures, "learn")
+    act_rate = figures[f"inference_samples_per_s_{act_kernels}"]
+    learn_rate = figures[f"learn_samples_per_s_{learn_kernels}"]
     per_core = 1.0 / (1.0 / act_rate + 1.0 / learn_rate)
     figures.update(
         inference_samples_per_s=act_rate, learn_samples_per_s=learn_rate, env_steps_per_s=per_core * num_cores
@@ -167,13 +177,8 @@ def compute_ceiling(
     if make_env is None:
         return figures
     envs = gym.vector.SyncVectorEnv([make_env] * num_envs)
-    rollout = plain_rollout(work, envs, fastest_kernels(figures, "inference"), fastest_kernels(figures, "learn"))
-    for _ in range(3):
-        rollout()
-    steps, start = 0, time.perf_counter()
-    while time.perf_counter() - start < seconds:
-        steps += rollout()
-    figures["plain_loop_steps_per_s"] = steps / (time.perf_counter() - start) * num_cores
+    rollout = plain_rollout(work, envs, act_kernels, learn_kernels)
+    figures["plain_loop_steps_per_s"] = _rate_of(rollout, seconds) * num_cores
     envs.close()
     figures["env_only_steps_per_s"] = env_step_rate(make_env, num_envs, seconds) * num_cores
     return figures
@@ -202,10 +207,7 @@ def env_step_rate(make_env: Callable[[], gym.Env], num_envs: int, seconds: float
     """
     envs = gym.vector.SyncVectorEnv([make_env] * num_envs)
     locksteps = random_locksteps(envs)
-    steps, start = 0, time.perf_counter()
-    while time.perf_counter() - start < seconds:
-        steps += next(locksteps)
-    rate = steps / (time.perf_counter() - start)
+    rate = _rate_of(lambda: next(locksteps), seconds)
     envs.close()
     return rate
 

@@ -189,6 +189,16 @@ def measure_ceiling(environment: str, steps_per_runner: int, env_runners: int) -
         algo.stop()
 
 
+def network_and_env(environment: str) -> tuple:
+    """A fresh copy of the environment's network as the runs build it (TP head included), and one env."""
+    env_id, env_config, _ = ENVIRONMENTS[environment]
+    env = gym.make(env_id, **env_config)
+    spec = build_config("A3C", environment, tp_on=True, iteration_s=0).get_rl_module_spec(
+        spaces={DEFAULT_MODULE_ID: (env.observation_space, env.action_space)}
+    )
+    return spec.build(), env
+
+
 def measure_compute_ceiling(environment: str, num_envs: int, seconds: float) -> dict[str, float]:
     """The plain-PyTorch ceiling of the environment's network with `num_envs` envs per worker, each loop `seconds`.
 
@@ -196,12 +206,9 @@ def measure_compute_ceiling(environment: str, num_envs: int, seconds: float) -> 
     where the env is slow (BipedalWalker) the network-only ceiling leaves it no room.
     """
     env_id, env_config, _ = ENVIRONMENTS[environment]
-    env = gym.make(env_id, **env_config)
-    spec = build_config("A3C", environment, tp_on=True, iteration_s=0).get_rl_module_spec(
-        spaces={DEFAULT_MODULE_ID: (env.observation_space, env.action_space)}
-    )
+    module, env = network_and_env(environment)
     return references.compute_ceiling(
-        spec.build(),
+        module,
         env.observation_space,
         num_envs,
         NUM_ENV_RUNNERS,

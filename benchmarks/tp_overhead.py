@@ -30,11 +30,10 @@ import time
 
 import numpy as np
 import torch
-from benchlib import benchmark_parser, emit, parse_and_begin, versions
+from benchlib import alternating_blocks, benchmark_parser, emit, median_ratio_with_interval, parse_and_begin, versions
 from throughput import ENVIRONMENTS, build_config
 
 from rl_tp.algorithms.a3c.env_runner import A3CEnvRunner
-from rl_tp.analysis.stats import bootstrap_interval
 
 ASSUMED_MEAN_LENGTH = 100.0  # N for the TP targets (the tracker actor's figure in a real run).
 ROWS = [("cartpole", "A3C"), ("cartpole", "A3C_K8"), ("pommerman_rule_based", "A3C"),
@@ -50,40 +49,26 @@ def build_worker(environment: str, algorithm: str, tp_on: bool) -> A3CEnvRunner:
     return worker
 
 
-def measure_block(workers: dict[bool, A3CEnvRunner], seconds: float, tp_first: bool) -> dict[bool, float]:
-    """Env steps/s of each worker over about `seconds` of wall time, the two alternating update by update."""
-    order = (True, False) if tp_first else (False, True)
-    steps, busy = dict.fromkeys(order, 0), dict.fromkeys(order, 0.0)
-    start = time.perf_counter()
-    while time.perf_counter() - start < seconds:
-        for tp_on in order:
-            update_start = time.perf_counter()
-            steps[tp_on] += workers[tp_on].sample_and_compute_gradients(weights=None, weights_version=0)["env_steps"]
-            busy[tp_on] += time.perf_counter() - update_start
-    return {tp_on: steps[tp_on] / busy[tp_on] for tp_on in order}
-
-
 def measure_row(environment: str, algorithm: str, blocks: int, block_s: float, warmup: int) -> dict[str, float]:
     """Paired TP on/off figures of one environment and worker variant."""
     workers = {tp_on: build_worker(environment, algorithm, tp_on) for tp_on in (False, True)}
+    updates = {
+        tp_on: lambda worker=worker: worker.sample_and_compute_gradients(weights=None, weights_version=0)["env_steps"]
+        for tp_on, worker in workers.items()
+    }
     try:
-        for worker in workers.values():
+        for update in updates.values():
             for _ in range(warmup):
-                worker.sample_and_compute_gradients(weights=None, weights_version=0)
-        rates = {False: [], True: []}
-        for block in range(blocks):
-            # Alternate which side goes first, so neither always runs on the other's warm caches.
-            for tp_on, rate in measure_block(workers, block_s, tp_first=block % 2 == 1).items():
-                rates[tp_on].append(rate)
-        off, on = np.array(rates[False]), np.array(rates[True])
-        ratios = on / off
-        low, high = bootstrap_interval(ratios, rng=np.random.default_rng(0), statistic=np.median)
+                update()
+        seconds_per_step = alternating_blocks(updates, blocks, block_s, clock=time.perf_counter)
+        off, on = (1.0 / np.array(seconds_per_step[tp_on]) for tp_on in (False, True))
+        ratio = median_ratio_with_interval(on, off)
         return {
             "env_steps_per_s_tp_off": float(np.median(off)),
             "env_steps_per_s_tp_on": float(np.median(on)),
-            "tp_overhead_ratio": float(np.median(ratios)),
-            "tp_overhead_ratio_ci_low": low,
-            "tp_overhead_ratio_ci_high": high,
+            "tp_overhead_ratio": ratio["ratio"],
+            "tp_overhead_ratio_ci_low": ratio["ci_low"],
+            "tp_overhead_ratio_ci_high": ratio["ci_high"],
         }
     finally:
         for worker in workers.values():

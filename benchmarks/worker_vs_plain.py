@@ -25,12 +25,9 @@ import gymnasium as gym
 import numpy as np
 import references
 import torch
-from benchlib import benchmark_parser, emit, parse_and_begin, versions
-from ray.rllib.core import DEFAULT_MODULE_ID
-from throughput import ENVIRONMENTS, VARIANTS, build_config
+from benchlib import alternating_blocks, benchmark_parser, emit, median_ratio_with_interval, parse_and_begin, versions
+from throughput import ENVIRONMENTS, VARIANTS, network_and_env
 from tp_overhead import build_worker
-
-from rl_tp.analysis.stats import bootstrap_interval
 
 ROWS = [("bipedal", "A3C_K8"), ("pommerman_rule_based", "A3C_K8")]
 KERNEL_PROBE_S = 1.0
@@ -41,29 +38,13 @@ def build_plain_loop(environment: str, algorithm: str, probe_s: float) -> tuple:
     """The plain loop on a fresh copy of the worker's network and env: (one-rollout callable, its vector env)."""
     env_id, env_config, _ = ENVIRONMENTS[environment]
     num_envs = VARIANTS[algorithm][1]
-    env = gym.make(env_id, **env_config)
-    spec = build_config(algorithm, environment, tp_on=True, iteration_s=0).get_rl_module_spec(
-        spaces={DEFAULT_MODULE_ID: (env.observation_space, env.action_space)}
-    )
-    module = spec.build()
+    module, env = network_and_env(environment)
     kernels = references.compute_ceiling(module, env.observation_space, num_envs, 1, probe_s)
     work = references.PlainA3CWork(module, env.observation_space, num_envs)
     envs = gym.vector.SyncVectorEnv([lambda: gym.make(env_id, **env_config)] * num_envs)
     act_kernels = references.fastest_kernels(kernels, "inference")
     learn_kernels = references.fastest_kernels(kernels, "learn")
     return references.plain_rollout(work, envs, act_kernels, learn_kernels), envs
-
-
-def measure_block(rollouts: dict, seconds: float, order: tuple[str, str]) -> dict[str, float]:
-    """CPU ms per env step of each side over about `seconds` of wall time, the two alternating rollout by rollout."""
-    steps, busy = dict.fromkeys(order, 0), dict.fromkeys(order, 0.0)
-    start = time.perf_counter()
-    while time.perf_counter() - start < seconds:
-        for side in order:
-            cpu = time.thread_time()
-            steps[side] += rollouts[side]()
-            busy[side] += time.thread_time() - cpu
-    return {side: 1e3 * busy[side] / steps[side] for side in order}
 
 
 def measure_row(environment: str, algorithm: str, blocks: int, block_s: float, warmup: int, probe_s: float) -> dict:
@@ -78,21 +59,15 @@ def measure_row(environment: str, algorithm: str, blocks: int, block_s: float, w
         for _ in range(warmup):
             for rollout in rollouts.values():
                 rollout()
-        ms = {"worker": [], "plain": []}
-        for block in range(blocks):
-            # Alternate which side goes first, so neither always runs on the other's warm caches.
-            order = ("worker", "plain") if block % 2 == 0 else ("plain", "worker")
-            for side, value in measure_block(rollouts, block_s, order).items():
-                ms[side].append(value)
-        worker_ms, plain_ms = np.array(ms["worker"]), np.array(ms["plain"])
-        ratios = worker_ms / plain_ms
-        low, high = bootstrap_interval(ratios, rng=np.random.default_rng(0), statistic=np.median)
+        seconds_per_step = alternating_blocks(rollouts, blocks, block_s, clock=time.thread_time)
+        worker_ms, plain_ms = (1e3 * np.array(seconds_per_step[side]) for side in ("worker", "plain"))
+        ratio = median_ratio_with_interval(worker_ms, plain_ms)
         return {
             "worker_cpu_ms_per_env_step": float(np.median(worker_ms)),
             "plain_loop_cpu_ms_per_env_step": float(np.median(plain_ms)),
-            "worker_over_plain_loop": float(np.median(ratios)),
-            "worker_over_plain_loop_ci_low": low,
-            "worker_over_plain_loop_ci_high": high,
+            "worker_over_plain_loop": ratio["ratio"],
+            "worker_over_plain_loop_ci_low": ratio["ci_low"],
+            "worker_over_plain_loop_ci_high": ratio["ci_high"],
         }
     finally:
         worker.stop()

@@ -73,10 +73,7 @@ def test_the_compute_ceiling_keeps_each_loops_faster_kernels_and_times_the_plain
 
 
 def test_without_an_env_the_ceiling_is_the_networks_alone():
-    env = gym.make("CartPole-v1")
-    spec = throughput.build_config("A3C", "cartpole", tp_on=True, iteration_s=0).get_rl_module_spec(
-        spaces={throughput.DEFAULT_MODULE_ID: (env.observation_space, env.action_space)}
-    )
-    figures = references.compute_ceiling(spec.build(), env.observation_space, 2, 2, seconds=0.05)
+    module, env = throughput.network_and_env("cartpole")
+    figures = references.compute_ceiling(module, env.observation_space, 2, 2, seconds=0.05)
     assert figures["env_steps_per_s"] > 0
     assert "plain_loop_steps_per_s" not in figures and "env_only_steps_per_s" not in figures
