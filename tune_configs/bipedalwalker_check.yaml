@@ -22,6 +22,8 @@ env:
   id: rl_tp/PaperBipedalWalker-v0
   config: {observation_clip: 3.15, observation_range: 10.0, reward_clip: 1.0}
 network: paper_bipedal
+# Units: tp.coeff is lambda_TP in the paper's units: A3C's default loss sums its terms over each
+# rollout as the authors' code does, and weighs the TP mean squared error by tp.coeff (docs/tp.md).
 tp:
   coeff: 0.0
   head: linear

@@ -42,6 +42,15 @@ def test_every_config_file_is_covered():
 
 
 @pytest.mark.parametrize("name", sorted(EXPECTED_TRIALS))
+def test_every_study_file_says_what_units_tp_coeff_is_in(name):
+    """lambda_TP means different weights under different losses: each file says which, before its `tp:` section."""
+    text = (CONFIGS / name).read_text()
+    if "\ntp:" in text:
+        head = text[: text.index("\ntp:")]
+        assert "Units: tp.coeff is lambda_TP in the paper's units" in head, f"{name}: no units comment before tp:"
+
+
+@pytest.mark.parametrize("name", sorted(EXPECTED_TRIALS))
 def test_config_dry_run_lists_every_trial(capsys, name):
     lines = dry_run(capsys, CONFIGS / name)
     count = EXPECTED_TRIALS[name]
