@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from rl_tp._seams.tune import graceful_stop_handler
-from rl_tp.recording.code_record import record_code
+from rl_tp.recording.code_record import read_code_record, record_code, started_overrides
 from rl_tp.study.errors import StudyError
 from rl_tp.study.load import load_study_file
 from rl_tp.study.schema import Study, check_fits_cluster, swept_keys
@@ -246,6 +246,7 @@ def check_study_folder(study: Study, options: RunOptions) -> str:
                 "a folder an earlier run of this study wrote (check --storage-path and --name)",
             )
         check_resumable(study, study_path, resume_command(study, options))
+        check_same_overrides(study, study_path, options.overrides)
     elif _study_exists(study_path):
         raise StudyError(
             study.file,
@@ -254,6 +255,28 @@ def check_study_folder(study: Study, options: RunOptions) -> str:
             "--resume to continue it, or --name NEW_NAME for a new study",
         )
     return study_path
+
+
+def check_same_overrides(study: Study, study_path: str, overrides: list[str]) -> None:
+    """Refuse a `--resume` whose `--set` overrides differ from the ones the study was started with.
+
+    Tune resumes the trials from their saved settings whatever the command line says, so a
+    changed `--set` would be ignored while the checks before Ray read the study as changed.
+    Studies whose code.json predates the record of overrides (or remote ones) are not checked.
+    """
+    if "://" in study_path:
+        return
+    started = started_overrides(read_code_record(Path(study_path)))
+    if started is None or started == list(overrides):
+        return
+    shown = " ".join(f"--set {shlex.quote(o)}" for o in started) or "no --set"
+    given = " ".join(f"--set {shlex.quote(o)}" for o in overrides) or "no --set"
+    raise StudyError(
+        study.file,
+        "--set",
+        f"a resumed study keeps the settings it was started with ({shown}); this --resume has {given}",
+        "--resume with the first run's own overrides (the printed resume command has them), or a new --name",
+    )
 
 
 def _run_config(study: Study, storage: str, swept: list[str]):
@@ -413,7 +436,13 @@ def run_study(study: Study, options: RunOptions) -> int:
                 run_config=_run_config(study, _storage(options), swept),
             )
         if "://" not in study_path:
-            record_code(Path(study_path), study.algorithm, _loss_reduction(study), resumed=options.resume)
+            record_code(
+                Path(study_path),
+                study.algorithm,
+                _loss_reduction(study),
+                resumed=options.resume,
+                overrides=options.overrides,
+            )
         print_summary = summary_printer()
         with InterruptRecord() as interrupt:
             results = tuner.fit()

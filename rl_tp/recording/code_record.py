@@ -58,12 +58,16 @@ def rl_tp_commit() -> str:
     return checkout_commit(Path(__file__).resolve().parents[1], exclude=(RESULTS_FOLDER,))
 
 
-def record_code(study_dir: Path, algorithm: str, loss_reduction: Any, resumed: bool) -> dict[str, Any]:
+def record_code(
+    study_dir: Path, algorithm: str, loss_reduction: Any, resumed: bool, overrides: list[str] | None = None
+) -> dict[str, Any]:
     """Write (or, on a resume, extend) STUDY/code.json; returns what it now holds.
 
     `loss_reduction` is A3C's (the study's own value, else the code's default); other
     algorithms' RLlib losses are means over the batch. Each run, first and resumed, adds
-    `{"commit", "started", "resumed"}` to `runs`: a study resumed by other code says so.
+    `{"commit", "started", "resumed", "overrides"}` to `runs`: a study resumed by other code
+    says so, and the first run's `--set` overrides are what a resume must repeat
+    (`started_overrides`).
     """
     path = Path(study_dir) / CODE_FILE
     record: dict[str, Any] = {}
@@ -76,12 +80,22 @@ def record_code(study_dir: Path, algorithm: str, loss_reduction: Any, resumed: b
     record.setdefault("loss_reduction", loss_reduction)
     record.setdefault("tp_coeff_units", TP_COEFF_UNITS)
     started = datetime.now(timezone.utc).isoformat(timespec="seconds")
-    record.setdefault("runs", []).append({"commit": rl_tp_commit(), "started": started, "resumed": resumed})
+    run = {"commit": rl_tp_commit(), "started": started, "resumed": resumed, "overrides": list(overrides or [])}
+    record.setdefault("runs", []).append(run)
     path.parent.mkdir(parents=True, exist_ok=True)
     scratch = path.with_suffix(".json.tmp")
     scratch.write_text(json.dumps(record, indent=1) + "\n")
     os.replace(scratch, path)
     return record
+
+
+def started_overrides(record: dict[str, Any]) -> list[str] | None:
+    """The `--set` overrides the study's first run was started with; None where code.json does not say
+    (a study written before session 28 recorded them)."""
+    runs = record.get("runs") or []
+    first = runs[0] if runs and isinstance(runs[0], dict) else {}
+    overrides = first.get("overrides")
+    return list(overrides) if isinstance(overrides, list) else None
 
 
 def read_code_record(study_dir: Path) -> dict[str, Any]:
