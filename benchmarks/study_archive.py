@@ -169,7 +169,10 @@ def pack(
 ) -> list[str]:
     """Write `<archive_dir>/<run>.tar.gz` from the run's finished trials (replacing that run's earlier tarball).
 
-    Returns one line per trial left out (unfinished) or kept without what its checkpoint would have given.
+    A trial's calibration and frozen play that the run's earlier tarball already holds for the same
+    checkpoint and number of episodes are kept as they are, not played again: packing a run twice (after
+    more of its trials finished) plays each checkpoint once. Returns one line per trial left out
+    (unfinished) or kept without what its checkpoint would have given.
     """
 
     _, cells = study_cells(study_file)
@@ -177,6 +180,18 @@ def pack(
     others = _held_elsewhere(archive_dir, study_file, run)
     finished = finished_only(load_results(run_dir))
     notes = [f"{run}: {problem}" for problem in finished.problems]
+    earlier = archive_dir / f"{run}.tar.gz"
+    packed = _read_archive(earlier) if earlier.exists() else {}
+
+    def kept_or_computed(trial: str, name: str, checkpoint: Path, episodes: int, compute) -> bytes:
+        """The earlier tarball's `trial/name` if made from this checkpoint and episode count, else computed."""
+        stored = packed.get(trial, {}).get(name)
+        if stored is not None:
+            record = json.loads(stored)
+            if record.get("checkpoint") == checkpoint.name and record.get("episodes_asked") == episodes:
+                return stored
+        return json.dumps({**compute(checkpoint, episodes), "episodes_asked": episodes}, indent=1).encode()
+
     buffer = io.BytesIO()
     with gzip.GzipFile(fileobj=buffer, mode="wb", mtime=0) as zipped, tarfile.open(fileobj=zipped, mode="w") as tar:
         if (run_dir / CODE_FILE).exists():
@@ -202,12 +217,13 @@ def pack(
                 notes.append(f"{run}/{trial['trial']}: no checkpoint, kept without its calibration or frozen play")
                 continue
             checkpoint = Path(trial["checkpoint"])
-            if calibrate:
-                calibration = tp_head_calibration(checkpoint, calibration_episodes)
-                _tar_add(tar, f"{trial['trial']}/{CALIBRATION_FILE}", json.dumps(calibration, indent=1).encode())
-            if frozen_episodes > 0:
-                played = frozen_play(checkpoint, frozen_episodes)
-                _tar_add(tar, f"{trial['trial']}/{FROZEN_PLAY_FILE}", json.dumps(played, indent=1).encode())
+            for wanted, name, episodes, compute in (
+                (calibrate, CALIBRATION_FILE, calibration_episodes, tp_head_calibration),
+                (frozen_episodes > 0, FROZEN_PLAY_FILE, frozen_episodes, frozen_play),
+            ):
+                if wanted:
+                    data = kept_or_computed(trial["trial"], name, checkpoint, episodes, compute)
+                    _tar_add(tar, f"{trial['trial']}/{name}", data)
     archive_dir.mkdir(parents=True, exist_ok=True)
     temporary = archive_dir / f".{run}.tar.gz.partial"
     temporary.write_bytes(buffer.getvalue())

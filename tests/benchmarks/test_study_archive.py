@@ -257,3 +257,20 @@ def test_missing_prints_no_command_line_for_a_complete_archive(tmp_path, capsys)
     folder = archive_holding(tmp_path / "archive", GAMES_PPO, lambda swept: True)
     status, out, err = archive(capsys, "missing", GAMES_PPO, "--archive-dir", folder)
     assert (status, out, err) == (0, "", f"study_archive.py: {folder}: 50 of 50 cells archived\n")
+
+
+def test_packing_a_run_again_plays_no_checkpoint_twice(finished, tmp_path, capsys, monkeypatch):
+    study_dir, study_file = finished
+    argv = ["--archive-dir", tmp_path / "archive", "--calibration-episodes", 2, "--frozen-episodes", 1]
+    assert archive(capsys, "pack", study_file, study_dir, *argv)[0] == 0
+    first = (tmp_path / "archive" / "tiny.tar.gz").read_bytes()
+
+    def played_again(checkpoint, episodes):
+        raise AssertionError(f"{checkpoint} was played a second time")
+
+    monkeypatch.setattr(study_archive, "tp_head_calibration", played_again)
+    monkeypatch.setattr(study_archive, "frozen_play", played_again)
+    assert archive(capsys, "pack", study_file, study_dir, *argv)[0] == 0
+    assert (tmp_path / "archive" / "tiny.tar.gz").read_bytes() == first  # the same tarball, byte for byte
+    with pytest.raises(AssertionError, match="played a second time"):  # more frozen games asked: played anew
+        archive(capsys, "pack", study_file, study_dir, *argv[:-1], 2)
