@@ -178,11 +178,60 @@ def alternating_blocks(
     return per_unit
 
 
+def emit_rows(
+    benchmark: str,
+    rows: Iterable[tuple[str, str]],
+    measure: Callable[[str, str], dict],
+    config_of: Callable[[str, str], dict],
+    package_versions: dict[str, str],
+) -> list[tuple[str, str, dict]]:
+    """Measure each `(environment, algorithm)` row, emit it with `config_of(row)`; the rows with their figures."""
+    results = []
+    for environment, algorithm in rows:
+        figures = measure(environment, algorithm)
+        emit(benchmark, {"environment": environment, **config_of(environment, algorithm)}, figures, package_versions)
+        results.append((environment, algorithm, figures))
+    return results
+
+
+Column = tuple[str, str, int, str]
+"""A table column: its title, the figure it shows, its width and its format (`",.0f"`)."""
+
+
+def print_ratio_table(results: Iterable[tuple[str, str, dict]], columns: Sequence[Column], ratio: Column) -> None:
+    """The human table after the JSON lines: environment, variant, the columns, the `ratio` column and the
+    ratio's 95% interval (its figures `<ratio>_ci_low` and `<ratio>_ci_high`, in the ratio's format)."""
+    columns = [*columns, ratio]
+    key, spec = ratio[1], ratio[3]
+    width = 2 * len(format(1.0, spec)) + 1
+    titles = " ".join(f"{title:>{w}}" for title, _, w, _ in columns)
+    print()
+    print(f"{'environment':<22} {'variant':<8} {titles} {'95% interval':>{width}}")
+    for environment, algorithm, f in results:
+        cells = " ".join(f"{f[figure]:>{w}{form}}" for _, figure, w, form in columns)
+        interval = f"{f[key + '_ci_low']:{spec}}-{f[key + '_ci_high']:{spec}}"
+        print(f"{environment:<22} {algorithm:<8} {cells} {interval:>{width}}")
+
+
 def median_ratio_with_interval(numerators: Sequence[float], denominators: Sequence[float]) -> dict[str, float]:
     """The median of the blocks' ratios and its bootstrap 95% interval (`ratio`, `ci_low`, `ci_high`)."""
     ratios = np.asarray(numerators) / np.asarray(denominators)
     low, high = bootstrap_interval(ratios, rng=np.random.default_rng(0), statistic=np.median)
     return {"ratio": float(np.median(ratios)), "ci_low": low, "ci_high": high}
+
+
+def ratio_figures(
+    name: str, numerators: Sequence[float], denominators: Sequence[float], medians: dict[str, Sequence[float]]
+) -> dict[str, float]:
+    """A block comparison's figures: the median of each of `medians`, and the blocks' ratio `name` with its
+    interval (`name`, `<name>_ci_low`, `<name>_ci_high`, from `median_ratio_with_interval`)."""
+    ratio = median_ratio_with_interval(numerators, denominators)
+    return {
+        **{figure: float(np.median(values)) for figure, values in medians.items()},
+        name: ratio["ratio"],
+        f"{name}_ci_low": ratio["ci_low"],
+        f"{name}_ci_high": ratio["ci_high"],
+    }
 
 
 def cpu_ticks() -> tuple[int, int] | None:

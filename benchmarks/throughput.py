@@ -21,9 +21,11 @@ another's warm caches. It reports the TP overhead ratio (on / off), where the
 time goes (CPU seconds of the learner process and of the EnvRunners per second
 of wall time, and the cores left idle or to Ray's own processes; A3C adds its
 per-rollout sampling and gradient times), peak resident memory of the learner
-and of one EnvRunner, and each figure as a fraction of the ceiling: the same
-EnvRunners stepping the same wrapped environment with random actions and no
-learning.
+and of one EnvRunner, and each figure as a fraction of the random-action
+sampler's rate: the same EnvRunners stepping the same wrapped environment with
+random actions and no learning (rows `random_action_sampler`, figures
+`fraction_of_random_action_sampler_*`; rows before session 28 call them
+`ceiling` and `fraction_of_ceiling_*`, the same measurement).
 
     python benchmarks/throughput.py            # every variant x environment, 3 repeats
     python benchmarks/throughput.py --quick    # A3C (K=1) on CartPole, one EnvRunner, one repeat (CI checks its JSON)
@@ -174,8 +176,12 @@ def measure_training(
         algo.stop()
 
 
-def measure_ceiling(environment: str, steps_per_runner: int, env_runners: int) -> dict[str, float]:
-    """Env steps/s of the same EnvRunners with random actions: the most training could reach here."""
+RANDOM_ACTION_SAMPLER = "random_action_sampler"
+"""The rows of the EnvRunners' random-action rate (called `ceiling` before session 28)."""
+
+
+def measure_random_action_sampler(environment: str, steps_per_runner: int, env_runners: int) -> dict[str, float]:
+    """Env steps/s of the same EnvRunners with random actions: what sampling alone reaches here."""
     algo = build_config("PPO", environment, tp_on=False, iteration_s=0, env_runners=env_runners).build_algo()
     try:
         group = algo.env_runner_group
@@ -227,8 +233,8 @@ def run_measurement(task: dict) -> dict[str, float]:
     ray.init(address="local", num_cpus=NUM_ENV_RUNNERS, include_dashboard=False, log_to_driver=False)
     env_runners = task["env_runners"]
     try:
-        if task["kind"] == "ceiling":
-            return measure_ceiling(task["environment"], task["steps_per_runner"], env_runners)
+        if task["kind"] == RANDOM_ACTION_SAMPLER:
+            return measure_random_action_sampler(task["environment"], task["steps_per_runner"], env_runners)
         return measure_training(
             task["algorithm"], task["environment"], task["tp_on"], task["iterations"], task["iteration_s"], env_runners
         )
@@ -334,7 +340,7 @@ def main() -> None:
     environments = ["cartpole"] if args.quick else args.environments
     algorithms = ["A3C"] if args.quick else args.algorithms
     repeats, iterations, iteration_s = (1, 1, 1.0) if args.quick else (args.repeats, args.iterations, args.iteration_s)
-    ceiling_steps = 2_000 if args.quick else 20_000
+    sampler_steps = 2_000 if args.quick else 20_000
     env_runners = QUICK_ENV_RUNNERS if args.quick else NUM_ENV_RUNNERS
     package_versions = versions(["ray", "torch", "gymnasium", "ale-py", "numba", "stable_baselines3"])
     if args.baseline is not None:
@@ -347,16 +353,16 @@ def main() -> None:
     rows: list[tuple] = []
     for environment in environments:
         task = {
-            "kind": "ceiling",
+            "kind": RANDOM_ACTION_SAMPLER,
             "environment": environment,
-            "steps_per_runner": ceiling_steps,
+            "steps_per_runner": sampler_steps,
             "env_runners": env_runners,
         }
-        ceiling = in_fresh_process(task)["env_steps_per_s"]
+        sampler = in_fresh_process(task)["env_steps_per_s"]
         emit(
-            "ceiling",
-            {"environment": environment, "env_runners": env_runners, "steps_per_runner": ceiling_steps},
-            {"env_steps_per_s": ceiling},
+            RANDOM_ACTION_SAMPLER,
+            {"environment": environment, "env_runners": env_runners, "steps_per_runner": sampler_steps},
+            {"env_steps_per_s": sampler},
             package_versions,
         )
         sb3_by_k: dict[int, float | None] = {}
@@ -415,8 +421,8 @@ def main() -> None:
                 "env_steps_per_s_tp_off": off["env_steps_per_s"],
                 "env_steps_per_s_tp_on": on["env_steps_per_s"],
                 "tp_overhead_ratio": on["env_steps_per_s"] / off["env_steps_per_s"],
-                "fraction_of_ceiling_tp_off": off["env_steps_per_s"] / ceiling,
-                "fraction_of_ceiling_tp_on": on["env_steps_per_s"] / ceiling,
+                "fraction_of_random_action_sampler_tp_off": off["env_steps_per_s"] / sampler,
+                "fraction_of_random_action_sampler_tp_on": on["env_steps_per_s"] / sampler,
                 "fraction_of_compute_ceiling_tp_off": fraction_of(runs["off"], runs["compute"], "env_steps_per_s"),
                 "fraction_of_compute_ceiling_tp_on": fraction_of(runs["on"], runs["compute"], "env_steps_per_s"),
                 "fraction_of_plain_loop_tp_off": fraction_of(runs["off"], runs["compute"], "plain_loop_steps_per_s"),
@@ -442,7 +448,7 @@ def main() -> None:
     print(
         f"{'variant':<8} {'environment':<22} {'TP off/s':>10} {'TP on/s':>10} {'on/off':>7} "
         f"{'of compute':>10} {'of plain loop':>13} {'vs SB3':>7} "
-        f"{'of env':>7} {'mem on/off':>10} {'cores: learner':>14} {'runners':>7} {'idle':>5}"
+        f"{'of sampler':>10} {'mem on/off':>10} {'cores: learner':>14} {'runners':>7} {'idle':>5}"
     )
     for algorithm, environment, f in rows:
         sb3 = f"{f['ratio_to_sb3_a2c_tp_on']:>7.2f}" if "ratio_to_sb3_a2c_tp_on" in f else f"{'-':>7}"
@@ -451,7 +457,7 @@ def main() -> None:
             f"{f['env_steps_per_s_tp_off']:>10,.0f} {f['env_steps_per_s_tp_on']:>10,.0f} "
             f"{f['tp_overhead_ratio']:>7.3f} {f['fraction_of_compute_ceiling_tp_on']:>10.2f} "
             f"{f['fraction_of_plain_loop_tp_on']:>13.2f} {sb3} "
-            f"{f['fraction_of_ceiling_tp_on']:>7.2f} "
+            f"{f['fraction_of_random_action_sampler_tp_on']:>10.2f} "
             f"{f['learner_memory_ratio']:>10.3f} {f['time_learner_process_cpu_cores_tp_on']:>14.2f} "
             f"{f['time_env_runners_cpu_cores_tp_on']:>7.2f} {f['time_idle_or_other_cores_tp_on']:>5.2f}"
         )

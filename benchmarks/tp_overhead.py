@@ -27,10 +27,19 @@ TP head's few extra gradients; `throughput.py`'s distributed rows hold those.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 
 import numpy as np
 import torch
-from benchlib import alternating_blocks, benchmark_parser, emit, median_ratio_with_interval, parse_and_begin, versions
+from benchlib import (
+    alternating_blocks,
+    benchmark_parser,
+    emit_rows,
+    parse_and_begin,
+    print_ratio_table,
+    ratio_figures,
+    versions,
+)
 from throughput import ENVIRONMENTS, build_config
 
 from rl_tp.algorithms.a3c.env_runner import A3CEnvRunner
@@ -62,17 +71,35 @@ def measure_row(environment: str, algorithm: str, blocks: int, block_s: float, w
                 update()
         seconds_per_step = alternating_blocks(updates, blocks, block_s, clock=time.perf_counter)
         off, on = (1.0 / np.array(seconds_per_step[tp_on]) for tp_on in (False, True))
-        ratio = median_ratio_with_interval(on, off)
-        return {
-            "env_steps_per_s_tp_off": float(np.median(off)),
-            "env_steps_per_s_tp_on": float(np.median(on)),
-            "tp_overhead_ratio": ratio["ratio"],
-            "tp_overhead_ratio_ci_low": ratio["ci_low"],
-            "tp_overhead_ratio_ci_high": ratio["ci_high"],
-        }
+        return ratio_figures("tp_overhead_ratio", on, off, {"env_steps_per_s_tp_off": off, "env_steps_per_s_tp_on": on})
     finally:
         for worker in workers.values():
             worker.stop()
+
+
+def emit_block_rows(
+    benchmark: str,
+    rows: list[tuple[str, str]],
+    measure: Callable[[str, str], dict],
+    blocks: int,
+    block_s: float,
+    extra_config: Callable[[str, str], dict] = lambda environment, algorithm: {},
+) -> list[tuple[str, str, dict]]:
+    """Emit each row of an in-process block comparison (this script's, `worker_vs_plain.py`'s) with its setting."""
+    return emit_rows(
+        benchmark,
+        rows,
+        measure,
+        lambda environment, algorithm: {
+            "env_id": ENVIRONMENTS[environment][0],
+            "algorithm": algorithm,
+            **extra_config(environment, algorithm),
+            "blocks": blocks,
+            "block_s": block_s,
+            "torch_threads": 1,
+        },
+        versions(["ray", "torch", "gymnasium"]),
+    )
 
 
 def main() -> None:
@@ -83,28 +110,11 @@ def main() -> None:
     rows = ROWS[:1] if args.quick else ROWS
     blocks, block_s, warmup = (2, 0.6, 2) if args.quick else (args.blocks, args.block_s, 10)
     torch.set_num_threads(1)  # One worker per core, as in the distributed runs.
-    package_versions = versions(["ray", "torch", "gymnasium"])
-    results = []
-    for environment, algorithm in rows:
-        figures = measure_row(environment, algorithm, blocks, block_s, warmup)
-        config = {
-            "environment": environment,
-            "env_id": ENVIRONMENTS[environment][0],
-            "algorithm": algorithm,
-            "blocks": blocks,
-            "block_s": block_s,
-            "torch_threads": 1,
-        }
-        emit("tp_overhead_worker", config, figures, package_versions)
-        results.append((environment, algorithm, figures))
-    print()
-    print(f"{'environment':<22} {'variant':<8} {'TP off/s':>9} {'TP on/s':>9} {'on/off':>7} {'95% interval':>15}")
-    for environment, algorithm, f in results:
-        interval = f"{f['tp_overhead_ratio_ci_low']:.3f}-{f['tp_overhead_ratio_ci_high']:.3f}"
-        print(
-            f"{environment:<22} {algorithm:<8} {f['env_steps_per_s_tp_off']:>9,.0f} "
-            f"{f['env_steps_per_s_tp_on']:>9,.0f} {f['tp_overhead_ratio']:>7.3f} {interval:>15}"
-        )
+    measure = lambda environment, algorithm: measure_row(environment, algorithm, blocks, block_s, warmup)  # noqa: E731
+    results = emit_block_rows("tp_overhead_worker", rows, measure, blocks, block_s)
+
+    columns = [("TP off/s", "env_steps_per_s_tp_off", 9, ",.0f"), ("TP on/s", "env_steps_per_s_tp_on", 9, ",.0f")]
+    print_ratio_table(results, columns, ratio=("on/off", "tp_overhead_ratio", 7, ".3f"))
 
 
 if __name__ == "__main__":

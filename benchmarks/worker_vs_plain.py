@@ -25,9 +25,15 @@ import gymnasium as gym
 import numpy as np
 import references
 import torch
-from benchlib import alternating_blocks, benchmark_parser, emit, median_ratio_with_interval, parse_and_begin, versions
+from benchlib import (
+    alternating_blocks,
+    benchmark_parser,
+    parse_and_begin,
+    print_ratio_table,
+    ratio_figures,
+)
 from throughput import ENVIRONMENTS, VARIANTS, network_and_env
-from tp_overhead import build_worker
+from tp_overhead import build_worker, emit_block_rows
 
 ROWS = [("bipedal", "A3C_K8"), ("pommerman_rule_based", "A3C_K8")]
 KERNEL_PROBE_S = 1.0
@@ -61,14 +67,8 @@ def measure_row(environment: str, algorithm: str, blocks: int, block_s: float, w
                 rollout()
         seconds_per_step = alternating_blocks(rollouts, blocks, block_s, clock=time.thread_time)
         worker_ms, plain_ms = (1e3 * np.array(seconds_per_step[side]) for side in ("worker", "plain"))
-        ratio = median_ratio_with_interval(worker_ms, plain_ms)
-        return {
-            "worker_cpu_ms_per_env_step": float(np.median(worker_ms)),
-            "plain_loop_cpu_ms_per_env_step": float(np.median(plain_ms)),
-            "worker_over_plain_loop": ratio["ratio"],
-            "worker_over_plain_loop_ci_low": ratio["ci_low"],
-            "worker_over_plain_loop_ci_high": ratio["ci_high"],
-        }
+        medians = {"worker_cpu_ms_per_env_step": worker_ms, "plain_loop_cpu_ms_per_env_step": plain_ms}
+        return ratio_figures("worker_over_plain_loop", worker_ms, plain_ms, medians)
     finally:
         worker.stop()
         envs.close()
@@ -83,29 +83,20 @@ def main() -> None:
     quick = (2, 0.6, 2, 0.1)
     blocks, block_s, warmup, probe_s = quick if args.quick else (args.blocks, args.block_s, 5, KERNEL_PROBE_S)
     torch.set_num_threads(1)  # One worker per core, as in the distributed runs.
-    package_versions = versions(["ray", "torch", "gymnasium"])
-    results = []
-    for environment, algorithm in rows:
-        figures = measure_row(environment, algorithm, blocks, block_s, warmup, probe_s)
-        config = {
-            "environment": environment,
-            "env_id": ENVIRONMENTS[environment][0],
-            "algorithm": algorithm,
-            "envs_per_worker": VARIANTS[algorithm][1],
-            "blocks": blocks,
-            "block_s": block_s,
-            "torch_threads": 1,
-        }
-        emit("worker_vs_plain_loop", config, figures, package_versions)
-        results.append((environment, algorithm, figures))
-    print()
-    print(f"{'environment':<22} {'variant':<8} {'worker ms':>10} {'plain ms':>9} {'ratio':>6} {'95% interval':>13}")
-    for environment, algorithm, f in results:
-        interval = f"{f['worker_over_plain_loop_ci_low']:.2f}-{f['worker_over_plain_loop_ci_high']:.2f}"
-        print(
-            f"{environment:<22} {algorithm:<8} {f['worker_cpu_ms_per_env_step']:>10.3f} "
-            f"{f['plain_loop_cpu_ms_per_env_step']:>9.3f} {f['worker_over_plain_loop']:>6.2f} {interval:>13}"
-        )
+    results = emit_block_rows(
+        "worker_vs_plain_loop",
+        rows,
+        lambda environment, algorithm: measure_row(environment, algorithm, blocks, block_s, warmup, probe_s),
+        blocks,
+        block_s,
+        lambda environment, algorithm: {"envs_per_worker": VARIANTS[algorithm][1]},
+    )
+
+    columns = [
+        ("worker ms", "worker_cpu_ms_per_env_step", 10, ".3f"),
+        ("plain ms", "plain_loop_cpu_ms_per_env_step", 9, ".3f"),
+    ]
+    print_ratio_table(results, columns, ratio=("ratio", "worker_over_plain_loop", 6, ".2f"))
 
 
 if __name__ == "__main__":

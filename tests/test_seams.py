@@ -132,15 +132,20 @@ def test_learner_connector_is_the_built_pipeline(learner):
     check(hasattr(pipeline, "connectors"), "Learner._learner_connector (the built pipeline)", rllib.learner_connector)
 
 
-def test_learner_weights_seq_no_is_the_checkpointed_version(learner):
-    require(learner, "_weights_seq_no", rllib.weights_seq_no)
-    rllib.set_weights_seq_no(learner, 7)
-    state = learner.get_state(not_components=[COMPONENT_RL_MODULE, COMPONENT_OPTIMIZER, COMPONENT_METRICS_LOGGER])
+def check_weights_seq_no_is_in_the_state(owner, name: str, version: int, get_state) -> None:
+    """The seam's getter and setter reach the `_weights_seq_no` that `owner`'s state (checkpoint) carries."""
+    require(owner, "_weights_seq_no", rllib.weights_seq_no)
+    rllib.set_weights_seq_no(owner, version)
     check(
-        rllib.weights_seq_no(learner) == state[WEIGHTS_SEQ_NO] == 7,
-        "Learner._weights_seq_no",
+        rllib.weights_seq_no(owner) == get_state()[WEIGHTS_SEQ_NO] == version,
+        f"{name}._weights_seq_no",
         rllib.set_weights_seq_no,
     )
+
+
+def test_learner_weights_seq_no_is_the_checkpointed_version(learner):
+    components = [COMPONENT_RL_MODULE, COMPONENT_OPTIMIZER, COMPONENT_METRICS_LOGGER]
+    check_weights_seq_no_is_in_the_state(learner, "Learner", 7, lambda: learner.get_state(not_components=components))
 
 
 def test_a_learner_with_a_torch_lr_scheduler_does_not_step_plainly(learner):
@@ -225,13 +230,8 @@ def test_env_runner_callbacks_and_metrics(env_runner):
 
 
 def test_env_runner_weights_seq_no_is_its_state_version(env_runner):
-    require(env_runner, "_weights_seq_no", rllib.weights_seq_no)
-    rllib.set_weights_seq_no(env_runner, 5)
-    state = env_runner.get_state(components=COMPONENT_RL_MODULE)
-    check(
-        rllib.weights_seq_no(env_runner) == state[WEIGHTS_SEQ_NO] == 5,
-        "EnvRunner._weights_seq_no",
-        rllib.set_weights_seq_no,
+    check_weights_seq_no_is_in_the_state(
+        env_runner, "EnvRunner", 5, lambda: env_runner.get_state(components=COMPONENT_RL_MODULE)
     )
 
 

@@ -20,8 +20,8 @@ TRAINING_FIGURES = {
     "env_steps_per_s_tp_off",
     "env_steps_per_s_tp_on",
     "tp_overhead_ratio",
-    "fraction_of_ceiling_tp_off",
-    "fraction_of_ceiling_tp_on",
+    "fraction_of_random_action_sampler_tp_off",
+    "fraction_of_random_action_sampler_tp_on",
     "learner_peak_rss_mb_tp_off",
     "learner_peak_rss_mb_tp_on",
     "env_runner_peak_rss_mb_tp_off",
@@ -51,7 +51,8 @@ def test_quick_throughput_benchmark_prints_complete_json():
         assert all(value > 0 for key, value in record["figures"].items() if not re.search("idle|steal", key)), record
         assert all(value >= 0 for value in record["figures"].values()), record
         by_name.setdefault(record["benchmark"], []).append(record)
-    assert [r["config"]["environment"] for r in by_name["ceiling"]] == ["cartpole"]
+    assert [r["config"]["environment"] for r in by_name["random_action_sampler"]] == ["cartpole"]
+    assert "ceiling" not in by_name  # the random-action rate is not called a ceiling any more
     # The yardsticks measured in the same run: the network's plain-PyTorch ceiling and SB3's A2C, K = 1.
     (compute,) = by_name["compute_ceiling"]
     assert {key: compute["config"][key] for key in ("environment", "envs_per_worker", "beside", "repeats")} == {
