@@ -144,10 +144,11 @@ def scraped(tmp_path_factory):
                 interval_s=1,
                 process=cli.process,
             )
-            targets = json.loads(urllib.request.urlopen(f"http://127.0.0.1:{port}/api/v1/targets").read())
+            with urllib.request.urlopen(f"http://127.0.0.1:{port}/api/v1/targets", timeout=scaled(10)) as response:
+                targets = json.loads(response.read())
         finally:
             server.terminate()
-            server.wait(timeout=30)
+            server.wait(timeout=scaled(30))
         cli.process.send_signal(signal.SIGINT)
         cli.wait(timeout=180)
     return {"series": series, "targets": targets["data"]["activeTargets"], "scrape_config": scrape_config}
