@@ -209,7 +209,7 @@ def play_episode(
     """Play one episode to its end (termination or truncation).
 
     `on_step` sees what the TP head saw at each step (the observation, the
-    recurrent state, the trunk's features), for the probe (`probe_record`)
+    recurrent state, the trunk's features), for the probe (`probe.record`)
     that records more of a step than the prediction.
     """
     observation, info = env.reset(seed=seed)

@@ -25,7 +25,7 @@ from typing import TYPE_CHECKING, Any
 from rl_tp.cli.common import BAD_INPUT, OK, OneLineParser, absolute, add_resamples_and_seed, guarded, positive_int
 
 if TYPE_CHECKING:
-    from rl_tp.analysis.probe_record import ProbeEpisode, TrackerLength
+    from rl_tp.analysis.probe.record import ProbeEpisode, TrackerLength
     from rl_tp.analysis.rollout import Agent
 
 PROG = "rl-tp probe"
@@ -165,9 +165,9 @@ def main(argv: list[str] | None = None, prog: str = PROG) -> int:
         checkpoint = resolve_checkpoint(given)
         # The probe imports torch and RLlib: only once the path is a checkpoint's (a wrong one is answered at once).
         from rl_tp.analysis.probe import probe
-        from rl_tp.analysis.probe_figure import write_probe_figure
-        from rl_tp.analysis.probe_fit import ModuleTPOutput, fresh_copy
-        from rl_tp.analysis.probe_record import record_episodes, tracker_length
+        from rl_tp.analysis.probe.figure import write_probe_figure
+        from rl_tp.analysis.probe.fit import ModuleTPOutput, fresh_copy
+        from rl_tp.analysis.probe.record import record_episodes, tracker_length
         from rl_tp.analysis.rollout import restore
 
         agent = restore(checkpoint)

@@ -30,9 +30,9 @@ from rl_tp.analysis.probe import (
     probe,
     split_episodes,
 )
-from rl_tp.analysis.probe_fit import ModuleTPOutput, fit_ridge, fresh_copy, predict_network
-from rl_tp.analysis.probe_record import LEARNER_STATE, ProbeEpisode, record_episodes, tracker_length
-from rl_tp.analysis.probe_score import bootstrap_counts, episode_sums, score
+from rl_tp.analysis.probe.fit import ModuleTPOutput, fit_ridge, fresh_copy, predict_network
+from rl_tp.analysis.probe.record import LEARNER_STATE, ProbeEpisode, record_episodes, tracker_length
+from rl_tp.analysis.probe.score import bootstrap_counts, episode_sums, score
 from rl_tp.analysis.progress_bar import ProgressBar
 from rl_tp.analysis.rollout import Agent, EpisodeRollout
 from rl_tp.cli import probe as probe_cli

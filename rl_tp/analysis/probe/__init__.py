@@ -4,8 +4,8 @@ A TP head that does not follow its target (Freeway, Mini Pommerman) says
 nothing by itself about why: the auxiliary gradient may have been too weak,
 the trunk may not carry what the head needs, or the target may simply not be
 in the observations under this policy. The probe separates these on the
-same recorded episodes (`probe_record`), split by episode into fit and
-held-out ones, and scores on the held-out ones (`probe_score`):
+same recorded episodes (`probe.record`), split by episode into fit and
+held-out ones, and scores on the held-out ones (`probe.score`):
 
 - (a) `online_head`: the checkpoint's TP head as it is;
 - (b) `linear_probe_features`: a ridge regression on the frozen trunk's
@@ -20,6 +20,12 @@ held-out ones, and scores on the held-out ones (`probe_score`):
 The fitted predictors learn the target the run trained its head towards
 (`min(1, i/N)`, or `i/N` for a run with `clip=False`); every predictor is
 scored against both. N is the run's own (the tracker's, from the checkpoint).
+
+The probe is one package of `rl_tp.analysis`: `record` plays and records a checkpoint's episodes,
+`fit` fits the ridge regressions and the fresh network, `score` scores them with bootstrap
+intervals over episodes, `figure` draws the result; this module joins them (`probe`).
+
+May import: as `rl_tp.analysis`: `rl_tp`, `rl_tp.tp`, `rl_tp.envs` and `rl_tp.recording`.
 """
 
 from __future__ import annotations
@@ -34,9 +40,9 @@ import torch
 
 from rl_tp.analysis.calibration import Calibration, calibrate
 from rl_tp.analysis.defaults import FIT_STEPS, HELD_OUT_FRACTION, MIN_EPISODES, PROBE_RESAMPLES
-from rl_tp.analysis.probe_fit import NetworkFit, fit_network, fit_ridge, predict_network
-from rl_tp.analysis.probe_record import ProbeEpisode
-from rl_tp.analysis.probe_score import CONFIDENCE, Score, bootstrap_counts, episode_sums, score
+from rl_tp.analysis.probe.fit import NetworkFit, fit_network, fit_ridge, predict_network
+from rl_tp.analysis.probe.record import ProbeEpisode
+from rl_tp.analysis.probe.score import CONFIDENCE, Score, bootstrap_counts, episode_sums, score
 from rl_tp.analysis.progress_bar import ProgressBar
 from rl_tp.analysis.rollout import one_torch_thread
 from rl_tp.tp.targets import tp_targets
@@ -164,7 +170,7 @@ def probe(
     """Fit (b) and (c) on the fit episodes, score (a)-(d) on the held-out ones, against targets i/N.
 
     `make_network()` is a fresh, untrained network for (c) (observations
-    `[B, T, *obs]` -> predictions `[B, T]`; `probe_fit.ModuleTPOutput` for an
+    `[B, T, *obs]` -> predictions `[B, T]`; `probe.fit.ModuleTPOutput` for an
     RLModule); `sequential`: it is recurrent and is trained on whole episodes.
     `clip`: the run clipped its targets at 1, so (b) and (c) learn those.
     """
