@@ -82,7 +82,7 @@ def run_row(environment: str, algorithm: str, seconds: float, profile: bool) -> 
         pids = {"driver": os.getpid()}
         worker_pids = algo.env_runner_group.foreach_env_runner(lambda runner: os.getpid(), local_env_runner=False)
         pids.update({f"worker_{index}": pid for index, pid in enumerate(worker_pids)})
-        folder = Path(tempfile.mkdtemp(prefix="a3c_profile_"))
+        folder = Path(tempfile.mkdtemp(prefix="a3c_profile_")) if profile else None
         spies = {}
         if profile:
             spy = shutil.which("py-spy") or str(Path(sys.executable).parent / "py-spy")
@@ -104,9 +104,9 @@ def run_row(environment: str, algorithm: str, seconds: float, profile: bool) -> 
         figures = {"env_steps_per_s": (last["env_runners"][steps] - first["env_runners"][steps]) / wall}
         if profile:
             figures.update({name: split_of(folder / name, seconds) for name in spies})
+            shutil.rmtree(folder, ignore_errors=True)
         else:
             figures["idle_share"] = (idle_after - idle_before) / (total_after - total_before)
-        shutil.rmtree(folder, ignore_errors=True)
         return figures
     finally:
         algo.stop()

@@ -178,22 +178,6 @@ def alternating_blocks(
     return per_unit
 
 
-def emit_rows(
-    benchmark: str,
-    rows: Iterable[tuple[str, str]],
-    measure: Callable[[str, str], dict],
-    config_of: Callable[[str, str], dict],
-    package_versions: dict[str, str],
-) -> list[tuple[str, str, dict]]:
-    """Measure each `(environment, algorithm)` row, emit it with `config_of(row)`; the rows with their figures."""
-    results = []
-    for environment, algorithm in rows:
-        figures = measure(environment, algorithm)
-        emit(benchmark, {"environment": environment, **config_of(environment, algorithm)}, figures, package_versions)
-        results.append((environment, algorithm, figures))
-    return results
-
-
 Column = tuple[str, str, int, str]
 """A table column: its title, the figure it shows, its width and its format (`",.0f"`)."""
 

@@ -210,12 +210,12 @@ def measure_row(name: str, updates: int, seconds: float, num_envs: int | None, s
     if num_envs is not None:
         row = dataclasses.replace(row, num_envs=num_envs)
     torch.manual_seed(seed)
-    config = clock_config(row, seed)
+    algorithm_config = clock_config(row, seed)
     start = time.perf_counter()
     if row.algorithm == "in_process":
-        module, env_steps = train_in_process(config, updates)
+        module, env_steps = train_in_process(algorithm_config, updates)
     else:
-        module, env_steps = train_distributed(config, seconds)
+        module, env_steps = train_distributed(algorithm_config, seconds)
     trained_s = time.perf_counter() - start
     torch.manual_seed(seed)
     score = score_head(module, row.env_config)

@@ -34,7 +34,7 @@ import torch
 from benchlib import (
     alternating_blocks,
     benchmark_parser,
-    emit_rows,
+    emit,
     parse_and_begin,
     print_ratio_table,
     ratio_figures,
@@ -86,20 +86,22 @@ def emit_block_rows(
     extra_config: Callable[[str, str], dict] = lambda environment, algorithm: {},
 ) -> list[tuple[str, str, dict]]:
     """Emit each row of an in-process block comparison (this script's, `worker_vs_plain.py`'s) with its setting."""
-    return emit_rows(
-        benchmark,
-        rows,
-        measure,
-        lambda environment, algorithm: {
+    package_versions = versions(["ray", "torch", "gymnasium"])
+    results = []
+    for environment, algorithm in rows:
+        config = {
+            "environment": environment,
             "env_id": ENVIRONMENTS[environment][0],
             "algorithm": algorithm,
             **extra_config(environment, algorithm),
             "blocks": blocks,
             "block_s": block_s,
             "torch_threads": 1,
-        },
-        versions(["ray", "torch", "gymnasium"]),
-    )
+        }
+        figures = measure(environment, algorithm)
+        emit(benchmark, config, figures, package_versions)
+        results.append((environment, algorithm, figures))
+    return results
 
 
 def main() -> None:
@@ -110,8 +112,13 @@ def main() -> None:
     rows = ROWS[:1] if args.quick else ROWS
     blocks, block_s, warmup = (2, 0.6, 2) if args.quick else (args.blocks, args.block_s, 10)
     torch.set_num_threads(1)  # One worker per core, as in the distributed runs.
-    measure = lambda environment, algorithm: measure_row(environment, algorithm, blocks, block_s, warmup)  # noqa: E731
-    results = emit_block_rows("tp_overhead_worker", rows, measure, blocks, block_s)
+    results = emit_block_rows(
+        "tp_overhead_worker",
+        rows,
+        lambda environment, algorithm: measure_row(environment, algorithm, blocks, block_s, warmup),
+        blocks,
+        block_s,
+    )
 
     columns = [("TP off/s", "env_steps_per_s_tp_off", 9, ",.0f"), ("TP on/s", "env_steps_per_s_tp_on", 9, ",.0f")]
     print_ratio_table(results, columns, ratio=("on/off", "tp_overhead_ratio", 7, ".3f"))

@@ -112,6 +112,11 @@ def _study_exists(study_path: str) -> bool:
     return Tuner.can_restore(study_path) if "://" in study_path else Path(study_path).exists()
 
 
+def set_flags(overrides: list[str]) -> list[str]:
+    """`--set KEY=VALUE` for each override, quoted for a shell."""
+    return [f"--set {shlex.quote(override)}" for override in overrides]
+
+
 def resume_command(study: Study, options: RunOptions) -> str:
     """The exact command that resumes this study, runnable as printed in a fresh shell here (no activated venv).
 
@@ -121,7 +126,7 @@ def resume_command(study: Study, options: RunOptions) -> str:
     from rl_tp.cli.common import command_prefix, shell_path
 
     command = f"{command_prefix()} tune {shell_path(study.file)} --resume"
-    command += "".join(f" --set {shlex.quote(override)}" for override in options.overrides)
+    command += "".join(f" {flag}" for flag in set_flags(options.overrides))
     if options.storage_path:
         command += f" --storage-path {shell_path(_storage(options))}"
     if options.name:
@@ -269,8 +274,7 @@ def check_same_overrides(study: Study, study_path: str, overrides: list[str]) ->
     started = started_overrides(read_code_record(Path(study_path)))
     if started is None or started == list(overrides):
         return
-    shown = " ".join(f"--set {shlex.quote(o)}" for o in started) or "no --set"
-    given = " ".join(f"--set {shlex.quote(o)}" for o in overrides) or "no --set"
+    shown, given = (" ".join(set_flags(listed)) or "no --set" for listed in (started, overrides))
     raise StudyError(
         study.file,
         "--set",
