@@ -32,7 +32,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from benchlib import benchmark_parser, emit, parse_and_begin, versions
+from benchlib import benchmark_parser, emit, idle_ticks, parse_and_begin, versions
 
 ROWS = ["cartpole:A3C", "cartpole:A3C_K8", "pommerman_rule_based:A3C", "bipedal:A3C", "bipedal:A3C_K8"]
 SAMPLE_RATE_HZ = 200
@@ -45,12 +45,6 @@ CATEGORIES = [  # (name, substrings of a stack's frames); the first that matches
     ("acting", ["_try_rollout"]),
     ("ray", ["ray/_private", "ray/_raylet", "ray/actor", "serialization"]),
 ]
-
-
-def idle_and_total_ticks() -> tuple[int, int]:
-    with open("/proc/stat") as stat:
-        fields = [int(x) for x in stat.readline().split()[1:]]
-    return fields[3] + fields[4], sum(fields)
 
 
 def category(stack: str) -> str:
@@ -91,13 +85,13 @@ def run_row(environment: str, algorithm: str, seconds: float, profile: bool) -> 
                            "--rate", str(SAMPLE_RATE_HZ), "--format", "raw", "--nonblocking",
                            "--output", str(folder / name)]  # fmt: skip
                 spies[name] = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        idle_before, total_before = idle_and_total_ticks()
+        idle_before, total_before = idle_ticks()
         start, first = time.perf_counter(), algo.train()
         last = first
         while time.perf_counter() - start < seconds:
             last = algo.train()
         wall = time.perf_counter() - start
-        idle_after, total_after = idle_and_total_ticks()
+        idle_after, total_after = idle_ticks()
         for spy_process in spies.values():
             spy_process.wait()
         steps = "num_env_steps_sampled_lifetime"

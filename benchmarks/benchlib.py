@@ -237,6 +237,13 @@ def cpu_ticks() -> tuple[int, int] | None:
     return ticks[7], sum(ticks)
 
 
+def idle_ticks() -> tuple[int, int]:
+    """Clock ticks of all CPUs since boot, from /proc/stat: (idle + iowait, total): cores left unused."""
+    with open("/proc/stat") as stat:
+        fields = [int(x) for x in stat.readline().split()[1:]]
+    return fields[3] + fields[4], sum(fields)
+
+
 def steal_share(before: tuple[int, int] | None, after: tuple[int, int] | None) -> float | None:
     """The share of all CPU time between two `cpu_ticks()` readings that the hypervisor took."""
     if before is None or after is None or after[1] <= before[1]:

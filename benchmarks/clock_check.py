@@ -23,8 +23,9 @@ four-torque clock.
 
 Distributed rows (`ray_*`, `--seconds` of training each): the real algorithm on a 2-CPU Ray
 session, N from the run's tracker actor, the learner's module restored from `algo.save()` and
-scored as above: A3C with K = 1 and 8 envs and 1 and 2 requests in flight, PPO, IMPALA and APPO,
-each with the LSTM (RLlib's default heads, and for A3C also the MLP heads).
+scored as above: A3C with K = 1 and 8 envs and 1 and 2 requests in flight, on the central and the
+hogwild update path (`update_path`), PPO, IMPALA and APPO, each with the LSTM (RLlib's default
+heads, and for A3C also the MLP heads).
 
     python benchmarks/clock_check.py                  # every row (about 35 minutes on 2 cores)
     python benchmarks/clock_check.py --rows ff lstm   # some rows
@@ -96,6 +97,10 @@ ROWS: dict[str, Row] = {
     "ray_a3c_k8": Row("A3C", model_config=MLP_HEADS),
     "ray_a3c_k8_2if": Row("A3C", model_config=MLP_HEADS, requests_in_flight=2),
     "ray_a3c_k8_2if_linear_heads": Row("A3C", requests_in_flight=2),
+    "ray_a3c_k1_hogwild": Row("A3C", model_config=MLP_HEADS, training={"update_path": "hogwild"}, num_envs=1),
+    "ray_a3c_k8_2if_hogwild": Row(
+        "A3C", model_config=MLP_HEADS, training={"update_path": "hogwild"}, requests_in_flight=2
+    ),
     "ray_ppo": Row("PPO", training=SMALL_PPO, num_envs=4),
     "ray_impala": Row("IMPALA", num_envs=4),
     "ray_appo": Row("APPO", num_envs=4),

@@ -42,6 +42,7 @@ import statistics
 import sys
 import time
 from pathlib import Path
+from typing import NamedTuple
 
 import gymnasium as gym
 import ray
@@ -53,6 +54,7 @@ from benchlib import (
     checkout_commit,
     emit,
     figures_in_fresh_process,
+    idle_ticks,
     interleaved_medians,
     interleaved_runs,
     medians_of,
@@ -71,15 +73,26 @@ NUM_ENV_RUNNERS = 2
 QUICK_ENV_RUNNERS = 1
 """EnvRunners of `--quick`'s measurements (CI checks their output; each one more is a process start). A
 `--quick --baseline` against a checkout older than this setting runs its side with NUM_ENV_RUNNERS."""
-# variant -> (config class, envs per EnvRunner, requests in flight per EnvRunner)
+
+
+class Variant(NamedTuple):
+    config_class: type
+    num_envs: int  # per EnvRunner
+    requests_in_flight: int  # per EnvRunner
+    update_path: str = "central"  # A3C's `update_path`
+
+
 VARIANTS = {
-    "A3C": (A3CConfig, 1, 1),
-    "A3C_2IF": (A3CConfig, 1, 2),  # two requests in flight per worker: no idle round trip
-    "A3C_K8": (A3CConfig, 8, 1),
-    "A3C_K8_2IF": (A3CConfig, 8, 2),
-    "IMPALA": (IMPALAConfig, 8, 1),
-    "APPO": (APPOConfig, 8, 1),
-    "PPO": (PPOConfig, 8, 1),
+    "A3C": Variant(A3CConfig, 1, 1),
+    "A3C_2IF": Variant(A3CConfig, 1, 2),  # two requests in flight per worker: no idle round trip
+    "A3C_K8": Variant(A3CConfig, 8, 1),
+    "A3C_K8_2IF": Variant(A3CConfig, 8, 2),
+    "A3C_HOGWILD": Variant(A3CConfig, 1, 1, "hogwild"),  # workers step shared parameters themselves
+    "A3C_K8_HOGWILD": Variant(A3CConfig, 8, 1, "hogwild"),
+    "A3C_K8_2IF_HOGWILD": Variant(A3CConfig, 8, 2, "hogwild"),
+    "IMPALA": Variant(IMPALAConfig, 8, 1),
+    "APPO": Variant(APPOConfig, 8, 1),
+    "PPO": Variant(PPOConfig, 8, 1),
 }
 SB3_PRESETS = ("default", "paper_pommerman")  # Networks SB3's A2C can express.
 QUICK_REFERENCE_S = 0.5
@@ -105,7 +118,7 @@ PPO_ON_CONV_NETWORKS = {"train_batch_size_per_learner": 1024, "minibatch_size": 
 def build_config(algorithm: str, environment: str, tp_on: bool, iteration_s: float, env_runners: int = NUM_ENV_RUNNERS):
     """The variant's RLlib defaults and envs per runner, the environment's network preset, TP on (0.5) or off (0)."""
     env_id, env_config, preset = ENVIRONMENTS[environment]
-    config_class, num_envs, requests_in_flight = VARIANTS[algorithm]
+    config_class, num_envs, requests_in_flight, update_path = VARIANTS[algorithm]
     config = (
         config_class()
         .environment(env_id, env_config=env_config)
@@ -124,7 +137,7 @@ def build_config(algorithm: str, environment: str, tp_on: bool, iteration_s: flo
         if config_class is PPOConfig:
             config = config.training(**PPO_ON_CONV_NETWORKS)
     if config_class is A3CConfig:
-        config = config.training(**A3C_OPTIONS.get(environment, {}))
+        config = config.training(update_path=update_path, **A3C_OPTIONS.get(environment, {}))
     config = apply_network_preset(config, preset)
     return rl_tp.with_terminal_prediction(config, tp_coeff=0.5 if tp_on else 0.0, **TP_OPTIONS.get(environment, {}))
 
@@ -149,10 +162,10 @@ def measure_training(
         result = algo.train()  # Warm-up: actors started, first weights synced.
         start_steps = result["num_env_steps_sampled_lifetime"]
         runners_cpu_start = sum(runners.foreach_env_runner(lambda _: cpu_seconds(), local_env_runner=False))
-        learner_cpu_start, start = cpu_seconds(), time.perf_counter()
+        learner_cpu_start, ticks_start, start = cpu_seconds(), idle_ticks(), time.perf_counter()
         for _ in range(iterations):
             result = algo.train()
-        wall = time.perf_counter() - start
+        wall, ticks = time.perf_counter() - start, idle_ticks()
         learner_cpu = cpu_seconds() - learner_cpu_start
         runner_cpu = (
             sum(runners.foreach_env_runner(lambda _: cpu_seconds(), local_env_runner=False)) - runners_cpu_start
@@ -163,6 +176,9 @@ def measure_training(
             "learner_process_cpu_cores": learner_cpu / wall,
             "env_runners_cpu_cores": runner_cpu / wall,
             "idle_or_other_cores": max(os.cpu_count() - (learner_cpu + runner_cpu) / wall, 0.0),
+            # The machine's idle share meanwhile, from /proc/stat: what `idle_or_other_cores` is not (it
+            # also counts Ray's own processes, RESULTS.md session 28).
+            "idle_share": (ticks[0] - ticks_start[0]) / max(ticks[1] - ticks_start[1], 1),
         }
         if "a3c" in result:  # A3C's own breakdown: per-rollout time on a worker, and updates applied.
             for key in ("updates_per_s", "worker_sample_s", "worker_gradient_s"):

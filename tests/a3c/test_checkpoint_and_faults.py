@@ -95,9 +95,10 @@ def test_worker_crash_is_survived_and_the_restarted_worker_gets_current_weights(
         algo.stop()
 
 
-def test_a3c_trains_checkpoints_and_restores_under_tune(ray_session, cartpole_config, tmp_path):
+@pytest.mark.parametrize("update_path", ["central", "hogwild"])
+def test_a3c_trains_checkpoints_and_restores_under_tune(ray_session, cartpole_config, tmp_path, update_path):
     # Tune reserves a CPU for the trial's driver (and central learner); one worker on the other CPU.
-    config = cartpole_config(seconds_per_iteration=1.0).env_runners(num_env_runners=1)
+    config = cartpole_config(seconds_per_iteration=1.0).env_runners(num_env_runners=1).training(update_path=update_path)
     tuner = tune.Tuner(
         A3C,
         param_space=config,

@@ -16,6 +16,13 @@ round trip to the driver (gradients out, the update, new weights back); the
 price is one more update of policy lag per worker. A queued request whose
 weights the worker already holds carries none.
 
+With `training(update_path="hogwild")` (one machine) there is no central step: parameters and
+optimizer state live in shared memory and every worker steps them itself after each rollout,
+lock-free, as the paper's A3C (`hogwild.py`). The driver then only keeps one long request in
+flight per worker (rollouts for `metrics_report_interval_s`, then their update records and
+metrics), records what the workers did, and holds the shared parameters for checkpoints and
+evaluation.
+
 This differs from IMPALA, which ships trajectories (not gradients) to the
 learner, batches several workers' rollouts into one update and corrects the
 off-policy lag with V-trace.
@@ -42,8 +49,17 @@ from ray.rllib.utils.metrics import (
 )
 from ray.rllib.utils.numpy import convert_to_numpy
 
-from rl_tp._seams.rllib import count_restored_env_runners, env_runner_actor, mark_env_runner_unhealthy
+from rl_tp._seams.rllib import (
+    count_restored_env_runners,
+    env_runner_actor,
+    mark_env_runner_unhealthy,
+    set_weights_seq_no,
+)
 from rl_tp.algorithms.a3c.config import A3CConfig
+from rl_tp.algorithms.a3c.hogwild import SharedTraining
+
+SET_STATE_WAIT_S = 60.0
+"""Longest a restore waits for hogwild requests in flight (each lasts about `metrics_report_interval_s`)."""
 
 UPDATES_KEY = "a3c"
 """Results key of A3C's own metrics (`a3c/updates`, `a3c/env_steps_per_s`, ...)."""
@@ -76,6 +92,27 @@ class A3C(Algorithm):
         self._rate_start = 0.0
         self._rate_updates = 0
         self._rate_env_steps = 0
+        self._shared: SharedTraining | None = None
+        if config.update_path == "hogwild":
+            self._check_env_runners_on_this_node()
+            self._shared = SharedTraining.create(
+                self._central_learner,
+                num_slots=config.num_env_runners + 1,
+                version=self._central_learner.weights_version,
+                env_steps=self.metrics.peek(ENV_STEPS_APPLIED_LIFETIME, default=0),
+            )
+
+    def _check_env_runners_on_this_node(self) -> None:
+        here = ray.get_runtime_context().get_node_id()
+        nodes = self.env_runner_group.foreach_env_runner(
+            lambda env_runner: ray.get_runtime_context().get_node_id(), local_env_runner=False
+        )
+        if any(node != here for node in nodes):
+            raise ValueError(
+                "A3C update_path='hogwild' shares memory between the driver and its workers: every EnvRunner must "
+                f"run on the driver's node, but {sum(node != here for node in nodes)} of {len(nodes)} do not "
+                "(update_path='central' runs on a cluster)"
+            )
 
     def step(self) -> dict[str, Any]:
         """RLlib's iteration, with `a3c/updates` always a list of update records (empty if none).
@@ -136,6 +173,16 @@ class A3C(Algorithm):
             return None
 
     def _apply(self, result: dict[str, Any]) -> None:
+        """Central path: one optimizer step with the result's gradients; hogwild: record the worker's own steps."""
+        if self._shared is not None:
+            self._dispatch(result["worker_index"])
+            for record in result["updates"]:
+                self._record_update(*record)
+            set_weights_seq_no(self._central_learner, self._shared.version())  # Checkpointed with the learner.
+            return
+        self._apply_central(result)
+
+    def _apply_central(self, result: dict[str, Any]) -> None:
         """One optimizer step with one worker's gradients; that worker gets the new weights and its next request.
 
         The lr schedule's clock is the env steps of every rollout applied so far, this one
@@ -149,23 +196,37 @@ class A3C(Algorithm):
             result["gradients"], env_steps_sampled_lifetime=env_steps_lifetime
         )
         self._dispatch(result["worker_index"])
+        self._record_update(
+            result["worker_index"],
+            result["weights_version"],
+            version_after,
+            env_steps,
+            tuple(episode_id for episode_id, _, _, _ in result["episode_chunks"]),
+            result["sample_s"],
+            result["gradient_s"],
+        )
+
+    def _record_update(
+        self,
+        worker_index: int,
+        weights_version: int,
+        version_after: int,
+        env_steps: int,
+        episode_ids: tuple[str, ...],
+        sample_s: float,
+        gradient_s: float,
+    ) -> None:
+        """One update's record (`a3c/updates`), its lag and timings, and its env steps on the lr schedule's clock."""
         self.metrics.log_value(
             (UPDATES_KEY, "updates"),
-            (
-                result["worker_index"],
-                result["weights_version"],
-                version_after,
-                env_steps,
-                tuple(episode_id for episode_id, _, _, _ in result["episode_chunks"]),
-            ),
+            (worker_index, weights_version, version_after, env_steps, episode_ids),
             reduce="item_series",
             window=self.config.update_log_window,
         )
-        self.metrics.log_value(
-            (UPDATES_KEY, "policy_lag"), version_after - 1 - result["weights_version"], reduce="mean", window=100
-        )
-        self.metrics.log_value((UPDATES_KEY, "worker_sample_s"), result["sample_s"], reduce="mean", window=100)
-        self.metrics.log_value((UPDATES_KEY, "worker_gradient_s"), result["gradient_s"], reduce="mean", window=100)
+        lag = version_after - 1 - weights_version
+        self.metrics.log_value((UPDATES_KEY, "policy_lag"), lag, reduce="mean", window=100)
+        self.metrics.log_value((UPDATES_KEY, "worker_sample_s"), sample_s, reduce="mean", window=100)
+        self.metrics.log_value((UPDATES_KEY, "worker_gradient_s"), gradient_s, reduce="mean", window=100)
         self.metrics.log_value((UPDATES_KEY, "num_updates_lifetime"), 1, reduce="lifetime_sum")
         self.metrics.log_value((LEARNER_RESULTS, ALL_MODULES, NUM_ENV_STEPS_TRAINED), env_steps, reduce="sum")
         self.metrics.log_value(ENV_STEPS_APPLIED_LIFETIME, env_steps, reduce="lifetime_sum")
@@ -180,6 +241,15 @@ class A3C(Algorithm):
                 self._dispatch(worker_index)
 
     def _dispatch(self, worker_index: int) -> None:
+        # The worker's own actor handle, so the driver can wait on whichever worker finishes
+        # first (`rl_tp._seams.rllib.env_runner_actor` says why not the group's async requests).
+        actor = env_runner_actor(self.env_runner_group, worker_index)
+        if self._shared is not None:
+            ref = actor.train_on_shared_weights.remote(
+                shared=self._shared.spec, seconds=self.config.metrics_report_interval_s
+            )
+            self._requests[ref] = worker_index
+            return
         version = self._central_learner.weights_version
         weights = None  # The worker already holds (or is sent, with an earlier request) this version.
         if self._sent_version.get(worker_index) != version:
@@ -188,9 +258,6 @@ class A3C(Algorithm):
                 self._weights_ref_version = version
             weights = self._weights_ref
             self._sent_version[worker_index] = version
-        # The worker's own actor handle, so the driver can wait on whichever worker finishes
-        # first (`rl_tp._seams.rllib.env_runner_actor` says why not the group's async requests).
-        actor = env_runner_actor(self.env_runner_group, worker_index)
         ref = actor.sample_and_compute_gradients.remote(weights=weights, weights_version=version)
         self._requests[ref] = worker_index
 
@@ -208,11 +275,25 @@ class A3C(Algorithm):
         return restored
 
     def set_state(self, state) -> None:
+        if self._shared is not None and self._requests:
+            # Hogwild workers step the shared parameters until their requests end: let them, then overwrite.
+            ray.wait(list(self._requests), num_returns=len(self._requests), timeout=SET_STATE_WAIT_S)
         super().set_state(state)
         # Gradients in flight were computed from the pre-restore weights: drop them.
         self._requests = {}
         self._sent_version = {}
         self._weights_ref_version = -1
+        if self._shared is not None:  # The restored values (now the learner's own tensors) become the shared ones.
+            self._shared.load_from(
+                self._central_learner,
+                version=self._central_learner.weights_version,
+                env_steps=self.metrics.peek(ENV_STEPS_APPLIED_LIFETIME, default=0),
+            )
+
+    def cleanup(self) -> None:
+        super().cleanup()
+        if self._shared is not None:
+            self._shared.close()
 
     def _start_rate_window_if_new_iteration(self) -> None:
         if self._rate_iteration != self.iteration:

@@ -23,6 +23,7 @@ from rl_tp.algorithms.a3c.returns import AddNStepReturns
 from rl_tp.models.box_policy import BOX_POLICY_KEY, DIAG_GAUSSIAN, BoxPolicyCatalog, check_box_policy
 
 OPTIMIZERS = ("adam", "adam_amsgrad", "rmsprop_shared")
+UPDATE_PATHS = ("central", "hogwild")
 
 
 class A3CConfig(AlgorithmConfig):
@@ -65,6 +66,7 @@ class A3CConfig(AlgorithmConfig):
         self.update_log_window = 1000
         self.metrics_report_interval_s = 0.25
         self.num_torch_threads = 1
+        self.update_path = "central"
 
     @property
     def t_max(self) -> int:
@@ -85,6 +87,7 @@ class A3CConfig(AlgorithmConfig):
         update_log_window: int | None = NotProvided,
         metrics_report_interval_s: float | None = NotProvided,
         num_torch_threads: int | None = NotProvided,
+        update_path: str | None = NotProvided,
         **kwargs,
     ) -> A3CConfig:
         """A3C settings (plus `AlgorithmConfig.training`'s: `lr`, `gamma`, `grad_clip`, ...).
@@ -118,6 +121,12 @@ class A3CConfig(AlgorithmConfig):
                 process holding the central learner (1: each worker is one single-threaded
                 actor-learner; A3C's per-rollout tensors are too small to gain from more,
                 and extra threads oversubscribe the CPUs). None leaves torch's default.
+            update_path: Who steps the parameters. "central" (default): the central learner on
+                the driver applies each worker's gradients and sends it the new weights (works
+                on a cluster). "hogwild": parameters and optimizer state live in shared memory
+                on the driver's machine and every worker steps them itself, lock-free, as the
+                paper's A3C (`hogwild.py`); every EnvRunner must run on the driver's node.
+                docs/a3c.md says which is faster where.
         """
         super().training(**kwargs)
         if t_max is not NotProvided:
@@ -133,6 +142,7 @@ class A3CConfig(AlgorithmConfig):
             ("update_log_window", update_log_window),
             ("metrics_report_interval_s", metrics_report_interval_s),
             ("num_torch_threads", num_torch_threads),
+            ("update_path", update_path),
         ]:
             if value is not NotProvided:
                 setattr(self, name, value)
@@ -146,6 +156,8 @@ class A3CConfig(AlgorithmConfig):
             check_box_policy(self.model_config.get(BOX_POLICY_KEY, DIAG_GAUSSIAN))
         except ValueError as error:
             config_error(self, f"model_config's {error}")
+        if self.update_path not in UPDATE_PATHS:
+            config_error(self, f"A3C update_path must be one of {UPDATE_PATHS}, got {self.update_path!r}")
         if self.loss_reduction not in LOSS_REDUCTIONS:
             config_error(self, f"A3C loss_reduction must be one of {LOSS_REDUCTIONS}, got {self.loss_reduction!r}")
         # The workers' loss reads entropy_coeff as a number and knows no env-step count to schedule it by.

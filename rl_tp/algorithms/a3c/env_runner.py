@@ -53,6 +53,7 @@ from rl_tp._seams.rllib import (
     set_weights_seq_no,
     weights_seq_no,
 )
+from rl_tp.algorithms.a3c.hogwild import SharedTraining, SharedTrainingSpec, WorkerOptimizers
 from rl_tp.algorithms.a3c.rollout import OngoingEpisode, RolloutBuffer, Segment
 from rl_tp.tp.callbacks import env_runner_tracker
 
@@ -90,6 +91,7 @@ class A3CEnvRunner(SingleAgentEnvRunner):
     @override(SingleAgentEnvRunner)
     def make_module(self) -> None:
         self.gradient_learner = None
+        self._shared_optimizers: WorkerOptimizers | None = None
         self._tracker_attached = None
         self._last_metrics_report = -float("inf")
         self._observations: np.ndarray | None = None
@@ -156,6 +158,41 @@ class A3CEnvRunner(SingleAgentEnvRunner):
             "gradient_s": time.perf_counter() - sampled,
             "env_runner_metrics": self.get_metrics() if report else None,
             "learner_metrics": self.gradient_learner.report_metrics() if report else None,
+        }
+
+    def train_on_shared_weights(self, shared: SharedTrainingSpec, seconds: float) -> dict[str, Any]:
+        """Hogwild: rollouts, each one's gradients stepping the shared parameters, for at least `seconds`.
+
+        Each rollout starts from the shared parameters as they are then (copied into this worker's
+        network) and ends with this worker's step of them; nothing waits on the driver. Returns one
+        record per update (worker index, weights version used, version after, env steps, episode
+        chunks, sample and gradient seconds) and this worker's EnvRunner and Learner metrics.
+        """
+        if self._shared_optimizers is None or self._shared_optimizers.shared.spec != shared:
+            self._shared_optimizers = WorkerOptimizers(SharedTraining(shared), self.gradient_learner)
+        self._attach_tracker_to_learner()
+        updates = []
+        deadline = time.perf_counter() + seconds
+        while True:
+            start = time.perf_counter()
+            version = self._shared_optimizers.pull()
+            set_weights_seq_no(self, version)
+            episodes, env_steps = self.sample_rollout()
+            sampled = time.perf_counter()
+            chunks = tuple(str(e.id_) for e in episodes)
+            version_after = self.gradient_learner.update_shared_from_episodes(
+                episodes, self._shared_optimizers, self.worker_index, env_steps
+            )
+            gradient_s = time.perf_counter() - sampled
+            updates.append((self.worker_index, version, version_after, env_steps, chunks, sampled - start, gradient_s))
+            if time.perf_counter() >= deadline:
+                break
+        self._last_metrics_report = time.perf_counter()
+        return {
+            "updates": updates,
+            "worker_index": self.worker_index,
+            "env_runner_metrics": self.get_metrics(),
+            "learner_metrics": self.gradient_learner.report_metrics(),
         }
 
     def _metrics_report_due(self) -> bool:

@@ -7,6 +7,8 @@ them, one worker's gradients at a time (`apply_named_gradients`). Both halves
 run the same class, so the loss, the learner connector (n-step returns, TP
 targets) and the optimizer settings cannot drift apart. `TPA3CTorchLearner`
 adds the Terminal Prediction loss through the shared `rl_tp.tp` mixin.
+On the hogwild path (`update_path="hogwild"`, `hogwild.py`) a worker's learner steps the
+shared parameters itself (`update_shared_from_episodes`) and the central one only holds them.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ from rl_tp._seams.rllib import (
     steps_without_scaler_or_scheduler,
     weights_seq_no,
 )
+from rl_tp.algorithms.a3c.hogwild import WorkerOptimizers
 from rl_tp.algorithms.a3c.returns import value_targets
 from rl_tp.tp.learner import TerminalPredictionLearnerMixin
 
@@ -140,11 +143,10 @@ class A3CTorchLearner(TorchLearner):
         """
         return 1.0 if config.loss_reduction == "sum" else float(config.t_max)
 
-    def compute_gradients_from_episodes(self, episodes: list[EpisodeType]) -> NamedGradients:
-        """Worker side: the (clipped) gradients of the A3C loss on `episodes`, by parameter name.
+    def gradients_from_episodes(self, episodes: list[EpisodeType]) -> dict[torch.nn.Parameter, torch.Tensor]:
+        """The (clipped) gradients of the A3C loss on `episodes`, by local parameter; the loss terms go to the metrics.
 
-        The loss terms go to this learner's metrics. The episodes are consumed:
-        the learner connector elongates them in place.
+        The episodes are consumed: the learner connector elongates them in place.
         """
         batch = learner_connector(self)(
             rl_module=self.module, batch={}, episodes=episodes, shared_data={}, metrics=self.metrics
@@ -153,7 +155,11 @@ class A3CTorchLearner(TorchLearner):
         loss_per_module = self.compute_losses(fwd_out=fwd_out, batch=batch)
         for module_id, loss in loss_per_module.items():
             self.metrics.log_value((module_id, Learner.TOTAL_LOSS_KEY), loss.detach(), window=1)
-        gradients = self.postprocess_gradients(self.compute_gradients(loss_per_module))
+        return self.postprocess_gradients(self.compute_gradients(loss_per_module))
+
+    def compute_gradients_from_episodes(self, episodes: list[EpisodeType]) -> NamedGradients:
+        """Worker side of the central path: the gradients of the A3C loss on `episodes`, by parameter name."""
+        gradients = self.gradients_from_episodes(episodes)
         # A worker's update is this rollout's gradient: the once-per-update hooks (TP statistics) run here.
         self.after_gradient_based_update(timesteps={})
         return {
@@ -161,6 +167,24 @@ class A3CTorchLearner(TorchLearner):
             for name, param in self.named_parameters()
             if gradients.get(param) is not None
         }
+
+    def update_shared_from_episodes(
+        self, episodes: list[EpisodeType], optimizers: WorkerOptimizers, slot: int, env_steps: int
+    ) -> int:
+        """Worker side of the hogwild path: step the shared parameters with this rollout's gradients.
+
+        Then the update is counted in the worker's `slot` and RLlib's once-per-update hooks run
+        with the run's env steps so far (the lr schedule moves to its value there for the next
+        step, as `apply_named_gradients` does on the central learner; TP's statistics close).
+        Returns the weights version after this update.
+        """
+        gradients = self.gradients_from_episodes(episodes)
+        if not optimizers.step(gradients, skip_non_finite=bool(self.config.torch_skip_nan_gradients)):
+            self.after_gradient_based_update(timesteps={})  # Skipped: TP's statistics still close.
+            return optimizers.shared.version()
+        version, env_steps_lifetime = optimizers.shared.count(slot, env_steps)
+        self.after_gradient_based_update(timesteps={NUM_ENV_STEPS_SAMPLED_LIFETIME: env_steps_lifetime})
+        return version
 
     def report_metrics(self) -> dict[str, Any]:
         """Worker side: this learner's metrics since its last report, reduced for the driver to aggregate."""
@@ -221,10 +245,11 @@ class A3CTorchLearner(TorchLearner):
     def after_gradient_based_update(self, *, timesteps: dict[str, Any]) -> None:
         """RLlib's part (step the lr schedules, log `<optimizer>_learning_rate`) only where an optimizer steps.
 
-        A worker's learner calls this after each rollout's gradients, for the TP statistics,
-        with no env-step count (`timesteps={}`): it never steps its optimizer, so its lr is
-        never applied, and RLlib's part would pin it at the schedule's first value and report
-        that as the lr. Only the central learner, which passes the count, runs it.
+        A central-path worker's learner calls this after each rollout's gradients, for the TP
+        statistics, with no env-step count (`timesteps={}`): it never steps an optimizer, so its lr
+        is never applied, and RLlib's part would pin it at the schedule's first value and report
+        that as the lr. The central learner, and a hogwild worker's learner after its step of the
+        shared parameters, pass the count and run it.
         """
         if NUM_ENV_STEPS_SAMPLED_LIFETIME in timesteps:
             super().after_gradient_based_update(timesteps=timesteps)
