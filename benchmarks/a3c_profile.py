@@ -40,8 +40,8 @@ CATEGORIES = [  # (name, substrings of a stack's frames); the first that matches
     ("wait", ["epoll_wait", "time.sleep", "wait (ray", "(threading.py", "get_objects"]),
     ("env", ["gymnasium/envs", "gymnasium/vector", "gymnasium/wrappers", "rl_tp/envs"]),
     ("optimizer_step", ["torch/optim/"]),
-    ("gradient", ["compute_gradients_from_episodes"]),
-    ("weights", ["set_module_weights", "convert_to_numpy", "put_object", "get_state ("]),
+    ("gradient", ["gradients_from_episodes"]),  # both paths' (`compute_...` on the central one)
+    ("weights", ["set_module_weights", "convert_to_numpy", "put_object", "get_state (", "pull (rl_tp"]),
     ("acting", ["_try_rollout"]),
     ("ray", ["ray/_private", "ray/_raylet", "ray/actor", "serialization"]),
 ]
