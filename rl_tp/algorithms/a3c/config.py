@@ -11,6 +11,7 @@ threads); the central learner lives on the driver (`num_learners = 0`).
 from __future__ import annotations
 
 import numbers
+from typing import Literal, get_args
 
 from ray.rllib.algorithms.algorithm_config import AlgorithmConfig, NotProvided
 from ray.rllib.connectors.learner import AddOneTsToEpisodesAndTruncate
@@ -23,7 +24,8 @@ from rl_tp.algorithms.a3c.returns import AddNStepReturns
 from rl_tp.models.box_policy import BOX_POLICY_KEY, DIAG_GAUSSIAN, BoxPolicyCatalog, check_box_policy
 
 OPTIMIZERS = ("adam", "adam_amsgrad", "rmsprop_shared")
-UPDATE_PATHS = ("central", "hogwild")
+UpdatePath = Literal["central", "hogwild"]
+UPDATE_PATHS = get_args(UpdatePath)
 
 
 class A3CConfig(AlgorithmConfig):
@@ -87,7 +89,7 @@ class A3CConfig(AlgorithmConfig):
         update_log_window: int | None = NotProvided,
         metrics_report_interval_s: float | None = NotProvided,
         num_torch_threads: int | None = NotProvided,
-        update_path: str | None = NotProvided,
+        update_path: UpdatePath = NotProvided,
         **kwargs,
     ) -> A3CConfig:
         """A3C settings (plus `AlgorithmConfig.training`'s: `lr`, `gamma`, `grad_clip`, ...).
