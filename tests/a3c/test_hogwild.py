@@ -26,7 +26,7 @@ from rl_tp.algorithms.a3c.hogwild import SharedTraining, WorkerOptimizers, optim
 from rl_tp.algorithms.a3c.learner import A3CTorchLearner
 from tests.a3c.test_loss import _learner
 from tests.tp.helpers import StepCounterEnv
-from tests.waiting import train_until
+from tests.waiting import metric, train_until
 
 
 def _same_weights(source: A3CTorchLearner, *targets: A3CTorchLearner) -> None:
@@ -188,8 +188,14 @@ def test_hogwild_a3c_tp_trains_checkpoints_and_restores(ray_session, cartpole_co
             afters = [u[2] for u in updates if u[0] == worker_index]
             assert afters == sorted(set(afters))
         assert all(u[1] < u[2] for u in updates) and len(updates) <= algo._shared.version()
+        # A request returns its update records with the metrics of the same rollouts: the env steps
+        # sampled and those applied are one count.
+        assert results[-1]["env_runners"]["num_env_steps_sampled_lifetime"] == metric(
+            results[-1], "learners/__all_modules__/num_env_steps_trained_lifetime"
+        )
         learner_results = results[-1]["learners"]["default_policy"]
-        assert np.isfinite(learner_results["tp_loss"]) and learner_results["default_optimizer_learning_rate"] == 1e-4
+        assert np.isfinite(learner_results["tp_loss"])
+        assert learner_results["default_optimizer_learning_rate"] == pytest.approx(1e-4)
         path = algo.save(str(tmp_path / "ckpt")).checkpoint.path
     finally:
         algo.stop()
