@@ -196,11 +196,16 @@ class SharedTraining:
         for optimizer in learner_optimizers(learner):
             for group in optimizer.param_groups:
                 for param in group["params"]:
-                    param.data = self._views[(index, "param")]
-                    optimizer.state[param] = self._state_views(index)
+                    param.data = self.param_view(index)
+                    optimizer.state[param] = self.state_views(index)
                     index += 1
 
-    def _state_views(self, index: int) -> dict[str, torch.Tensor]:
+    def param_view(self, index: int) -> torch.Tensor:
+        """The shared values of parameter `index` (the layout's order: `optimizer_params`)."""
+        return self._views[(index, "param")]
+
+    def state_views(self, index: int) -> dict[str, torch.Tensor]:
+        """The shared optimizer state of parameter `index`, keyed as the optimizer keys it."""
         return {e.key: self._views[(index, e.key)] for e in self.spec.entries if e.param == index and e.key != "param"}
 
     # ---- counts --------------------------------------------------------------------------------
@@ -236,7 +241,7 @@ class WorkerOptimizers:
         self.shared = shared
         self._local = optimizer_params(learner)
         self._shared_params = [
-            torch.nn.Parameter(shared._views[(index, "param")], requires_grad=True) for index in range(len(self._local))
+            torch.nn.Parameter(shared.param_view(index), requires_grad=True) for index in range(len(self._local))
         ]
         self._pairs: list[tuple[torch.optim.Optimizer, torch.optim.Optimizer]] = []
         index = 0
@@ -249,7 +254,7 @@ class WorkerOptimizers:
             shared_optimizer = type(local_optimizer)(groups, **local_optimizer.defaults)
             first = index - sum(len(group["params"]) for group in groups)
             for param_index in range(first, index):
-                shared_optimizer.state[self._shared_params[param_index]] = shared._state_views(param_index)
+                shared_optimizer.state[self._shared_params[param_index]] = shared.state_views(param_index)
             self._pairs.append((local_optimizer, shared_optimizer))
 
     def pull(self) -> int:
