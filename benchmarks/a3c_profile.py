@@ -32,7 +32,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from benchlib import benchmark_parser, emit, idle_ticks, parse_and_begin, versions
+from benchlib import benchmark_parser, emit, idle_share, idle_ticks, parse_and_begin, versions
 
 ROWS = ["cartpole:A3C", "cartpole:A3C_K8", "pommerman_rule_based:A3C", "bipedal:A3C", "bipedal:A3C_K8"]
 SAMPLE_RATE_HZ = 200
@@ -85,13 +85,13 @@ def run_row(environment: str, algorithm: str, seconds: float, profile: bool) -> 
                            "--rate", str(SAMPLE_RATE_HZ), "--format", "raw", "--nonblocking",
                            "--output", str(folder / name)]  # fmt: skip
                 spies[name] = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        idle_before, total_before = idle_ticks()
+        ticks_before = idle_ticks()
         start, first = time.perf_counter(), algo.train()
         last = first
         while time.perf_counter() - start < seconds:
             last = algo.train()
         wall = time.perf_counter() - start
-        idle_after, total_after = idle_ticks()
+        ticks_after = idle_ticks()
         for spy_process in spies.values():
             spy_process.wait()
         steps = "num_env_steps_sampled_lifetime"
@@ -100,7 +100,7 @@ def run_row(environment: str, algorithm: str, seconds: float, profile: bool) -> 
             figures.update({name: split_of(folder / name, seconds) for name in spies})
             shutil.rmtree(folder, ignore_errors=True)
         else:
-            figures["idle_share"] = (idle_after - idle_before) / (total_after - total_before)
+            figures["idle_share"] = idle_share(ticks_before, ticks_after)
         return figures
     finally:
         algo.stop()

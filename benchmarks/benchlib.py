@@ -244,6 +244,11 @@ def idle_ticks() -> tuple[int, int]:
     return fields[3] + fields[4], sum(fields)
 
 
+def idle_share(before: tuple[int, int], after: tuple[int, int]) -> float:
+    """The share of all CPU time between two `idle_ticks()` readings that the cores spent idle."""
+    return (after[0] - before[0]) / max(after[1] - before[1], 1)
+
+
 def steal_share(before: tuple[int, int] | None, after: tuple[int, int] | None) -> float | None:
     """The share of all CPU time between two `cpu_ticks()` readings that the hypervisor took."""
     if before is None or after is None or after[1] <= before[1]:

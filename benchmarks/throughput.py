@@ -54,6 +54,7 @@ from benchlib import (
     checkout_commit,
     emit,
     figures_in_fresh_process,
+    idle_share,
     idle_ticks,
     interleaved_medians,
     interleaved_runs,
@@ -178,7 +179,7 @@ def measure_training(
             "idle_or_other_cores": max(os.cpu_count() - (learner_cpu + runner_cpu) / wall, 0.0),
             # The machine's idle share meanwhile, from /proc/stat: what `idle_or_other_cores` is not (it
             # also counts Ray's own processes, RESULTS.md session 28).
-            "idle_share": (ticks[0] - ticks_start[0]) / max(ticks[1] - ticks_start[1], 1),
+            "idle_share": idle_share(ticks_start, ticks),
         }
         if "a3c" in result:  # A3C's own breakdown: per-rollout time on a worker, and updates applied.
             for key in ("updates_per_s", "worker_sample_s", "worker_gradient_s"):

@@ -24,6 +24,7 @@ from rl_tp.algorithms import A3CConfig
 from rl_tp.algorithms.a3c.env_runner import A3CEnvRunner
 from rl_tp.algorithms.a3c.hogwild import SharedTraining, WorkerOptimizers, optimizer_params
 from rl_tp.algorithms.a3c.learner import A3CTorchLearner
+from tests.a3c.test_checkpoint_and_faults import _central, _weights
 from tests.a3c.test_loss import _learner
 from tests.tp.helpers import StepCounterEnv
 from tests.waiting import metric, train_until
@@ -160,14 +161,6 @@ def test_a_worker_on_another_machine_is_told_what_the_hogwild_path_needs(tmp_pat
 def test_an_unknown_update_path_is_refused():
     with pytest.raises(ValueError, match=r"update_path must be one of \('central', 'hogwild'\), got 'shared'"):
         A3CConfig().environment("CartPole-v1").training(update_path="shared").validate()
-
-
-def _central(algo) -> A3CTorchLearner:
-    return algo._central_learner
-
-
-def _weights(algo) -> dict[str, np.ndarray]:
-    return {name: p.detach().numpy().copy() for name, p in _central(algo).named_parameters()}
 
 
 def test_hogwild_a3c_tp_trains_checkpoints_and_restores(ray_session, cartpole_config, tmp_path):

@@ -107,10 +107,11 @@ class A3C(Algorithm):
         nodes = self.env_runner_group.foreach_env_runner(
             lambda env_runner: ray.get_runtime_context().get_node_id(), local_env_runner=False
         )
-        if any(node != here for node in nodes):
+        elsewhere = sum(node != here for node in nodes)
+        if elsewhere:
             raise ValueError(
                 "A3C update_path='hogwild' shares memory between the driver and its workers: every EnvRunner must "
-                f"run on the driver's node, but {sum(node != here for node in nodes)} of {len(nodes)} do not "
+                f"run on the driver's node, but {elsewhere} of {len(nodes)} do not "
                 "(update_path='central' runs on a cluster)"
             )
 

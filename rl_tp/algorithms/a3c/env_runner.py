@@ -187,7 +187,6 @@ class A3CEnvRunner(SingleAgentEnvRunner):
             updates.append((self.worker_index, version, version_after, env_steps, chunks, sampled - start, gradient_s))
             if time.perf_counter() >= deadline:
                 break
-        self._last_metrics_report = time.perf_counter()
         return {
             "updates": updates,
             "worker_index": self.worker_index,

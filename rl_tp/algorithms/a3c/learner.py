@@ -30,7 +30,7 @@ from rl_tp._seams.rllib import (
     steps_without_scaler_or_scheduler,
     weights_seq_no,
 )
-from rl_tp.algorithms.a3c.hogwild import WorkerOptimizers
+from rl_tp.algorithms.a3c.hogwild import WorkerOptimizers, learner_optimizers
 from rl_tp.algorithms.a3c.returns import value_targets
 from rl_tp.tp.learner import TerminalPredictionLearnerMixin
 
@@ -231,9 +231,7 @@ class A3CTorchLearner(TorchLearner):
             return
         for param, grad in gradients_dict.items():
             param.grad = grad
-        optimizers = [
-            optimizer for module_id in self.module.keys() for _, optimizer in self.get_optimizers_for_module(module_id)
-        ]
+        optimizers = list(learner_optimizers(self))
         grads = [p.grad for o in optimizers for group in o.param_groups for p in group["params"] if p.grad is not None]
         if grads and not torch.isfinite(torch.nn.utils.get_total_norm(grads)):
             super().apply_gradients(gradients_dict)
